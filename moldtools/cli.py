@@ -1,0 +1,42 @@
+"""`moldtools` command line: sub-commands live in `moldtools.commands`.
+
+Bad input surfaces as one `error: ...` line on stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from moldtools.core.errors import GeometryError, InputError
+
+# Sub-command modules, in the order `--help` lists them.
+COMMANDS: list[str] = []
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="moldtools",
+        description="Design the multi-part mold and dissolvable core of a silicone airway cast.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"moldtools.commands.{name}").add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except InputError as exc:
+        print(f"error: {exc.message()}", file=sys.stderr)
+        return 2
+    except GeometryError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())

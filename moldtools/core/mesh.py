@@ -1,0 +1,98 @@
+"""Triangle meshes as plain arrays, and the bridge to manifold3d for booleans.
+
+`TriMesh` is the currency of every anatomical step: vertices (n, 3) float64 in mm and faces
+(m, 3) int64 with counter-clockwise winding seen from outside (outward normals).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class TriMesh:
+    """An indexed triangle mesh in millimetres."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64).reshape(-1, 3)
+        self.faces = np.ascontiguousarray(self.faces, dtype=np.int64).reshape(-1, 3)
+
+    @property
+    def n_faces(self) -> int:
+        return int(len(self.faces))
+
+    @property
+    def triangles(self) -> np.ndarray:
+        """(m, 3, 3) corner coordinates."""
+        return self.vertices[self.faces]
+
+    def face_normals(self, normalize: bool = True) -> np.ndarray:
+        t = self.triangles
+        n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+        if normalize:
+            length = np.linalg.norm(n, axis=1, keepdims=True)
+            n = n / np.where(length > 0, length, 1.0)
+        return n
+
+    def face_areas(self) -> np.ndarray:
+        return 0.5 * np.linalg.norm(self.face_normals(normalize=False), axis=1)
+
+    def area(self) -> float:
+        return float(self.face_areas().sum())
+
+    def volume(self) -> float:
+        """Signed volume (divergence theorem); positive for a closed, outward mesh."""
+        t = self.triangles
+        return float(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6.0)
+
+    def bbox(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.vertices.min(axis=0), self.vertices.max(axis=0)
+
+    def edge_use_counts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Undirected edges (k, 2) and how many faces use each."""
+        e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        edges, counts = np.unique(e, axis=0, return_counts=True)
+        return edges, counts
+
+    def is_watertight(self) -> bool:
+        """Every edge is shared by exactly two faces, with opposite directions."""
+        if self.n_faces == 0:
+            return False
+        directed = self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+        # each directed edge must appear once, and its reverse once
+        key = directed[:, 0] * (len(self.vertices) + 1) + directed[:, 1]
+        rkey = directed[:, 1] * (len(self.vertices) + 1) + directed[:, 0]
+        if len(np.unique(key)) != len(key):
+            return False
+        return bool(np.isin(rkey, key).all())
+
+    def transformed(self, matrix: np.ndarray) -> "TriMesh":
+        """Apply a 4x4 (or 3x4) affine transform."""
+        m = np.asarray(matrix, dtype=np.float64)
+        v = self.vertices @ m[:3, :3].T + m[:3, 3]
+        faces = self.faces if np.linalg.det(m[:3, :3]) > 0 else self.faces[:, ::-1]
+        return TriMesh(v, faces.copy())
+
+    # --- manifold3d bridge -------------------------------------------------------------
+    def to_manifold(self):
+        """A `manifold3d.Manifold`; raises ValueError if the mesh is not a valid manifold."""
+        import manifold3d as m3d
+
+        mesh = m3d.Mesh(
+            vert_properties=np.ascontiguousarray(self.vertices, dtype=np.float32),
+            tri_verts=np.ascontiguousarray(self.faces, dtype=np.uint32),
+        )
+        solid = m3d.Manifold(mesh)
+        if solid.status() != m3d.Error.NoError:
+            raise ValueError(f"mesh is not a valid manifold: {solid.status()}")
+        return solid
+
+    @staticmethod
+    def from_manifold(solid) -> "TriMesh":
+        mesh = solid.to_mesh()
+        return TriMesh(np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts))
