@@ -1,0 +1,148 @@
+"""Selective cutting planes (paper 3.3.1, 4.4, Figs 8 and 13).
+
+The cutting plane of a critical edge contains the edge and the main plane's normal (so it is
+orthogonal to both the edge's Pi plane and the main plane). It cuts only the sub-part that
+holds the edge: the part of the edge's side (A or B) met first when going from the edge's
+midpoint straight into that side (along +normal for A, -normal for B; the heightfield puts
+exactly that side there). Sub-parts are named as in the paper: the first cut of A gives A1 and
+A2; a later cut of Ak keeps Ak on the plane's positive side and names the other side A<next>.
+
+Order (Fig. 13): if the plane of C crosses the critical edge D of the same side, C would split
+D's sub-part in two before D is cut, so D goes first. The a-priori order is a topological sort
+of these constraints (ties in the order the edges were given); a cycle is broken by taking
+the remaining edge whose plane crosses the fewest remaining edges (then the first given), and
+the plane carries a warning naming the edges it crosses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from moldtools.core.criticality import CriticalEdge
+from moldtools.core.errors import GeometryError
+from moldtools.core.mesh import TriMesh
+
+
+@dataclass
+class CuttingPlane:
+    """Plane through `edge` containing the main-plane normal; `into_part` is the unit vector
+    from the edge into the side it cuts (+normal for A, -normal for B)."""
+
+    origin: np.ndarray
+    normal: np.ndarray
+    edge: CriticalEdge
+    into_part: np.ndarray
+    warning: str | None = None
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        return (np.asarray(points, float).reshape(-1, 3) - self.origin) @ self.normal
+
+
+def plane_for_edge(edge: CriticalEdge, main_normal: np.ndarray) -> CuttingPlane:
+    """The cutting plane of one critical edge; GeometryError for an edge along the normal."""
+    n = np.asarray(main_normal, float) / np.linalg.norm(main_normal)
+    e = np.asarray(edge.p1, float) - np.asarray(edge.p0, float)
+    normal = np.cross(n, e)
+    length = np.linalg.norm(normal)
+    if length < 1e-9 * max(np.linalg.norm(e), 1.0):
+        raise GeometryError(f"critical edge {edge.edge} of branch {edge.branch} is along the main-plane normal: no cutting plane")
+    origin = 0.5 * (np.asarray(edge.p0, float) + np.asarray(edge.p1, float))
+    return CuttingPlane(origin, normal / length, edge, n if edge.cut == "A" else -n)
+
+
+def _crosses(plane: CuttingPlane, edge: CriticalEdge, tol_mm: float = 1e-6) -> bool:
+    """The plane separates the edge's end points (touching at an end point does not count)."""
+    s0, s1 = plane.signed_distance(np.vstack([edge.p0, edge.p1]))
+    return bool((s0 > tol_mm and s1 < -tol_mm) or (s0 < -tol_mm and s1 > tol_mm))
+
+
+def plan_cuts(edges: list[CriticalEdge], frame) -> list[CuttingPlane]:
+    """Cutting planes for the critical edges, ordered so that no plane crosses a critical edge of
+    its side that is still to be cut (Fig. 13); see the module docstring for ties and cycles."""
+    planes = [plane_for_edge(e, frame.normal) for e in edges]
+    n = len(planes)
+    # must_wait[i] = edges j whose cut must come before i's (i's plane crosses j)
+    must_wait = [{j for j in range(n) if j != i and edges[j].cut == edges[i].cut and _crosses(planes[i], edges[j])} for i in range(n)]
+    done: set[int] = set()
+    order: list[CuttingPlane] = []
+    while len(done) < n:
+        ready = [i for i in range(n) if i not in done and not (must_wait[i] - done)]
+        if ready:
+            i = ready[0]
+        else:
+            rest = [i for i in range(n) if i not in done]
+            i = min(rest, key=lambda k: (len(must_wait[k] - done), k))
+            crossed = ", ".join(f"branch {edges[j].branch} edge {edges[j].edge}" for j in sorted(must_wait[i] - done))
+            planes[i].warning = (
+                f"cutting plane of branch {edges[i].branch} edge {edges[i].edge} crosses critical edge(s) still to be cut "
+                f"({crossed}) in a cycle of such crossings: cut first, the crossed edges' sub-parts may split in two"
+            )
+        done.add(i)
+        order.append(planes[i])
+    return order
+
+
+def _first_hit(parts: dict[str, TriMesh], names: list[str], origin: np.ndarray, direction: np.ndarray) -> str | None:
+    """The part among `names` whose surface the ray origin + t * direction (t > 0) meets first."""
+    best, best_t = None, np.inf
+    for name in names:
+        tri = parts[name].triangles
+        e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        p = np.cross(direction, e2)
+        det = np.einsum("ij,ij->i", e1, p)
+        ok = np.abs(det) > 1e-12
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        s = origin - tri[:, 0]
+        u = np.einsum("ij,ij->i", s, p) * inv
+        q = np.cross(s, e1)
+        v = (q @ direction) * inv
+        t = np.einsum("ij,ij->i", e2, q) * inv
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9)
+        if hit.any() and t[hit].min() < best_t:
+            best, best_t = name, float(t[hit].min())
+    return best
+
+
+def _split(mesh: TriMesh, plane: CuttingPlane) -> tuple[TriMesh, TriMesh]:
+    pos, neg = mesh.to_manifold().split_by_plane(tuple(plane.normal), float(plane.origin @ plane.normal))
+    return TriMesh.from_manifold(pos), TriMesh.from_manifold(neg)
+
+
+def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[dict[str, TriMesh], list[dict]]:
+    """Cut, in order, only the sub-part holding each plane's edge. Returns the new parts and one
+    record per plane: origin, normal, edge, splits ({"from", "into"}; None if not applied, with
+    the reason in "note")."""
+    parts = dict(parts)
+    records: list[dict] = []
+    for plane in planes:
+        side = plane.edge.cut
+        rec = {"origin": plane.origin.tolist(), "normal": plane.normal.tolist(),
+               "edge": {"branch": plane.edge.branch, "edge": plane.edge.edge, "cut": side}, "splits": None}
+        if plane.warning:
+            rec["warning"] = plane.warning
+        names = sorted(k for k in parts if k.startswith(side))
+        holder = _first_hit(parts, names, plane.origin, plane.into_part)
+        if holder is None:
+            rec["note"] = f"no part {side}* lies on the {side} side of the edge"
+            records.append(rec)
+            continue
+        pos, neg = _split(parts[holder], plane)
+        if pos.n_faces == 0 or neg.n_faces == 0:
+            rec["note"] = f"the plane misses part {holder}"
+            records.append(rec)
+            continue
+        for half in (pos, neg):
+            if not half.is_watertight():
+                raise GeometryError(f"cutting part {holder} by the plane of branch {plane.edge.branch} edge {plane.edge.edge} left an open solid")
+        if holder == side:
+            into = [f"{side}1", f"{side}2"]
+        else:
+            used = [int(k[len(side):]) for k in parts if k[len(side):].isdigit()]
+            into = [holder, f"{side}{max(used) + 1}"]
+        del parts[holder]
+        parts[into[0]], parts[into[1]] = pos, neg
+        rec["splits"] = {"from": holder, "into": into}
+        records.append(rec)
+    return parts, records

@@ -1,0 +1,153 @@
+"""Inputs for the cutting tests: trees, a main frame and a main body built from capsules.
+
+The frame and body stand in for `fit_main_frame` / `build_main_body` ([tbt]) with the same
+attributes (MainFrame: origin, normal, R1, R2; BodyResult: body, local_min, local_max), so
+the cutting steps are tested on their own. This module holds no tests.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from moldtools.core.mesh import TriMesh
+from moldtools.core.tree import Branch, CenterlineTree
+
+
+@dataclass
+class Frame:
+    """A main frame with MainFrame's attributes: local = R2 @ R1 @ (p - origin)."""
+
+    origin: np.ndarray
+    normal: np.ndarray
+    R1: np.ndarray
+    R2: np.ndarray
+
+    def to_local(self, p: np.ndarray) -> np.ndarray:
+        return (np.asarray(p, float) - self.origin) @ (self.R2 @ self.R1).T
+
+    def to_world(self, p: np.ndarray) -> np.ndarray:
+        return np.asarray(p, float) @ (self.R2 @ self.R1) + self.origin
+
+
+@dataclass
+class Body:
+    """BodyResult's attributes used by the cutting steps."""
+
+    body: TriMesh
+    local_min: np.ndarray
+    local_max: np.ndarray
+
+
+def frame_from_axes(origin, normal, up) -> Frame:
+    """Frame whose local +y is `normal` and local +z is `up` (made orthogonal to it)."""
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    z = np.asarray(up, float) - np.dot(up, n) * n
+    z /= np.linalg.norm(z)
+    x = np.cross(n, z)
+    return Frame(np.asarray(origin, float), n, np.vstack([x, n, z]), np.eye(3))
+
+
+def fitted_frame(tree: CenterlineTree) -> Frame:
+    """Best-fit plane of the centerline points (SVD); +z along the trachea towards the root."""
+    pts = tree.all_points()
+    c = pts.mean(axis=0)
+    n = np.linalg.svd(pts - c)[2][2]
+    root = tree.root_branch.points
+    up = root[0] - root[-1]
+    if n[1] < 0:
+        n = -n
+    return frame_from_axes(c, n, up)
+
+
+def tree_from_branches(spec: list[tuple[int, int, list, float]]) -> CenterlineTree:
+    """(id, parent, points, radius) -> tree; generations and children filled in."""
+    gen: dict[int, int] = {}
+    branches = []
+    for bid, parent, pts, r in spec:
+        gen[bid] = 0 if parent < 0 else gen[parent] + 1
+        branches.append(Branch(bid, parent, gen[bid], np.array(pts, float), r))
+    by_id = {b.id: b for b in branches}
+    for b in branches:
+        if b.parent >= 0:
+            by_id[b.parent].children.append(b.id)
+    return CenterlineTree(branches, branches[0].points[0])
+
+
+def child_tree() -> CenterlineTree:
+    """A small child-sized tree in world = local coordinates (main plane xz, +z up), with
+    out-of-plane lobar branches (y != 0): trachea, 2 main bronchi, 4 lobar."""
+    tr = [[0, 0, 60], [0.5, 0, 35], [0, 0, 10]]
+    rmb = [[0, 0, 10], [-8, 1, 2], [-16, 2, -6]]
+    lmb = [[0, 0, 10], [10, -1, 3], [20, -2, -4]]
+    rul = [[-16, 2, -6], [-24, 9, -2], [-30, 14, 3]]
+    rll = [[-16, 2, -6], [-20, -6, -18], [-22, -12, -30]]
+    lul = [[20, -2, -4], [28, 6, 0], [34, 10, 4]]
+    lll = [[20, -2, -4], [24, -9, -16], [26, -14, -28]]
+    return tree_from_branches([(0, -1, tr, 4.0), (1, 0, rmb, 3.0), (2, 0, lmb, 3.0),
+                               (3, 1, rul, 2.0), (4, 1, rll, 2.0), (5, 2, lul, 2.0), (6, 2, lll, 2.0)])
+
+
+def lidc_tree(scale: float = 0.6, keep_every: int = 5) -> CenterlineTree:
+    """LIDC0066's centerline scaled to child size, thinned to every `keep_every`-th point."""
+    from tests.conftest import LIDC
+
+    rows = list(csv.DictReader(open(Path(LIDC) / "LIDC0066_centerline_mm.csv")))
+    pts: dict[int, list] = {}
+    parent: dict[int, int] = {}
+    rad: dict[int, list] = {}
+    for r in rows:
+        b = int(r["branch_id"])
+        pts.setdefault(b, []).append([float(r["x_mm"]), float(r["y_mm"]), float(r["z_mm"])])
+        rad.setdefault(b, []).append(float(r["radius_mm"]))
+        parent[b] = int(r["parent_id"])
+    spec = []
+    for b in sorted(pts, key=lambda k: (parent[k] >= 0, k)):
+        p = np.array(pts[b]) * scale
+        idx = sorted(set(range(0, len(p), keep_every)) | {len(p) - 1})
+        spec.append((b, parent[b], p[idx], float(np.median(rad[b])) * scale))
+    # parents first
+    order, done = [], set()
+    while len(order) < len(spec):
+        for s in spec:
+            if s[0] not in done and (s[1] < 0 or s[1] in done):
+                order.append(s)
+                done.add(s[0])
+    return tree_from_branches(order)
+
+
+def capsule_body(tree: CenterlineTree, frame: Frame, wall_mm: float = 2.0, margin_mm: float = 5.0) -> tuple[Body, TriMesh]:
+    """Gross shape = union of capsules of radius (branch radius + wall) along the centerline;
+    body = box in the frame enclosing it with the margin, minus the gross shape."""
+    import manifold3d as m3d
+
+    pieces = []
+    for b in tree.branches:
+        r = (b.radius_mm if np.isfinite(b.radius_mm) else 2.0) + wall_mm
+        for p, q in zip(b.points[:-1], b.points[1:]):
+            d = q - p
+            length = float(np.linalg.norm(d))
+            if length < 1e-9:
+                continue
+            z = d / length
+            x = np.cross(z, [1.0, 0, 0] if abs(z[0]) < 0.9 else [0, 1.0, 0])
+            x /= np.linalg.norm(x)
+            y = np.cross(z, x)
+            m = np.column_stack([x, y, z, p])
+            pieces.append(m3d.Manifold.cylinder(length, r, r, 24).transform(m))
+        for p in b.points:
+            pieces.append(m3d.Manifold.sphere(r, 24).translate(tuple(p)))
+    gross = m3d.Manifold.batch_boolean(pieces, m3d.OpType.Add)
+    gross_mesh = TriMesh.from_manifold(gross)
+    loc = frame.to_local(gross_mesh.vertices)
+    lo, hi = loc.min(axis=0) - margin_mm, loc.max(axis=0) + margin_mm
+    box = m3d.Manifold.cube(tuple(hi - lo)).translate(tuple(lo))
+    w = np.eye(4)
+    R = frame.R2 @ frame.R1
+    w[:3, :3], w[:3, 3] = R.T, frame.origin
+    box = box.transform(w[:3, :])
+    body = TriMesh.from_manifold(box - gross)
+    return Body(body, lo, hi), gross_mesh
