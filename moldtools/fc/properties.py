@@ -1,0 +1,66 @@
+"""Declarative properties and the stateless proxy base of every MoldTools document object.
+
+Each class declares its properties once (`PROPERTIES`); they are added on creation and
+re-applied in `onDocumentRestored`, so files saved by an older version gain new properties.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# App::PropertyType bits (App/PropertyContainer.h), the same in FreeCAD 0.20 and 1.0.
+PROP_READ_ONLY = 1
+PROP_HIDDEN = 4
+PROP_OUTPUT = 8  # changing it does not touch (mark for recompute) the object
+
+
+@dataclass(frozen=True)
+class Prop:
+    """One property: FreeCAD type, name, group, tooltip; read-only ones are outputs."""
+
+    type: str
+    name: str
+    group: str
+    doc: str
+    read_only: bool = False
+    hidden: bool = False
+
+    @property
+    def attr(self) -> int:
+        return (PROP_READ_ONLY | PROP_OUTPUT if self.read_only else 0) | (PROP_HIDDEN if self.hidden else 0)
+
+    @property
+    def editor_mode(self) -> int:
+        return (1 if self.read_only else 0) | (2 if self.hidden else 0)
+
+
+def ensure_properties(obj, props: tuple[Prop, ...]) -> None:
+    """Add the missing properties and (re)apply their editor modes."""
+    existing = set(obj.PropertiesList)
+    for p in props:
+        if p.name not in existing:
+            obj.addProperty(p.type, p.name, p.group, p.doc, p.attr)
+        obj.setEditorMode(p.name, p.editor_mode)
+
+
+class StatelessProxy:
+    """Proxy base: all state lives in the object's properties, none in the proxy."""
+
+    PROPERTIES: tuple[Prop, ...] = ()
+
+    def __init__(self, obj) -> None:
+        obj.Proxy = self
+        ensure_properties(obj, self.PROPERTIES)
+
+    def onDocumentRestored(self, obj) -> None:
+        ensure_properties(obj, self.PROPERTIES)
+
+    def dumps(self) -> None:
+        return None
+
+    def loads(self, state) -> None:
+        return None
+
+    # FreeCAD 0.20 calls these names; 1.0 calls dumps/loads.
+    __getstate__ = dumps
+    __setstate__ = loads

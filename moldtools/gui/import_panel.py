@@ -1,0 +1,123 @@
+"""Task panel of MoldTools_ImportAirway: the two files, their units, an optional root point.
+
+OK imports inside one undo transaction through `Gui.doCommand` (so the Python console and
+macros record the call of `moldtools.fc.airway.make_airway`); bad input keeps the panel open
+and shows the InputError's message (which file, what is wrong, how to fix it).
+"""
+
+from __future__ import annotations
+
+import FreeCAD as App
+import FreeCADGui as Gui
+from PySide import QtGui
+
+from moldtools.core.errors import GeometryError, InputError
+
+LUMEN_FILTER = "Lumen meshes (*.stl *.obj *.ply *.stl.gz *.obj.gz *.ply.gz);;All files (*)"
+CENTERLINE_FILTER = ("Centerlines (*.igs *.iges *.vtk *.vtp *.json *.csv);;All files (*)")
+# Shown text -> units argument of load_case (None: millimetres, refusing cm/m-sized meshes).
+UNIT_CHOICES = (("mm (check size)", None), ("mm", "mm"), ("cm", "cm"), ("m", "m"))
+
+
+class ImportAirwayPanel:
+    """The task panel; `form` is what FreeCAD shows."""
+
+    def __init__(self) -> None:
+        self.form = QtGui.QWidget()
+        self.form.setWindowTitle("Import airway")
+        layout = QtGui.QFormLayout(self.form)
+        self.lumen_edit = self._file_row(layout, "Lumen mesh", "Lumen mesh", LUMEN_FILTER)
+        self.centerline_edit = self._file_row(layout, "Centerline", "Centerline", CENTERLINE_FILTER)
+        self.units_combo = QtGui.QComboBox()
+        for text, _ in UNIT_CHOICES:
+            self.units_combo.addItem(text)
+        layout.addRow("Units of the lumen file", self.units_combo)
+        self.root_check = QtGui.QCheckBox("Set the root (upper end of the trachea) by hand")
+        layout.addRow(self.root_check)
+        self.root_spins = []
+        row = QtGui.QHBoxLayout()
+        for axis in "xyz":
+            spin = QtGui.QDoubleSpinBox()
+            spin.setRange(-1e5, 1e5)
+            spin.setDecimals(3)
+            spin.setSuffix(" mm")
+            spin.setEnabled(False)
+            spin.setToolTip(f"{axis} of the root point")
+            self.root_check.toggled.connect(spin.setEnabled)
+            self.root_spins.append(spin)
+            row.addWidget(spin)
+        layout.addRow("Root", row)
+
+    def _file_row(self, layout, label: str, title: str, file_filter: str):
+        edit = QtGui.QLineEdit()
+        button = QtGui.QPushButton("...")
+        button.setToolTip(f"Choose the {label.lower()} file")
+
+        def browse() -> None:
+            path, _ = QtGui.QFileDialog.getOpenFileName(self.form, title, edit.text(), file_filter)
+            if path:
+                edit.setText(path)
+
+        button.clicked.connect(browse)
+        row = QtGui.QHBoxLayout()
+        row.addWidget(edit)
+        row.addWidget(button)
+        layout.addRow(label, row)
+        return edit
+
+    # --- values -------------------------------------------------------------------------
+    def values(self) -> tuple[str, str, str | None, tuple[float, float, float] | None]:
+        """(lumen path, centerline path, units, root_mm) as entered."""
+        units = UNIT_CHOICES[self.units_combo.currentIndex()][1]
+        root = tuple(s.value() for s in self.root_spins) if self.root_check.isChecked() else None
+        return self.lumen_edit.text().strip(), self.centerline_edit.text().strip(), units, root
+
+    # --- task panel protocol ------------------------------------------------------------
+    def getStandardButtons(self):
+        return QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Cancel
+
+    def accept(self) -> bool:
+        lumen, centerline, units, root = self.values()
+        try:
+            if not lumen or not centerline:
+                raise InputError("both files are needed", fix="choose the lumen mesh and the centerline file")
+            import_airway(lumen, centerline, units, root)
+        except (InputError, GeometryError) as exc:
+            text = exc.message() if isinstance(exc, InputError) else str(exc)
+            QtGui.QMessageBox.critical(self.form, "MoldTools: cannot import", text)
+            return False
+        Gui.Control.closeDialog()
+        return True
+
+    def reject(self) -> bool:
+        Gui.Control.closeDialog()
+        return True
+
+
+def import_airway(lumen: str, centerline: str, units: str | None,
+                  root_mm: tuple[float, float, float] | None) -> None:
+    """Create the Lumen and Centerline objects in the active document (a new one if none)
+    in one transaction; on any error nothing is left behind and the error propagates."""
+    created = App.ActiveDocument is None
+    if created:
+        Gui.doCommand('App.newDocument("Airway")')
+    doc = App.ActiveDocument
+    doc.openTransaction("Import airway")
+    try:
+        Gui.doCommand("import moldtools.fc.airway, moldtools.gui.view_providers")
+        Gui.doCommand(
+            "_lumen, _centerline = moldtools.fc.airway.make_airway(App.ActiveDocument, "
+            f"{lumen!r}, {centerline!r}, units={units!r}, root_mm={root_mm!r})"
+        )
+    except Exception:
+        doc.abortTransaction()
+        if created:
+            App.closeDocument(doc.Name)
+        raise
+    Gui.doCommand("moldtools.gui.view_providers.ViewProviderLumen(_lumen.ViewObject)")
+    Gui.doCommand("moldtools.gui.view_providers.ViewProviderCenterline(_centerline.ViewObject)")
+    Gui.doCommand("_lumen.ViewObject.ShapeColor = (0.93, 0.62, 0.58)")
+    Gui.doCommand("_lumen.ViewObject.Transparency = 60")
+    Gui.doCommand("App.ActiveDocument.recompute()")
+    doc.commitTransaction()
+    Gui.doCommand("Gui.SendMsgToActiveView('ViewFit')")
