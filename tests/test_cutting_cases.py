@@ -1,8 +1,7 @@
-"""Inputs for the cutting tests: trees, a main frame and a main body built from capsules.
+"""Inputs for the cutting tests: trees, main frames and a main body built from capsules.
 
-The frame and body stand in for `fit_main_frame` / `build_main_body` ([tbt]) with the same
-attributes (MainFrame: origin, normal, R1, R2; BodyResult: body, local_min, local_max), so
-the cutting steps are tested on their own. This module holds no tests.
+The body stands in for `build_main_body` ([tbt]) with BodyResult's attributes (body,
+local_min, local_max), so the cutting steps are tested on their own. No tests here.
 """
 
 from __future__ import annotations
@@ -13,24 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from moldtools.core.frame import MainFrame
 from moldtools.core.mesh import TriMesh
 from moldtools.core.tree import Branch, CenterlineTree
-
-
-@dataclass
-class Frame:
-    """A main frame with MainFrame's attributes: local = R2 @ R1 @ (p - origin)."""
-
-    origin: np.ndarray
-    normal: np.ndarray
-    R1: np.ndarray
-    R2: np.ndarray
-
-    def to_local(self, p: np.ndarray) -> np.ndarray:
-        return (np.asarray(p, float) - self.origin) @ (self.R2 @ self.R1).T
-
-    def to_world(self, p: np.ndarray) -> np.ndarray:
-        return np.asarray(p, float) @ (self.R2 @ self.R1) + self.origin
 
 
 @dataclass
@@ -42,25 +26,13 @@ class Body:
     local_max: np.ndarray
 
 
-def frame_from_axes(origin, normal, up) -> Frame:
-    """Frame whose local +y is `normal` and local +z is `up` (made orthogonal to it)."""
+def frame_from_axes(origin, normal, up) -> MainFrame:
+    """Main frame whose local +y is `normal` and local +z is `up` (made orthogonal to it)."""
     n = np.asarray(normal, float) / np.linalg.norm(normal)
     z = np.asarray(up, float) - np.dot(up, n) * n
     z /= np.linalg.norm(z)
     x = np.cross(n, z)
-    return Frame(np.asarray(origin, float), n, np.vstack([x, n, z]), np.eye(3))
-
-
-def fitted_frame(tree: CenterlineTree) -> Frame:
-    """Best-fit plane of the centerline points (SVD); +z along the trachea towards the root."""
-    pts = tree.all_points()
-    c = pts.mean(axis=0)
-    n = np.linalg.svd(pts - c)[2][2]
-    root = tree.root_branch.points
-    up = root[0] - root[-1]
-    if n[1] < 0:
-        n = -n
-    return frame_from_axes(c, n, up)
+    return MainFrame(np.asarray(origin, float), n, np.vstack([x, n, z]), np.eye(3))
 
 
 def tree_from_branches(spec: list[tuple[int, int, list, float]]) -> CenterlineTree:
@@ -119,7 +91,7 @@ def lidc_tree(scale: float = 0.6, keep_every: int = 5) -> CenterlineTree:
     return tree_from_branches(order)
 
 
-def capsule_body(tree: CenterlineTree, frame: Frame, wall_mm: float = 2.0, margin_mm: float = 5.0) -> tuple[Body, TriMesh]:
+def capsule_body(tree: CenterlineTree, frame: MainFrame, wall_mm: float = 2.0, margin_mm: float = 5.0) -> tuple[Body, TriMesh]:
     """Gross shape = union of capsules of radius (branch radius + wall) along the centerline;
     body = box in the frame enclosing it with the margin, minus the gross shape."""
     import manifold3d as m3d
@@ -145,9 +117,6 @@ def capsule_body(tree: CenterlineTree, frame: Frame, wall_mm: float = 2.0, margi
     loc = frame.to_local(gross_mesh.vertices)
     lo, hi = loc.min(axis=0) - margin_mm, loc.max(axis=0) + margin_mm
     box = m3d.Manifold.cube(tuple(hi - lo)).translate(tuple(lo))
-    w = np.eye(4)
-    R = frame.R2 @ frame.R1
-    w[:3, :3], w[:3, 3] = R.T, frame.origin
-    box = box.transform(w[:3, :])
+    box = box.transform(frame.local_to_world()[:3, :])
     body = TriMesh.from_manifold(box - gross)
     return Body(body, lo, hi), gross_mesh
