@@ -1,0 +1,129 @@
+"""Selective, ordered cutting planes (paper 3.3.1, 4.4, Figs 8 and 13)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from moldtools.core.criticality import CriticalEdge
+from moldtools.core.cutting_planes import apply_cuts, plan_cuts, plane_for_edge
+from moldtools.core.mesh import TriMesh
+from tests.test_cutting_cases import frame_from_axes
+
+FLAT = frame_from_axes([0, 0, 0], [0, 1, 0], [0, 0, 1])  # main plane = xz, normal +y
+
+
+def _box(lo, hi) -> TriMesh:
+    import manifold3d as m3d
+
+    size = np.subtract(hi, lo)
+    return TriMesh.from_manifold(m3d.Manifold.cube(tuple(size)).translate(tuple(lo)))
+
+
+def _parts() -> dict[str, TriMesh]:
+    """A block split by the plane y = 0: A above, B below (x, z in [-30, 30])."""
+    return {"A": _box([-30, 0, -30], [30, 20, 30]), "B": _box([-30, -20, -30], [30, 0, 30])}
+
+
+def _edge(branch: int, xz0, xz1, cut: str = "B", y: float = 0.5) -> CriticalEdge:
+    """A critical edge lying just on the far side of the split from `cut` (the cast is between)."""
+    y = y if cut == "B" else -y
+    return CriticalEdge(branch, 0, 60.0, 100.0, cut, np.array([xz0[0], y, xz0[1]], float), np.array([xz1[0], y, xz1[1]], float))
+
+
+def _fig8_edges() -> list[CriticalEdge]:
+    """Three criticalities in B on three lines (z = 0, x = 0, x + z = 10) that cross each other
+    inside the block; no line crosses another's edge."""
+    return [_edge(1, (-25, 0), (-20, 0)), _edge(2, (0, 20), (0, 25)), _edge(3, (25, -15), (20, -10))]
+
+
+def _volume(parts: dict[str, TriMesh]) -> float:
+    return sum(p.volume() for p in parts.values())
+
+
+def test_plane_contains_edge_and_main_normal():
+    e = _edge(7, (1, 2), (4, 6))
+    plane = plane_for_edge(e, FLAT.normal)
+    assert abs(plane.normal @ FLAT.normal) < 1e-12 and np.linalg.norm(plane.normal) == pytest.approx(1.0)
+    assert np.allclose(plane.signed_distance(np.vstack([e.p0, e.p1, e.p0 + FLAT.normal])), 0.0, atol=1e-12)
+    assert np.allclose(plane.into_part, -FLAT.normal)
+
+
+def test_fig8_selective_cuts_give_four_parts():
+    parts0 = _parts()
+    planes = plan_cuts(_fig8_edges(), FLAT)
+    assert [p.edge.branch for p in planes] == [1, 2, 3] and all(p.warning is None for p in planes)
+    parts, records = apply_cuts(parts0, planes)
+    b_parts = sorted(k for k in parts if k.startswith("B"))
+    assert b_parts == ["B1", "B2", "B3", "B4"] and "A" in parts and len(parts) == 5
+    splits = [r["splits"] for r in records]
+    assert splits[0] == {"from": "B", "into": ["B1", "B2"]}
+    # the second and third planes each cut one of the two halves, not all of B
+    assert {splits[1]["from"], splits[2]["from"]} == {"B1", "B2"}
+    assert splits[1]["into"] == [splits[1]["from"], "B3"] and splits[2]["into"] == [splits[2]["from"], "B4"]
+    assert _volume(parts) == pytest.approx(_volume(parts0), rel=1e-9)
+    for k, p in parts.items():
+        assert p.is_watertight() and len(p.to_manifold().decompose()) == 1, k
+    # A is never touched: only the part holding each edge is cut
+    assert np.array_equal(parts["A"].vertices, parts0["A"].vertices)
+    # each edge's own sub-part lies directly below it, split by its plane
+    for rec, edge in zip(records, _fig8_edges()):
+        assert np.allclose(rec["origin"], 0.5 * (edge.p0 + edge.p1))
+
+
+def test_fig8_whole_part_cuts_would_give_seven():
+    """The paper's counter-example: every plane applied to all of B gives 7 sub-parts."""
+    pieces = [_parts()["B"]]
+    for plane in plan_cuts(_fig8_edges(), FLAT):
+        nxt = []
+        for piece in pieces:
+            pos, neg = piece.to_manifold().split_by_plane(tuple(plane.normal), float(plane.origin @ plane.normal))
+            nxt += [TriMesh.from_manifold(m) for m in (pos, neg) if m.volume() > 1e-9]
+        pieces = nxt
+    assert len(pieces) == 7
+
+
+def _part_at(parts: dict[str, TriMesh], p) -> str:
+    """The part holding point p (the parts here are axis-aligned boxes)."""
+    inside = [k for k, m in parts.items() if np.all(m.bbox()[0] < p) and np.all(p < m.bbox()[1])]
+    assert len(inside) == 1, (p, inside)
+    return inside[0]
+
+
+def _d_fully_cut(parts: dict[str, TriMesh]) -> bool:
+    """Material just left and right of D (x = 5) is in different parts all along D."""
+    return all(_part_at(parts, [4.9, -1, z]) != _part_at(parts, [5.1, -1, z]) for z in (-2.0, 2.0))
+
+
+def test_fig13_edge_crossed_by_a_plane_goes_first():
+    """C's plane (z = 0) crosses D (x = 5, z from -3 to 3); D's plane misses C: D is cut first,
+    so D's plane separates the whole of D; in the other order half of D stays uncut."""
+    c = _edge(1, (-25, 0), (-20, 0))
+    d = _edge(2, (5, -3), (5, 3))
+    planes = plan_cuts([c, d], FLAT)
+    assert [p.edge.branch for p in planes] == [2, 1]
+    parts, records = apply_cuts(_parts(), planes)
+    assert sorted(parts) == ["A", "B1", "B2", "B3"] and _d_fully_cut(parts)
+    wrong, _ = apply_cuts(_parts(), [plane_for_edge(c, FLAT.normal), plane_for_edge(d, FLAT.normal)])
+    assert len(wrong) == 4 and not _d_fully_cut(wrong)
+
+
+def test_cycle_is_broken_deterministically_with_a_warning():
+    c = _edge(1, (-3, 0), (3, 0))
+    d = _edge(2, (0.5, -3), (0.5, 3))
+    planes = plan_cuts([c, d], FLAT)
+    assert [p.edge.branch for p in planes] == [1, 2]
+    assert planes[0].warning and "branch 2 edge 0" in planes[0].warning and planes[1].warning is None
+    again = plan_cuts([c, d], FLAT)
+    assert [p.warning for p in again] == [p.warning for p in planes]
+
+
+def test_sides_are_independent():
+    """A plane for an A-side edge cuts only A, and does not wait for B's edges."""
+    a_edge = _edge(4, (-10, -20), (-10, 20), cut="A")
+    b_edge = _edge(5, (-15, 5), (-5, 5))  # crossed by the A plane (x = -10), but B is another part
+    planes = plan_cuts([a_edge, b_edge], FLAT)
+    assert [p.edge.branch for p in planes] == [4, 5] and all(p.warning is None for p in planes)
+    parts, records = apply_cuts(_parts(), planes)
+    assert sorted(parts) == ["A1", "A2", "B1", "B2"]
+    assert np.allclose(planes[0].into_part, FLAT.normal)
