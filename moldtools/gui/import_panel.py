@@ -26,13 +26,15 @@ class ImportAirwayPanel:
         self.form = QtGui.QWidget()
         self.form.setWindowTitle("Import airway")
         layout = QtGui.QFormLayout(self.form)
-        self.lumen_edit = self._file_row(layout, "Lumen mesh", "Lumen mesh", LUMEN_FILTER)
-        self.centerline_edit = self._file_row(layout, "Centerline", "Centerline", CENTERLINE_FILTER)
+        self.lumen_edit = self._file_row(layout, "Lumen mesh", "LumenFile", LUMEN_FILTER)
+        self.centerline_edit = self._file_row(layout, "Centerline", "CenterlineFile", CENTERLINE_FILTER)
         self.units_combo = QtGui.QComboBox()
+        self.units_combo.setObjectName("MoldTools_Units")
         for text, _ in UNIT_CHOICES:
             self.units_combo.addItem(text)
         layout.addRow("Units of the lumen file", self.units_combo)
         self.root_check = QtGui.QCheckBox("Set the root (upper end of the trachea) by hand")
+        self.root_check.setObjectName("MoldTools_RootByHand")
         layout.addRow(self.root_check)
         self.root_spins = []
         row = QtGui.QHBoxLayout()
@@ -43,18 +45,21 @@ class ImportAirwayPanel:
             spin.setSuffix(" mm")
             spin.setEnabled(False)
             spin.setToolTip(f"{axis} of the root point")
+            spin.setObjectName(f"MoldTools_Root{axis.upper()}")
             self.root_check.toggled.connect(spin.setEnabled)
             self.root_spins.append(spin)
             row.addWidget(spin)
         layout.addRow("Root", row)
 
-    def _file_row(self, layout, label: str, title: str, file_filter: str):
+    def _file_row(self, layout, label: str, name: str, file_filter: str):
+        """A line edit with a browse button; the edit is named MoldTools_<name>."""
         edit = QtGui.QLineEdit()
+        edit.setObjectName(f"MoldTools_{name}")
         button = QtGui.QPushButton("...")
         button.setToolTip(f"Choose the {label.lower()} file")
 
         def browse() -> None:
-            path, _ = QtGui.QFileDialog.getOpenFileName(self.form, title, edit.text(), file_filter)
+            path, _ = QtGui.QFileDialog.getOpenFileName(self.form, label, edit.text(), file_filter)
             if path:
                 edit.setText(path)
 

@@ -1,0 +1,36 @@
+"""Script side of the FreeCAD tests: read the arguments, run `main`, write the result.
+
+The pytest side passes a JSON file of arguments in MOLDTOOLS_FC_ARGS (FreeCAD ignores
+PYTHON* variables, not the environment); the script's `main(args) -> dict` result, or the
+traceback that stopped it, goes to args["result"]. FreeCAD itself reports an exception
+in a script only as a log line and keeps running (the GUI stays open), hence this wrapper.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import traceback
+
+
+def load_args() -> dict:
+    with open(os.environ["MOLDTOOLS_FC_ARGS"], encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+def run(main, gui: bool = False) -> None:
+    """Run `main(args)`, write {"ok", ...result | "error"} and print one result line;
+    in the GUI, end the process (os._exit: nothing to save, no dialog can block)."""
+    args = load_args()
+    result: dict = {"ok": False}
+    try:
+        result.update(main(args))
+        result["ok"] = True
+    except BaseException:  # the test reports whatever stopped the script
+        result["error"] = traceback.format_exc()
+    finally:
+        with open(args["result"], "w", encoding="utf-8") as fh:
+            json.dump(result, fh, indent=1, default=str)
+        print(f"MOLDTOOLS-RESULT {'ok' if result['ok'] else 'FAILED'}", flush=True)
+        if gui:
+            os._exit(0)
