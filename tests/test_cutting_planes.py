@@ -127,3 +127,22 @@ def test_sides_are_independent():
     parts, records = apply_cuts(_parts(), planes)
     assert sorted(parts) == ["A1", "A2", "B1", "B2"]
     assert np.allclose(planes[0].into_part, FLAT.normal)
+
+
+def _chain(branch: int, xz: list, cut: str = "B", radius: float = 2.0) -> list[CriticalEdge]:
+    return [CriticalEdge(branch, k, 60.0, 100.0, cut, np.array([a[0], 0.5, a[1]], float), np.array([b[0], 0.5, b[1]], float), radius)
+            for k, (a, b) in enumerate(zip(xz[:-1], xz[1:]))]
+
+
+def test_straight_run_shares_one_plane_and_a_bend_does_not():
+    straight = _chain(3, [(-20, 5), (-10, 5.3), (0, 5.1), (10, 5.4)])  # within 0.5 x 2 mm of the chord
+    planes = plan_cuts(straight, FLAT)
+    assert len(planes) == 1 and planes[0].covers == [(3, 0), (3, 1), (3, 2)]
+    assert np.abs(planes[0].signed_distance(np.vstack([e.p0 for e in straight] + [straight[-1].p1]))).max() <= 1.0
+    parts, records = apply_cuts(_parts(), planes)
+    assert sorted(parts) == ["A", "B1", "B2"] and records[0]["covers"] == [[3, 0], [3, 1], [3, 2]]
+    bent = _chain(4, [(-20, 5), (-10, 5), (-10, 15), (-10, 25)])  # a right angle after the first edge
+    planes = plan_cuts(bent, FLAT)
+    assert [p.covers for p in planes] == [[(4, 0)], [(4, 1), (4, 2)]]
+    parts, records = apply_cuts(_parts(), planes)
+    assert len(parts) == 4 and all(r["splits"] for r in records)

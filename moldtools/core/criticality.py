@@ -54,6 +54,7 @@ class CriticalEdge:
     cut: str
     p0: np.ndarray  # world mm
     p1: np.ndarray
+    radius_mm: float = float("nan")  # the branch's measured radius
 
     def to_dict(self) -> dict:
         return {"branch": self.branch, "edge": self.edge, "theta_deg": round(self.theta_deg, 3),
@@ -125,7 +126,7 @@ def evaluate_theta(cut: CuttingMesh, tree: CenterlineTree, frame, params: Critic
             thetas[key] = theta
             side = "B" if theta < tmin else "A" if theta > 360.0 - tmin else None
             if side:
-                critical.append(CriticalEdge(b.id, k, theta, tmin, side, b.points[k].copy(), b.points[k + 1].copy()))
+                critical.append(CriticalEdge(b.id, k, theta, tmin, side, b.points[k].copy(), b.points[k + 1].copy(), b.radius_mm))
     return ThetaReport(thetas, critical, warnings)
 
 

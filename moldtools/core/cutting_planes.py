@@ -7,6 +7,9 @@ midpoint straight into that side (along +normal for A, -normal for B; the height
 exactly that side there). Sub-parts are named as in the paper: the first cut of A gives A1 and
 A2; a later cut of Ak keeps Ak on the plane's positive side and names the other side A<next>.
 
+Consecutive critical edges of one branch that one plane passes close to (within half the
+branch radius) share that plane: near-parallel planes through each would leave thin wedges.
+
 Order (Fig. 13): if the plane of C crosses the critical edge D of the same side, C would split
 D's sub-part in two before D is cut, so D goes first. The a-priori order is a topological sort
 of these constraints (ties in the order the edges were given); a cycle is broken by taking
@@ -16,7 +19,7 @@ the plane carries a warning naming the edges it crosses.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,29 +30,38 @@ from moldtools.core.mesh import TriMesh
 
 @dataclass
 class CuttingPlane:
-    """Plane through `edge` containing the main-plane normal; `into_part` is the unit vector
-    from the edge into the side it cuts (+normal for A, -normal for B)."""
+    """Plane through a run of critical edges containing the main-plane normal. `edge` is the
+    run's most critical edge, `covers` every (branch, edge) the plane stands for, `into_part`
+    the unit vector from the edges into the side it cuts (+normal for A, -normal for B)."""
 
     origin: np.ndarray
     normal: np.ndarray
     edge: CriticalEdge
     into_part: np.ndarray
+    covers: list[tuple[int, int]] = field(default_factory=list)
     warning: str | None = None
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         return (np.asarray(points, float).reshape(-1, 3) - self.origin) @ self.normal
 
 
-def plane_for_edge(edge: CriticalEdge, main_normal: np.ndarray) -> CuttingPlane:
-    """The cutting plane of one critical edge; GeometryError for an edge along the normal."""
+def _plane(p: np.ndarray, q: np.ndarray, main_normal: np.ndarray, edge: CriticalEdge) -> CuttingPlane | None:
+    """Plane through p and q containing the main-plane normal; None if p-q is along it."""
     n = np.asarray(main_normal, float) / np.linalg.norm(main_normal)
-    e = np.asarray(edge.p1, float) - np.asarray(edge.p0, float)
+    e = np.asarray(q, float) - np.asarray(p, float)
     normal = np.cross(n, e)
     length = np.linalg.norm(normal)
     if length < 1e-9 * max(np.linalg.norm(e), 1.0):
+        return None
+    return CuttingPlane(0.5 * (p + q), normal / length, edge, n if edge.cut == "A" else -n, [(edge.branch, edge.edge)])
+
+
+def plane_for_edge(edge: CriticalEdge, main_normal: np.ndarray) -> CuttingPlane:
+    """The cutting plane of one critical edge; GeometryError for an edge along the normal."""
+    plane = _plane(np.asarray(edge.p0, float), np.asarray(edge.p1, float), main_normal, edge)
+    if plane is None:
         raise GeometryError(f"critical edge {edge.edge} of branch {edge.branch} is along the main-plane normal: no cutting plane")
-    origin = 0.5 * (np.asarray(edge.p0, float) + np.asarray(edge.p1, float))
-    return CuttingPlane(origin, normal / length, edge, n if edge.cut == "A" else -n)
+    return plane
 
 
 def _crosses(plane: CuttingPlane, edge: CriticalEdge, tol_mm: float = 1e-6) -> bool:
@@ -58,13 +70,54 @@ def _crosses(plane: CuttingPlane, edge: CriticalEdge, tol_mm: float = 1e-6) -> b
     return bool((s0 > tol_mm and s1 < -tol_mm) or (s0 < -tol_mm and s1 > tol_mm))
 
 
-def plan_cuts(edges: list[CriticalEdge], frame) -> list[CuttingPlane]:
-    """Cutting planes for the critical edges, ordered so that no plane crosses a critical edge of
-    its side that is still to be cut (Fig. 13); see the module docstring for ties and cycles."""
-    planes = [plane_for_edge(e, frame.normal) for e in edges]
-    n = len(planes)
-    # must_wait[i] = edges j whose cut must come before i's (i's plane crosses j)
-    must_wait = [{j for j in range(n) if j != i and edges[j].cut == edges[i].cut and _crosses(planes[i], edges[j])} for i in range(n)]
+def _severity(edge: CriticalEdge) -> float:
+    """How far theta is past its limit (deg)."""
+    return edge.theta_min_deg - edge.theta_deg if edge.cut == "B" else edge.theta_deg - (360.0 - edge.theta_min_deg)
+
+
+def _run_planes(edges: list[CriticalEdge], main_normal: np.ndarray, cover_fraction: float) -> list[tuple[CuttingPlane, list[int]]]:
+    """One plane per run of consecutive critical edges of one branch and side whose vertices
+    all lie within cover_fraction x branch radius (1 mm without a radius) of the plane through
+    the run's ends: one cut opens the whole run, instead of near-parallel planes leaving wedges."""
+    order = sorted(range(len(edges)), key=lambda i: (edges[i].branch, edges[i].edge))
+    runs: list[list[int]] = []
+    for i in order:
+        e = edges[i]
+        if runs:
+            last = edges[runs[-1][-1]]
+            if (e.branch, e.edge - 1, e.cut) == (last.branch, last.edge, last.cut):
+                pts = np.vstack([edges[k].p0 for k in runs[-1]] + [e.p0, e.p1])
+                plane = _plane(pts[0], pts[-1], main_normal, e)
+                tol = cover_fraction * e.radius_mm if np.isfinite(e.radius_mm) else 1.0
+                if plane is not None and np.abs(plane.signed_distance(pts)).max() <= tol:
+                    runs[-1].append(i)
+                    continue
+        runs.append([i])
+    out = []
+    for run in runs:
+        ends = (np.asarray(edges[run[0]].p0, float), np.asarray(edges[run[-1]].p1, float))
+        worst = max(run, key=lambda k: (_severity(edges[k]), -k))
+        plane = _plane(*ends, main_normal, edges[worst])
+        if plane is None:
+            plane = plane_for_edge(edges[worst], main_normal)
+        plane.covers = [(edges[k].branch, edges[k].edge) for k in run]
+        out.append((plane, run))
+    return out
+
+
+def plan_cuts(edges: list[CriticalEdge], frame, cover_fraction: float = 0.5) -> list[CuttingPlane]:
+    """Cutting planes for the critical edges (one per straight run, see `_run_planes`), ordered
+    so that no plane crosses a critical edge of its side still to be cut (Fig. 13); see the
+    module docstring for ties and cycles."""
+    runs = _run_planes(edges, frame.normal, cover_fraction)
+    planes = [p for p, _ in runs]
+    n = len(runs)
+    # must_wait[i] = runs whose cut must come before i's (i's plane crosses one of their edges)
+    must_wait = [
+        {j for j in range(n) if j != i and edges[runs[j][1][0]].cut == planes[i].edge.cut
+         and any(_crosses(planes[i], edges[k]) for k in runs[j][1])}
+        for i in range(n)
+    ]
     done: set[int] = set()
     order: list[CuttingPlane] = []
     while len(done) < n:
@@ -74,9 +127,9 @@ def plan_cuts(edges: list[CriticalEdge], frame) -> list[CuttingPlane]:
         else:
             rest = [i for i in range(n) if i not in done]
             i = min(rest, key=lambda k: (len(must_wait[k] - done), k))
-            crossed = ", ".join(f"branch {edges[j].branch} edge {edges[j].edge}" for j in sorted(must_wait[i] - done))
+            crossed = ", ".join(f"branch {planes[j].edge.branch} edge {planes[j].edge.edge}" for j in sorted(must_wait[i] - done))
             planes[i].warning = (
-                f"cutting plane of branch {edges[i].branch} edge {edges[i].edge} crosses critical edge(s) still to be cut "
+                f"cutting plane of branch {planes[i].edge.branch} edge {planes[i].edge.edge} crosses critical edge(s) still to be cut "
                 f"({crossed}) in a cycle of such crossings: cut first, the crossed edges' sub-parts may split in two"
             )
         done.add(i)
@@ -112,14 +165,16 @@ def _split(mesh: TriMesh, plane: CuttingPlane) -> tuple[TriMesh, TriMesh]:
 
 def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[dict[str, TriMesh], list[dict]]:
     """Cut, in order, only the sub-part holding each plane's edge. Returns the new parts and one
-    record per plane: origin, normal, edge, splits ({"from", "into"}; None if not applied, with
-    the reason in "note")."""
+    record per plane: origin, normal, edge, covers, splits ({"from", "into"}; None if not
+    applied, with the reason in "note"), pieces (connected pieces on each side: a plane through
+    a non-convex part can leave more than one)."""
     parts = dict(parts)
     records: list[dict] = []
     for plane in planes:
         side = plane.edge.cut
         rec = {"origin": plane.origin.tolist(), "normal": plane.normal.tolist(),
-               "edge": {"branch": plane.edge.branch, "edge": plane.edge.edge, "cut": side}, "splits": None}
+               "edge": {"branch": plane.edge.branch, "edge": plane.edge.edge, "cut": side},
+               "covers": [list(c) for c in plane.covers], "splits": None}
         if plane.warning:
             rec["warning"] = plane.warning
         names = sorted(k for k in parts if k.startswith(side))
@@ -144,5 +199,6 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[d
         del parts[holder]
         parts[into[0]], parts[into[1]] = pos, neg
         rec["splits"] = {"from": holder, "into": into}
+        rec["pieces"] = [len(half.to_manifold().decompose()) for half in (pos, neg)]
         records.append(rec)
     return parts, records
