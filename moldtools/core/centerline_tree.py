@@ -1,0 +1,625 @@
+"""Raw centerline polylines -> rooted `CenterlineTree` (paper 4.1), and its Douglas-Peucker
+simplification.
+
+Exporters (Mimics, VMTK, Slicer, skeletonisers) give unordered polylines, some reversed, split
+at arbitrary points, with small gaps at junctions; VMTK writes one line per root->end path, so
+its lines share their proximal parts. The steps, each deterministic and independent of the
+order and direction of the input polylines:
+
+1. overlaps: polylines are taken longest first; a run of a later polyline that stays within
+   `gap_mm` of the ones already taken over at least `overlap_mm` is dropped (merging coincident
+   segments); short contacts (a branch leaving its sibling at a junction) are kept;
+2. gaps: every free end within `gap_mm` of another polyline is joined to it, to a polyline end
+   if one is that close (exporters split at junctions), else to the nearest point of a segment;
+3. repairs: small disconnected pieces are dropped, loops refused (InputError), with a lumen the
+   portions beyond it are trimmed and skeleton spurs (terminal branches that stay inside their
+   parent's tube) dropped, junctions closer than `gap_mm` merged (trifurcations are legal);
+4. root: the end of the thickest terminal branch (its highest end if several are about as
+   thick), or the end nearest `root_mm`; branches then run proximal -> distal, parents first.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from moldtools.core.errors import InputError
+from moldtools.core.io.centerline_io import RawCenterline
+from moldtools.core.mesh import TriMesh
+from moldtools.core.tree import Branch, CenterlineTree
+
+_MERGE_EPS_MM = 1e-4  # points closer than this are the same point
+_CHUNK = 2048
+_MIN_RUN_SEGMENTS = 3  # an overlapping path must retrace at least this many segments  # points per vectorised point-to-segment block
+
+
+@dataclass(frozen=True)
+class TreeParams:
+    """gap_mm: largest gap bridged at a junction, also the tolerance for overlapping paths;
+    root_mm: the trachea's upper end if known (the nearest centerline end is taken)."""
+
+    gap_mm: float = 1.0
+    root_mm: tuple[float, float, float] | None = None
+    overlap_factor: float = 3.0  # an overlap must run this many gap_mm to be merged
+    piece_fraction: float = 0.1  # disconnected pieces shorter than this share of the total are dropped
+
+
+def _point_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest segment per point: (distance, segment index, parameter t in [0, 1])."""
+    n = len(points)
+    dist = np.full(n, np.inf)
+    seg = np.zeros(n, dtype=np.int64)
+    par = np.zeros(n)
+    if len(a) == 0:
+        return dist, seg, par
+    ab = b - a
+    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    step = max(1, _CHUNK * 256 // max(len(a), 1))
+    for s in range(0, n, step):
+        p = points[s:s + step]
+        t = np.clip(np.einsum("pij,ij->pi", p[:, None, :] - a[None], ab) / ab2, 0.0, 1.0)
+        q = a[None] + t[..., None] * ab[None]
+        d = np.linalg.norm(p[:, None, :] - q, axis=2)
+        j = np.argmin(d, axis=1)
+        r = np.arange(len(p))
+        dist[s:s + step], seg[s:s + step], par[s:s + step] = d[r, j], j, t[r, j]
+    return dist, seg, par
+
+
+def _arc(points: np.ndarray) -> np.ndarray:
+    """Cumulative arc length along a polyline."""
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+
+
+# --- 1. overlaps -----------------------------------------------------------------------------
+def _remove_overlaps(lines: list[np.ndarray], radii: list[np.ndarray], params: TreeParams
+                     ) -> tuple[list[np.ndarray], list[np.ndarray], int]:
+    """Pieces left after dropping runs of segments that retrace polylines taken before; and
+    how many polylines had such runs. A segment retraces when samples along it (every
+    gap_mm / 2) all lie within gap_mm of the segments taken so far: two branches meeting at
+    a junction share points, not segments, so they are left alone."""
+    order = sorted(range(len(lines)), key=lambda i: (-_arc(lines[i])[-1], lines[i][0].tolist()))
+    min_run = params.overlap_factor * params.gap_mm
+    seg_a = np.empty((0, 3))
+    seg_b = np.empty((0, 3))
+    pieces, piece_r, merged = [], [], 0
+    for i in order:
+        line, rad = lines[i], radii[i]
+        arc = _arc(line)
+        n_seg = len(line) - 1
+        covered = np.zeros(n_seg, dtype=bool)
+        if len(seg_a):
+            m = np.maximum(2, np.ceil(np.diff(arc) / (0.5 * params.gap_mm)).astype(int) + 1)
+            owner = np.repeat(np.arange(n_seg), m)
+            t = np.concatenate([np.linspace(0.0, 1.0, k) for k in m])
+            samples = line[owner] + t[:, None] * (line[owner + 1] - line[owner])
+            dist, _, _ = _point_segment(samples, seg_a, seg_b)
+            covered = np.logical_and.reduceat(dist <= params.gap_mm, np.cumsum(m) - m)
+        drop = np.zeros(n_seg, dtype=bool)
+        k = 0
+        while k < n_seg:  # maximal runs of covered segments
+            if not covered[k]:
+                k += 1
+                continue
+            e = k
+            while e + 1 < n_seg and covered[e + 1]:
+                e += 1
+            # a retrace is a run: one coarse step that folds back (voxel skeletons of thick
+            # slices do that) is not, and dropping it would disconnect its neighbours
+            if arc[e + 1] - arc[k] >= min_run and e - k + 1 >= _MIN_RUN_SEGMENTS:
+                drop[k:e + 1] = True
+            k = e + 1
+        if drop.any():
+            merged += 1
+        k = 0
+        while k < n_seg:  # pieces: maximal runs of kept segments
+            if drop[k]:
+                k += 1
+                continue
+            e = k
+            while e + 1 < n_seg and not drop[e + 1]:
+                e += 1
+            pieces.append(line[k:e + 2])
+            piece_r.append(rad[k:e + 2])
+            seg_a = np.vstack([seg_a, line[k:e + 1]])
+            seg_b = np.vstack([seg_b, line[k + 1:e + 2]])
+            k = e + 1
+    return pieces, piece_r, merged
+
+
+# --- the point graph -------------------------------------------------------------------------
+class _Graph:
+    """Undirected graph of centerline points: positions, per-point radius (NaN if unknown)."""
+
+    def __init__(self) -> None:
+        self.pos: list[np.ndarray] = []
+        self.rad: list[float] = []
+        self.adj: list[set[int]] = []
+        self.pieces: list[set[int]] = []  # the input pieces a point belongs to
+        self.alive: list[bool] = []
+
+    def add(self, p: np.ndarray, r: float, piece: int) -> int:
+        self.pos.append(np.asarray(p, dtype=np.float64))
+        self.rad.append(float(r))
+        self.adj.append(set())
+        self.pieces.append({piece} if piece >= 0 else set())
+        self.alive.append(True)
+        return len(self.pos) - 1
+
+    def link(self, i: int, j: int) -> None:
+        if i != j:
+            self.adj[i].add(j)
+            self.adj[j].add(i)
+
+    def unlink(self, i: int, j: int) -> None:
+        self.adj[i].discard(j)
+        self.adj[j].discard(i)
+
+    def merge(self, keep: int, gone: int) -> None:
+        """Fold node `gone` into `keep`."""
+        for k in list(self.adj[gone]):
+            self.unlink(gone, k)
+            self.link(keep, k)
+        self.pieces[keep] |= self.pieces[gone]
+        self.alive[gone] = False
+
+    def remove(self, i: int) -> None:
+        for k in list(self.adj[i]):
+            self.unlink(i, k)
+        self.alive[i] = False
+
+    def nodes(self) -> list[int]:
+        return [i for i, a in enumerate(self.alive) if a]
+
+    def edges(self) -> np.ndarray:
+        out = [(i, j) for i in self.nodes() for j in self.adj[i] if i < j]
+        return np.array(out, dtype=np.int64).reshape(-1, 2)
+
+    def points(self, idx) -> np.ndarray:
+        return np.array([self.pos[i] for i in idx]).reshape(-1, 3)
+
+    def length(self, i: int, j: int) -> float:
+        return float(np.linalg.norm(self.pos[i] - self.pos[j]))
+
+
+def _graph_from_pieces(pieces: list[np.ndarray], radii: list[np.ndarray]) -> tuple[_Graph, list[int]]:
+    """Graph of the pieces with coincident points merged; returns the piece end nodes."""
+    from scipy.spatial import cKDTree
+
+    g = _Graph()
+    ends = []
+    for k, (line, rad) in enumerate(zip(pieces, radii)):
+        ids = [g.add(p, r, k) for p, r in zip(line, rad)]
+        for i, j in zip(ids[:-1], ids[1:]):
+            g.link(i, j)
+        ends += [ids[0], ids[-1]]
+    pts = np.array(g.pos)
+    parent = np.arange(len(pts))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i, j in sorted(cKDTree(pts).query_pairs(_MERGE_EPS_MM)):
+        ri, rj = find(i), find(j)
+        if ri != rj:
+            parent[max(ri, rj)] = min(ri, rj)
+    for i in range(len(pts)):
+        r = find(i)
+        if r != i:
+            g.merge(r, i)
+    ends = sorted({find(e) for e in ends})
+    return g, ends
+
+
+# --- 2. gaps ---------------------------------------------------------------------------------
+def _connect_gaps(g: _Graph, ends: list[int], gap_mm: float) -> int:
+    """Join free ends to the graph within gap_mm, closest gaps first. Returns joins made."""
+    joins = 0
+    done: set[int] = set()
+    while True:
+        free = [e for e in ends if g.alive[e] and len(g.adj[e]) == 1 and e not in done]
+        if not free:
+            return joins
+        edges = g.edges()
+        best = None  # (distance, end, kind, target)
+        end_nodes = np.array([e for e in ends if g.alive[e]])
+        end_pts = g.points(end_nodes)
+        for e in free:
+            p = g.pos[e]
+            own = g.pieces[e]  # never join an end to its own polyline
+            # ends of other pieces (exporters split polylines at the junctions)
+            d_end = np.linalg.norm(end_pts - p, axis=1)
+            ok = np.array([not (g.pieces[x] & own) for x in end_nodes])
+            cand = None
+            if ok.any():
+                j = int(np.argmin(np.where(ok, d_end, np.inf)))
+                if d_end[j] <= gap_mm:
+                    cand = (float(d_end[j]), e, "node", int(end_nodes[j]))
+            if cand is None:
+                mask = np.array([not (g.pieces[i] & g.pieces[j] & own) for i, j in edges])
+                if mask.any():
+                    sub = np.flatnonzero(mask)
+                    a = g.points(edges[sub, 0])
+                    b = g.points(edges[sub, 1])
+                    d, s, t = _point_segment(p[None], a, b)
+                    if d[0] <= gap_mm:
+                        cand = (float(d[0]), e, "segment", (int(sub[s[0]]), float(t[0])))
+            if cand is not None and (best is None or cand[0] < best[0]):
+                best = cand
+        if best is None:
+            return joins
+        _, e, kind, target = best
+        if kind == "node":
+            node = target
+        else:
+            si, t = target
+            i, j = (int(v) for v in edges[si])
+            if t <= 1e-9 or g.length(i, j) * t <= _MERGE_EPS_MM:
+                node = i
+            elif t >= 1 - 1e-9 or g.length(i, j) * (1 - t) <= _MERGE_EPS_MM:
+                node = j
+            else:
+                q = g.pos[i] + t * (g.pos[j] - g.pos[i])
+                r = g.rad[i] + t * (g.rad[j] - g.rad[i])
+                node = g.add(q, r, -1)
+                g.pieces[node] = g.pieces[i] & g.pieces[j]
+                g.unlink(i, j)
+                g.link(i, node)
+                g.link(node, j)
+        if g.length(e, node) <= _MERGE_EPS_MM:
+            g.merge(node, e)
+        else:
+            g.link(e, node)
+        done.add(e)
+        joins += 1
+
+
+# --- 3. components and loops ------------------------------------------------------------------
+def _components(g: _Graph) -> list[list[int]]:
+    seen: set[int] = set()
+    comps = []
+    for s in g.nodes():
+        if s in seen:
+            continue
+        stack, comp = [s], []
+        seen.add(s)
+        while stack:
+            i = stack.pop()
+            comp.append(i)
+            for k in g.adj[i]:
+                if k not in seen:
+                    seen.add(k)
+                    stack.append(k)
+        comps.append(comp)
+    return comps
+
+
+def _comp_length(g: _Graph, comp: list[int]) -> float:
+    return sum(g.length(i, j) for i in comp for j in g.adj[i] if i < j)
+
+
+def _keep_main_component(g: _Graph, params: TreeParams, warnings: list[str], path: str) -> None:
+    comps = _components(g)
+    if len(comps) == 1:
+        return
+    lengths = [_comp_length(g, c) for c in comps]
+    order = np.argsort(lengths)[::-1]
+    total = sum(lengths)
+    for k in order[1:]:
+        comp = comps[k]
+        where = np.round(g.points(comp).mean(axis=0), 1).tolist()
+        if lengths[k] >= params.piece_fraction * total:
+            raise InputError(
+                f"the centerline falls apart into {len(comps)} pieces; a piece of "
+                f"{lengths[k]:.1f} mm near {where} is more than {params.gap_mm:g} mm from the rest",
+                path=path, fix="close the gap in the centerline tool, or raise the gap tolerance "
+                               "(TreeParams.gap_mm)")
+        warnings.append(f"dropped a disconnected centerline piece of {lengths[k]:.1f} mm "
+                        f"({len(comp)} points) near {where}")
+        for i in comp:
+            g.remove(i)
+
+
+def _check_loops(g: _Graph, path: str) -> None:
+    nodes = g.nodes()
+    n_edges = sum(len(g.adj[i]) for i in nodes) // 2
+    loops = n_edges - len(nodes) + 1
+    if loops <= 0:
+        return
+    # find one closing edge to say where: BFS tree, the first non-tree edge met
+    start = nodes[0]
+    parent = {start: -1}
+    queue = [start]
+    where = None
+    while queue and where is None:
+        i = queue.pop(0)
+        for k in sorted(g.adj[i]):
+            if k not in parent:
+                parent[k] = i
+                queue.append(k)
+            elif parent[i] != k:
+                where = np.round(0.5 * (g.pos[i] + g.pos[k]), 1).tolist()
+                break
+    raise InputError(
+        f"the centerline has {loops} loop(s) (e.g. near {where}); a tree is needed",
+        path=path, fix="cut the loop in the centerline tool (a segmentation with holes or touching "
+                       "branches skeletonises into loops) or remove the duplicated path")
+
+
+# --- 4. root and rooted structure ------------------------------------------------------------
+def _chains(g: _Graph, root: int) -> list[tuple[int, list[int]]]:
+    """Rooted chains (parent chain index, node list from its junction outwards), parents first."""
+    out: list[tuple[int, list[int]]] = []
+    stack = [(-1, root, None)]
+    while stack:
+        parent_chain, start, prev = stack.pop()
+        nxt = [k for k in g.adj[start] if k != prev] if prev is not None else sorted(g.adj[start])
+        if prev is None and len(nxt) != 1:
+            raise ValueError("root must be an end node")
+        for first in sorted(nxt):
+            chain = [start, first]
+            while len(g.adj[chain[-1]]) == 2:
+                a, b = g.adj[chain[-1]]
+                chain.append(a if b == chain[-2] else b)
+            out.append((parent_chain, chain))
+            here = len(out) - 1
+            if len(g.adj[chain[-1]]) > 2:
+                stack.append((here, chain[-1], chain[-2]))
+    # reorder parents first (the stack walk already guarantees it), keep as is
+    return out
+
+
+def _terminal_chains(g: _Graph) -> list[list[int]]:
+    """From each end node inwards to the first junction (or the other end)."""
+    out = []
+    for e in g.nodes():
+        if len(g.adj[e]) != 1:
+            continue
+        chain = [e, next(iter(g.adj[e]))]
+        while len(g.adj[chain[-1]]) == 2:
+            a, b = g.adj[chain[-1]]
+            chain.append(a if b == chain[-2] else b)
+        out.append(chain)
+    return out
+
+
+def _choose_root(g: _Graph, inner_r: np.ndarray, params: TreeParams, path: str) -> int:
+    """The trachea's upper end: see the module docstring."""
+    terms = _terminal_chains(g)
+    if not terms:
+        raise InputError("the centerline has no end points", path=path,
+                         fix="give an open tree of polylines")
+    if params.root_mm is not None:
+        target = np.asarray(params.root_mm, dtype=np.float64).reshape(3)
+        ends = [c[0] for c in terms]
+        d = np.linalg.norm(g.points(ends) - target, axis=1)
+        k = int(np.argmin(d))
+        if d[k] > 10.0:
+            raise InputError(f"the given root {target.round(1).tolist()} is {d[k]:.1f} mm from the "
+                             f"nearest centerline end", path=path,
+                             fix="give the upper end of the trachea's centerline as the root")
+        return ends[k]
+    # thickness of each terminal branch: median radius (lumen-measured, else from the file)
+    thick = np.array([np.nanmedian(inner_r[c]) if np.isfinite(inner_r[c]).any() else np.nan
+                      for c in terms])
+    length = np.array([_arc(g.points(c))[-1] for c in terms])
+    z = np.array([g.pos[c[0]][2] for c in terms])
+    if np.isfinite(thick).any():
+        cand = np.flatnonzero(thick >= 0.85 * np.nanmax(thick))
+    else:
+        cand = np.flatnonzero(length >= 0.5 * length.max())
+    return terms[int(cand[np.argmax(z[cand])])][0]
+
+
+def _rooted_parent(g: _Graph, root: int) -> dict[int, int]:
+    parent = {root: -1}
+    stack = [root]
+    while stack:
+        i = stack.pop()
+        for k in g.adj[i]:
+            if k not in parent:
+                parent[k] = i
+                stack.append(k)
+    return parent
+
+
+def _trim_outside(g: _Graph, root: int, sd: np.ndarray, warnings: list[str]) -> int:
+    """Drop centerline beyond the lumen: every point outside whose whole distal subtree is
+    outside; then outside points at the root end. Returns the (possibly new) root."""
+    parent = _rooted_parent(g, root)
+    order = list(parent)  # DFS discovery order: parents before children
+    keep = {i: sd[i] <= 0 for i in order}
+    for i in reversed(order):
+        if keep[i] and parent[i] >= 0:
+            keep[parent[i]] = True
+    gone = [i for i in order if not keep[i]]
+    if gone:
+        pts = g.points(gone)
+        ends_before = sum(1 for i in order if len(g.adj[i]) == 1)
+        for i in gone:
+            g.remove(i)
+        ends_after = sum(1 for i in g.nodes() if len(g.adj[i]) == 1)
+        warnings.append(f"trimmed {len(gone)} centerline points beyond the lumen "
+                        f"(end points {ends_before} -> {ends_after}; max distance outside "
+                        f"{sd[gone].max():.1f} mm, e.g. near {np.round(pts[0], 1).tolist()})")
+    # the root end: outside points above the lumen's top (before the first junction)
+    dropped = 0
+    while sd[root] > 0 and len(g.adj[root]) == 1:
+        nxt = next(iter(g.adj[root]))
+        if len(g.adj[nxt]) != 2:
+            break
+        g.remove(root)
+        root = nxt
+        dropped += 1
+    if dropped:
+        warnings.append(f"trimmed {dropped} centerline points above the lumen at the root")
+    outside = [i for i in g.nodes() if sd[i] > 0]
+    if outside:
+        warnings.append(f"{len(outside)} centerline points lie outside the lumen inside the tree "
+                        f"(max {sd[outside].max():.2f} mm); kept, their subtrees are inside")
+    return root
+
+
+def _drop_spurs(g: _Graph, root: int, inner_r: np.ndarray, gap_mm: float,
+                warnings: list[str]) -> None:
+    """Remove terminal branches shorter than max(gap_mm, the radius at their junction): a
+    skeleton spur, or the stub of a branch cut off by the lumen's end, stays inside its
+    parent's tube. One pass, all at once (no cascading into the tree)."""
+    spurs = []
+    for chain in _terminal_chains(g):
+        if chain[0] == root or len(g.adj[chain[-1]]) < 3:
+            continue
+        r = inner_r[chain[-1]]
+        limit = max(gap_mm, r if np.isfinite(r) else 0.0)
+        length = _arc(g.points(chain))[-1]
+        if length < limit:
+            spurs.append((chain, length))
+    for chain, _ in spurs:
+        for i in chain[:-1]:
+            g.remove(i)
+    if spurs:
+        lengths = ", ".join(f"{ln:.1f}" for _, ln in spurs)
+        warnings.append(f"dropped {len(spurs)} spur(s) (terminal branches shorter than the "
+                        f"radius at their junction; lengths mm: {lengths})")
+
+
+def _merge_close_junctions(g: _Graph, root: int, gap_mm: float) -> int:
+    """Contract branches joining two junctions closer than gap_mm (-> trifurcation); the
+    proximal junction stays. Returns how many were merged."""
+    merged = 0
+    changed = True
+    while changed:
+        changed = False
+        for parent_chain, chain in _chains(g, root):
+            if parent_chain < 0 or len(g.adj[chain[-1]]) < 3:
+                continue
+            if _arc(g.points(chain))[-1] < gap_mm:
+                keep = chain[0]
+                for i in chain[1:]:
+                    g.merge(keep, i)
+                g.adj[keep].discard(keep)
+                merged += 1
+                changed = True
+                break
+    return merged
+
+
+# --- the tree --------------------------------------------------------------------------------
+def build_tree(raw: RawCenterline, lumen: TriMesh | None = None,
+               params: TreeParams = TreeParams()) -> CenterlineTree:
+    """Root, branches (ids, parents, generations), per-branch radius; see the module docstring."""
+    path = raw.source
+    warnings: list[str] = []
+    radii = raw.radii if raw.radii is not None else [np.full(len(p), np.nan) for p in raw.polylines]
+    pieces, piece_r, n_overlap = _remove_overlaps(
+        [np.asarray(p, dtype=np.float64) for p in raw.polylines],
+        [np.asarray(r, dtype=np.float64) for r in radii], params)
+    if n_overlap:
+        warnings.append(f"merged overlapping paths: {n_overlap} polyline(s) retrace others "
+                        f"(VMTK-style root-to-end lines)")
+    g, ends = _graph_from_pieces(pieces, piece_r)
+    n_joins = _connect_gaps(g, ends, params.gap_mm)
+    _keep_main_component(g, params, warnings, path)
+    _check_loops(g, path)
+
+    pts_all = np.array(g.pos)
+    sd = None
+    if lumen is not None:
+        from moldtools.core.distance import MeshDistance
+
+        sd = np.full(len(pts_all), np.nan)
+        alive = np.array(g.nodes())
+        sd[alive] = MeshDistance(lumen).signed_distance(pts_all[alive])
+        inner_r = np.where(sd < 0, -sd, np.nan)
+    else:
+        inner_r = np.array(g.rad)
+    root = _choose_root(g, inner_r, params, path)
+    if sd is not None:
+        if (sd[g.nodes()] > 0).all():
+            raise InputError("no centerline point lies inside the lumen", path=path,
+                             fix="check that the lumen and the centerline share one frame and unit")
+        root = _trim_outside(g, root, sd, warnings)
+    if len(g.nodes()) < 2:
+        raise InputError("less than two centerline points left", path=path,
+                         fix="check that the centerline runs inside the lumen")
+    _drop_spurs(g, root, inner_r, params.gap_mm, warnings)
+    n_close = _merge_close_junctions(g, root, params.gap_mm)
+    if n_close:
+        warnings.append(f"merged {n_close} junction pair(s) closer than {params.gap_mm:g} mm "
+                        f"(-> trifurcations)")
+    if n_joins:
+        warnings.append(f"bridged {n_joins} junction gap(s) of up to {params.gap_mm:g} mm")
+    return _assemble(g, root, inner_r, warnings)
+
+
+def _assemble(g: _Graph, root: int, inner_r: np.ndarray, warnings: list[str]) -> CenterlineTree:
+    """Branches from the rooted chains: BFS ids (parents first), generations, radii."""
+    chains = _chains(g, root)
+    # order children by the length of their subtree, longest first (order-independent)
+    sub_len = [0.0] * len(chains)
+    for k in reversed(range(len(chains))):
+        parent_chain, chain = chains[k]
+        sub_len[k] += _arc(g.points(chain))[-1]
+        if parent_chain >= 0:
+            sub_len[parent_chain] += sub_len[k]
+    kids: dict[int, list[int]] = {}
+    for k, (parent_chain, _) in enumerate(chains):
+        kids.setdefault(parent_chain, []).append(k)
+    order, gen = [], {}
+    queue = [(k, 0) for k in kids[-1]]
+    while queue:
+        k, level = queue.pop(0)
+        order.append(k)
+        gen[k] = level
+        queue += [(c, level + 1) for c in sorted(kids.get(k, []), key=lambda c: -sub_len[c])]
+    new_id = {k: i for i, k in enumerate(order)}
+    branches = []
+    for k in order:
+        parent_chain, chain = chains[k]
+        r = inner_r[chain[1:]] if len(chain) > 2 else inner_r[chain]
+        radius = float(np.nanmedian(r)) if np.isfinite(r).any() else float("nan")
+        branches.append(Branch(
+            id=new_id[k], parent=new_id.get(parent_chain, -1), generation=gen[k],
+            points=g.points(chain), radius_mm=radius,
+            children=[new_id[c] for c in sorted(kids.get(k, []), key=lambda c: -sub_len[c])]))
+    return CenterlineTree(branches, g.pos[root].copy(), warnings)
+
+
+# --- Douglas-Peucker ---------------------------------------------------------------------------
+def _douglas_peucker(points: np.ndarray, tol_mm: float) -> np.ndarray:
+    """Indices kept by Douglas-Peucker (first and last always)."""
+    n = len(points)
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, n - 1]] = True
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        a, b = points[i], points[j]
+        d, _, _ = _point_segment(points[i + 1:j], a[None], b[None])
+        k = int(np.argmax(d))
+        if d[k] > tol_mm:
+            m = i + 1 + k
+            keep[m] = True
+            stack += [(i, m), (m, j)]
+    return np.flatnonzero(keep)
+
+
+def simplify_tree(tree: CenterlineTree, tol_mm: float = 0.5) -> tuple[CenterlineTree, dict]:
+    """Douglas-Peucker per branch (paper 4.1: 0.5 mm); a branch's ends (root, bifurcation and
+    end points) are always kept. Returns the new tree and {points_before, points_after, reduction}."""
+    branches = [
+        Branch(b.id, b.parent, b.generation, b.points[_douglas_peucker(b.points, tol_mm)],
+               b.radius_mm, list(b.children))
+        for b in tree.branches
+    ]
+    out = CenterlineTree(branches, tree.root_point.copy(), list(tree.warnings))
+    before, after = tree.n_points, out.n_points
+    return out, {"points_before": before, "points_after": after, "tol_mm": tol_mm,
+                 "reduction": 1.0 - after / before if before else 0.0}
