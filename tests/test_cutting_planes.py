@@ -146,3 +146,11 @@ def test_straight_run_shares_one_plane_and_a_bend_does_not():
     assert [p.covers for p in planes] == [[(4, 0)], [(4, 1), (4, 2)]]
     parts, records = apply_cuts(_parts(), planes)
     assert len(parts) == 4 and all(r["splits"] for r in records)
+
+
+def test_names_count_per_side():
+    """B cut three times, then A twice: A's sub-parts are A1..A3 whatever B's numbers are."""
+    edges = _fig8_edges() + [_edge(8, (-10, -20), (-10, -25), cut="A"), _edge(9, (20, 20), (25, 20), cut="A")]
+    parts, records = apply_cuts(_parts(), plan_cuts(edges, FLAT))
+    assert sorted(parts) == ["A1", "A2", "A3", "B1", "B2", "B3", "B4"]
+    assert all(p.is_watertight() for p in parts.values())

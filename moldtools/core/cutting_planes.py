@@ -194,7 +194,7 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[d
         if holder == side:
             into = [f"{side}1", f"{side}2"]
         else:
-            used = [int(k[len(side):]) for k in parts if k[len(side):].isdigit()]
+            used = [int(k[len(side):]) for k in parts if k.startswith(side) and k[len(side):].isdigit()]
             into = [holder, f"{side}{max(used) + 1}"]
         del parts[holder]
         parts[into[0]], parts[into[1]] = pos, neg
