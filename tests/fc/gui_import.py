@@ -1,0 +1,122 @@
+"""FreeCAD GUI under Xvfb: activate the workbench, import through the real task panel
+(fields set, OK clicked; bad input first), screenshots, save/close/reopen."""
+
+from __future__ import annotations
+
+import time
+
+import harness
+
+
+def main(args: dict) -> dict:
+    import FreeCAD as App
+    import FreeCADGui as Gui
+    from PySide import QtCore, QtGui
+
+    import manifold3d
+    import numpy
+    import scipy.spatial
+
+    out: dict = {"freecad_version": App.Version()[:3], "numpy_file": numpy.__file__,
+                 "scipy_file": scipy.spatial.__file__, "manifold3d_file": manifold3d.__file__}
+    mw = Gui.getMainWindow()
+    Gui.activateWorkbench("MoldToolsWorkbench")
+    Gui.updateGui()
+    out["workbench"] = type(Gui.activeWorkbench()).__name__
+    out["commands"] = sorted(c for c in Gui.listCommands() if c.startswith("MoldTools_"))
+    toolbar = next((tb for tb in mw.findChildren(QtGui.QToolBar) if tb.windowTitle() == "MoldTools"), None)
+    out["toolbar"] = None if toolbar is None else {
+        "visible": toolbar.isVisible(),
+        "actions": [a.text() for a in toolbar.actions()],
+        "icons": [not a.icon().isNull() for a in toolbar.actions()],
+    }
+    menu = next((a.menu() for a in mw.menuBar().actions() if a.text().replace("&", "") == "MoldTools"), None)
+    out["menu"] = None if menu is None else [a.text() for a in menu.actions()]
+
+    Gui.runCommand("MoldTools_ImportAirway")
+    Gui.updateGui()
+    out["dialog_open"] = bool(Gui.Control.activeDialog())
+    out["command_active_with_dialog"] = Gui.Command.get("MoldTools_ImportAirway").isActive()
+    lumen_edit = mw.findChild(QtGui.QLineEdit, "MoldTools_LumenFile")
+    centerline_edit = mw.findChild(QtGui.QLineEdit, "MoldTools_CenterlineFile")
+    ok_button = next(b.button(QtGui.QDialogButtonBox.Ok) for b in mw.findChildren(QtGui.QDialogButtonBox)
+                     if b.isVisible() and b.button(QtGui.QDialogButtonBox.Ok) is not None)
+
+    def click_ok_answering_message_box() -> list[str]:
+        """Click OK; a modal message box that opens is read and closed by a timer."""
+        seen: list[str] = []
+        tries = [0]
+
+        def close_box() -> None:
+            box = QtGui.QApplication.activeModalWidget()
+            if isinstance(box, QtGui.QMessageBox):
+                seen.append(box.text())
+                box.done(0)
+            elif tries[0] < 100:
+                tries[0] += 1
+                QtCore.QTimer.singleShot(100, close_box)
+
+        QtCore.QTimer.singleShot(100, close_box)
+        ok_button.click()
+        Gui.updateGui()
+        return seen
+
+    # bad input: the open, centimetre-sized patch -> message box, panel stays, nothing added
+    lumen_edit.setText(args["bad_lumen"])
+    centerline_edit.setText(args["centerline"])
+    out["bad_messages"] = click_ok_answering_message_box()
+    out["dialog_open_after_bad"] = bool(Gui.Control.activeDialog())
+    out["documents_after_bad"] = sorted(App.listDocuments())
+
+    lumen_edit.setText(args["lumen"])
+    t = time.perf_counter()
+    out["good_messages"] = click_ok_answering_message_box()
+    out["import_seconds"] = time.perf_counter() - t
+    out["dialog_open_after_good"] = bool(Gui.Control.activeDialog())
+    doc = App.ActiveDocument
+    out["undo_names"] = list(doc.UndoNames)
+    lumen = next(o for o in doc.Objects if getattr(o, "ObjectType", "") == "MoldTools::Lumen")
+    centerline = next(o for o in doc.Objects if getattr(o, "ObjectType", "") == "MoldTools::Centerline")
+
+    def view_state() -> dict:
+        cv = centerline.ViewObject
+        return {"lumen_vp": type(lumen.ViewObject.Proxy).__name__,
+                "centerline_vp": type(cv.Proxy).__name__,
+                "line_colours": [tuple(round(c, 3) for c in col[:3]) for col in cv.LineColorArray],
+                "edges": len(centerline.Shape.Edges),
+                "generations": sorted({b["generation"] for b in __import__("json").loads(centerline.TreeJson)["branches"]}),
+                "branch_count": centerline.BranchCount, "tree_json": centerline.TreeJson,
+                "facets": lumen.Mesh.CountFacets}
+
+    out["view"] = view_state()
+    view = Gui.activeDocument().activeView()
+
+    def shot(name: str) -> str:
+        view.viewIsometric()
+        view.fitAll()
+        Gui.updateGui()
+        path = f"{args['tmp']}/{name}.png"
+        view.saveImage(path, 1000, 800, "White")
+        return path
+
+    out["shot_all"] = shot("airway")
+    lumen.ViewObject.Visibility = False
+    out["shot_centerline"] = shot("centerline")
+    lumen.ViewObject.Visibility = True
+
+    path = f"{args['tmp']}/airway_gui.FCStd"
+    doc.saveAs(path)
+    App.closeDocument(doc.Name)
+    Gui.updateGui()
+    doc = App.openDocument(path)
+    Gui.updateGui()
+    lumen, centerline = doc.getObject(lumen.Name), doc.getObject(centerline.Name)
+    out["view_reopened"] = view_state()
+
+    Gui.updateGui()
+    report = mw.findChild(QtGui.QTextEdit, "Report view")
+    out["report_view"] = report.toPlainText() if report is not None else None
+    return out
+
+
+harness.run(main, gui=True)

@@ -1,0 +1,95 @@
+"""The workbench in the real FreeCAD GUI under Xvfb: toolbar, menu, the import task panel
+driven like a user would (fields filled, OK clicked), screenshots, save and reopen.
+Fails on any Traceback in FreeCAD's output or Report view."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from conftest import LIDC, SHARED
+from fc.freecad_process import REPO, run_freecad
+from moldtools.gui.view_providers import GENERATION_COLOURS
+
+pytestmark = [pytest.mark.freecad, pytest.mark.gui, pytest.mark.slow]
+
+
+@pytest.fixture(scope="module")
+def gui(tmp_path_factory):
+    args = {
+        "lumen": str(LIDC / "LIDC0066_airway_gen0-4_mm.stl"),
+        "centerline": str(LIDC / "LIDC0066_centerline_mm.vtk"),
+        "bad_lumen": str(SHARED / "data" / "bad" / "trachea_patch_open_cm.stl.gz"),
+    }
+    return run_freecad("gui_import.py", args, tmp_path_factory.mktemp("fc-gui"), gui=True)
+
+
+def test_no_traceback(gui):
+    assert "Traceback" not in gui.log, gui.log[-3000:]
+    assert gui.result["report_view"] is not None
+    assert "Traceback" not in gui.result["report_view"], gui.result["report_view"][-3000:]
+    assert "MOLDTOOLS-RESULT ok" in gui.log
+
+
+def test_venv_packages_in_gui(gui):
+    venv = str(REPO / ".venv" / "lib")
+    for key in ("numpy_file", "scipy_file", "manifold3d_file"):
+        assert gui.result[key].startswith(venv), (key, gui.result[key])
+
+
+def test_workbench_toolbar_menu(gui):
+    r = gui.result
+    assert r["workbench"] == "MoldToolsWorkbench"
+    assert r["commands"] == ["MoldTools_ImportAirway"]
+    assert r["toolbar"] == {"visible": True, "actions": ["Import airway"], "icons": [True]}
+    assert r["menu"] == ["Import airway"]
+    assert r["dialog_open"] and r["command_active_with_dialog"] is False  # IsActive: one panel at a time
+
+
+def test_bad_input_message_box(gui):
+    r = gui.result
+    assert len(r["bad_messages"]) == 1
+    message = r["bad_messages"][0]
+    assert "trachea_patch_open_cm.stl.gz" in message and "fix" in message and "Traceback" not in message
+    assert r["dialog_open_after_bad"]  # the panel stays open to correct the input
+    assert r["documents_after_bad"] == []  # the document it had to create is gone again
+
+
+def test_import_through_panel(gui):
+    r = gui.result
+    assert r["good_messages"] == [] and not r["dialog_open_after_good"]
+    assert r["undo_names"] == ["Import airway"]
+    v = r["view"]
+    assert v["facets"] == 44_316
+    assert v["lumen_vp"] == "ViewProviderLumen" and v["centerline_vp"] == "ViewProviderCenterline"
+    assert len(v["line_colours"]) == v["edges"]
+    expected = {tuple(round(c, 3) for c in GENERATION_COLOURS[g % len(GENERATION_COLOURS)]) for g in v["generations"]}
+    assert set(v["line_colours"]) == expected and len(expected) >= 4
+
+
+def test_reopened_in_gui(gui):
+    before, after = gui.result["view"], gui.result["view_reopened"]
+    assert after == before
+
+
+def _pixels(path: str) -> np.ndarray:
+    return np.asarray(Image.open(path).convert("RGB"), dtype=np.float64)
+
+
+def test_screenshots_not_blank(gui):
+    for key in ("shot_all", "shot_centerline"):
+        img = _pixels(gui.result[key])
+        assert img.shape == (800, 1000, 3)
+        assert img.std() > 10.0, key
+        assert (img.min(axis=2) < 200).mean() > 0.005, key  # a real drawing, not a few stray pixels
+
+
+def test_centerline_drawn_in_generation_colours(gui):
+    img = _pixels(gui.result["shot_centerline"])
+    found = 0
+    for g in gui.result["view"]["generations"]:
+        colour = 255 * np.array(GENERATION_COLOURS[g % len(GENERATION_COLOURS)])
+        near = (np.abs(img - colour).max(axis=2) < 40).sum()
+        found += near > 30
+    assert found >= 3, "fewer than 3 generation colours visible in the screenshot"
