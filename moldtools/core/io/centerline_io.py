@@ -21,8 +21,8 @@ import numpy as np
 
 from moldtools.core.errors import InputError
 
-# IGES curves are discretised to this chordal deviation (OCCT works in mm after unit conversion)
-IGES_DEFLECTION_MM = 0.05
+# IGES curves are discretised at this arc-length step (OCCT works in mm after unit conversion)
+IGES_SPACING_MM = 0.25
 
 FORMATS = ".igs/.iges, .vtk, .vtp, .mrk.json/.json (3D Slicer markups), .csv/.txt"
 _RADIUS_NAMES = ("radius", "radius_mm", "maximuminscribedsphereradius", "r")
@@ -118,23 +118,27 @@ def _occt_quiet() -> Iterator[None]:
             printer.SetTraceLevel(level)
 
 
-def _edge_points(edge, deflection_mm: float) -> np.ndarray:
-    """Points along one edge, in the edge's own orientation."""
+def _edge_points(edge, spacing_mm: float) -> np.ndarray:
+    """Points along one edge at equal arc-length steps of at most `spacing_mm`, in the
+    edge's own orientation (dense enough to measure radii and to place junctions)."""
     from OCP.BRepAdaptor import BRepAdaptor_Curve
-    from OCP.GCPnts import GCPnts_QuasiUniformDeflection
+    from OCP.GCPnts import GCPnts_AbscissaPoint, GCPnts_UniformAbscissa
     from OCP.TopAbs import TopAbs_REVERSED
 
     curve = BRepAdaptor_Curve(edge)
-    sampler = GCPnts_QuasiUniformDeflection(curve, deflection_mm)
+    length = GCPnts_AbscissaPoint.Length_s(curve)
+    n = max(2, int(np.ceil(length / spacing_mm)) + 1)
+    sampler = GCPnts_UniformAbscissa(curve, n)
     if sampler.IsDone() and sampler.NbPoints() >= 2:
-        pts = [sampler.Value(i) for i in range(1, sampler.NbPoints() + 1)]
+        params = [sampler.Parameter(i) for i in range(1, sampler.NbPoints() + 1)]
     else:
-        pts = [curve.Value(curve.FirstParameter()), curve.Value(curve.LastParameter())]
+        params = [curve.FirstParameter(), curve.LastParameter()]
+    pts = [curve.Value(t) for t in params]
     out = np.array([[q.X(), q.Y(), q.Z()] for q in pts])
     return out[::-1] if edge.Orientation() == TopAbs_REVERSED else out
 
 
-def _read_iges(path: Path, deflection_mm: float = IGES_DEFLECTION_MM) -> RawCenterline:
+def _read_iges(path: Path, spacing_mm: float = IGES_SPACING_MM) -> RawCenterline:
     """Every curve in the file (any entity type OCCT translates: 100-126, composites, with
     their 124 transforms), one polyline per wire (edges chained in order) or free edge."""
     from OCP.BRepTools import BRepTools_WireExplorer
@@ -162,7 +166,7 @@ def _read_iges(path: Path, deflection_mm: float = IGES_DEFLECTION_MM) -> RawCent
         chain: list[np.ndarray] = []
         walker = BRepTools_WireExplorer(TopoDS.Wire_s(wires.Current()))
         while walker.More():
-            pts = _edge_points(walker.Current(), deflection_mm)
+            pts = _edge_points(walker.Current(), spacing_mm)
             chain.append(pts if not chain else pts[1:])
             walker.Next()
         if chain:
@@ -170,7 +174,7 @@ def _read_iges(path: Path, deflection_mm: float = IGES_DEFLECTION_MM) -> RawCent
         wires.Next()
     free = TopExp_Explorer(shape, TopAbs_EDGE, TopAbs_WIRE)  # edges not inside a wire
     while free.More():
-        lines.append(_edge_points(TopoDS.Edge_s(free.Current()), deflection_mm))
+        lines.append(_edge_points(TopoDS.Edge_s(free.Current()), spacing_mm))
         free.Next()
     if not lines:
         raise InputError("the IGES file holds no curves", path=path,

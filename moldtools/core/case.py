@@ -1,0 +1,69 @@
+"""An airway case: the lumen surface and the centerline tree of one patient, loaded together."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from moldtools.core.centerline_tree import TreeParams, build_tree
+from moldtools.core.io.centerline_io import RawCenterline, read_centerline
+from moldtools.core.lumen import LumenReport, load_lumen
+from moldtools.core.mesh import TriMesh
+from moldtools.core.tree import CenterlineTree
+
+# formats whose coordinates carry no unit of their own: they follow the lumen's --units
+_UNITLESS = (".csv", ".txt", ".vtk", ".vtp")
+
+
+@dataclass
+class AirwayCase:
+    """Lumen (mm, validated), its load report, and the centerline tree built against it."""
+
+    lumen: TriMesh
+    lumen_report: LumenReport
+    tree: CenterlineTree
+
+
+def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | None = None,
+              root_mm: tuple[float, float, float] | None = None,
+              params: TreeParams | None = None) -> AirwayCase:
+    """Load and check both files; the centerline is trimmed to the lumen and its branch radii
+    measured from it. `units` is the lumen file's unit; a CSV/VTK centerline (no unit of its
+    own) is scaled with it, IGES and Slicer files carry their units."""
+    lumen, report = load_lumen(lumen_path, units)
+    raw = read_centerline(centerline_path)
+    if report.scale != 1.0 and Path(centerline_path).name.lower().endswith(_UNITLESS):
+        raw = RawCenterline([p * report.scale for p in raw.polylines], raw.branch_ids,
+                            raw.parent_ids,
+                            None if raw.radii is None else [r * report.scale for r in raw.radii],
+                            raw.source)
+    base = params if params is not None else TreeParams()
+    tree_params = TreeParams(base.gap_mm, root_mm if root_mm is not None else base.root_mm,
+                             base.overlap_factor, base.piece_fraction)
+    tree = build_tree(raw, lumen, tree_params)
+    return AirwayCase(lumen, report, tree)
+
+
+def case_summary(case: AirwayCase) -> dict:
+    """The `inspect` summary: lumen figures and the tree's counts."""
+    r, t = case.lumen_report, case.tree
+    return {
+        "lumen": {
+            "triangles": int(r.triangles),
+            "watertight": bool(r.watertight),
+            "volume_mm3": round(float(r.volume_mm3), 3),
+            "bbox_mm": [[round(float(v), 3) for v in r.bbox_mm[0]],
+                        [round(float(v), 3) for v in r.bbox_mm[1]]],
+        },
+        "centerline": {
+            "branches": len(t.branches),
+            "bifurcations": int(sum(1 for b in t.branches if len(b.children) >= 2)),
+            "endpoints": int(len(t.endpoints)),
+            "root": [round(float(v), 3) for v in np.asarray(t.root_point)],
+            "max_generation": int(t.max_generation),
+            "points": int(t.n_points),
+            "warnings": list(t.warnings),
+        },
+    }
