@@ -184,12 +184,15 @@ def _check_mesh(mesh: TriMesh, path: Path) -> None:
         )
 
 
-def _parse_floats(text: bytes) -> np.ndarray:
-    """All whitespace-separated numbers of `text` (parsing stops at the first non-number;
-    callers check the count)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)  # "could not be read to its end"
-        return np.fromstring(text, dtype=np.float64, sep=" ")
+def _parse_floats(text: bytes) -> np.ndarray | None:
+    """All whitespace-separated numbers of `text` (C speed), or None if a token is no number."""
+    try:
+        with warnings.catch_warnings():
+            # numpy < 2.3 only warns and returns the numbers before the bad token
+            warnings.simplefilter("error", DeprecationWarning)
+            return np.fromstring(text, dtype=np.float64, sep=" ")
+    except (ValueError, DeprecationWarning):
+        return None
 
 
 def _numbers_per_line(text: bytes) -> tuple[np.ndarray, np.ndarray] | None:
@@ -201,7 +204,7 @@ def _numbers_per_line(text: bytes) -> tuple[np.ndarray, np.ndarray] | None:
     line = np.concatenate(([0], np.cumsum(b == 10)[:-1])) if len(b) else np.zeros(0, np.int64)
     counts = np.bincount(line[starts], minlength=int(line[-1]) + 1 if len(b) else 0)
     values = _parse_floats(text)
-    if len(values) != int(starts.sum()):
+    if values is None or len(values) != int(starts.sum()):
         return None
     return values, counts
 
@@ -242,7 +245,7 @@ def _parse_stl(data: bytes, path: Path) -> np.ndarray:
     if len(data) < 84 + 50 * claimed:
         held = (len(data) - 84) // 50
         raise InputError(
-            f"binary STL is truncated: its header claims {claimed:,} triangles ({84 + 50 * claimed:,} bytes) "
+            f"is a truncated binary STL, or no STL: its header claims {claimed:,} triangles ({84 + 50 * claimed:,} bytes) "
             f"but the file has {len(data):,} bytes (room for {held:,})",
             path=path,
             fix="copy or download the file again, or export it again",
@@ -270,7 +273,7 @@ def _parse_ascii_stl(data: bytes, path: Path) -> np.ndarray:
     ended = b"endsolid" in data[-512:]
     if n_facets == 0 and not rows:
         raise InputError("ASCII STL holds no facets", path=path, fix=_EXPORT_FIX)
-    if len(rows) != 3 * n_facets or len(values) != 3 * len(rows):
+    if not ended or len(rows) != 3 * n_facets or values is None or len(values) != 3 * len(rows):
         if not ended:
             problem = (f"ASCII STL is truncated: it ends without 'endsolid' after {n_facets:,} complete facets "
                        f"and {len(rows):,} vertex lines")
