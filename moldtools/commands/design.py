@@ -1,0 +1,116 @@
+"""`moldtools design LUMEN CENTERLINE -o OUTDIR`: the mold parts of one airway."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from moldtools.core.errors import InputError
+
+
+def add_design_options(parser: argparse.ArgumentParser) -> None:
+    """Options for every design parameter; defaults are the paper's values."""
+    g = parser.add_argument_group("design parameters (defaults: the paper's values)")
+    g.add_argument("--wall-mm", type=float, default=2.0, help="TBT wall thickness (default 2)")
+    g.add_argument("--disk-diameter-mm", type=float, default=None, help="connection disk diameter (default 30)")
+    g.add_argument("--disk-thickness-mm", type=float, default=5.0, help="connection disk thickness (default 5)")
+    g.add_argument("--loft-mm", type=float, default=5.0, help="upward extension of the lumen (default 5)")
+    g.add_argument("--margin-mm", type=float, default=5.0, help="main body margin around the TBT (default 5)")
+    g.add_argument("--plate-thickness-mm", type=float, default=5.0, help="core plate thickness (default 5)")
+    g.add_argument("--plate-inset-mm", type=float, default=5.0, help="core plate inset from the body's top face (default 5)")
+    g.add_argument("--grid-mm", type=float, default=5.0, help="cutting-mesh grid spacing (default 5)")
+    g.add_argument("--simplify-mm", type=float, default=0.5, help="Douglas-Peucker tolerance of the centerline (default 0.5)")
+    g.add_argument("--compression-mm", type=float, default=0.8, help="allowed silicone compression (default 0.8 = 40%% of 2 mm)")
+    g.add_argument("--theta-min-deg", type=float, default=None,
+                   help="fixed theta threshold for every branch (paper: 106); default: Eq. 1 with each branch's radius")
+    g.add_argument("--no-picture", action="store_true", help="skip the exploded-view PNG")
+
+
+def params_from_args(args: argparse.Namespace):
+    """DesignParams from the options above (one wall/compression for every step)."""
+    from moldtools.core.design import DesignParams
+
+    p = DesignParams(simplify_tol_mm=args.simplify_mm)
+    tbt = replace(p.tbt, wall_mm=args.wall_mm, disk_thickness_mm=args.disk_thickness_mm, loft_mm=args.loft_mm)
+    if args.disk_diameter_mm is not None:
+        tbt = replace(tbt, disk_diameter_mm=args.disk_diameter_mm)
+    if args.theta_min_deg is not None and not (0 < args.theta_min_deg < 180):
+        raise InputError(f"--theta-min-deg {args.theta_min_deg} must lie between 0 and 180",
+                         fix="give e.g. --theta-min-deg 106 (the paper's value)")
+    if not (0 < args.compression_mm < args.wall_mm):
+        raise InputError(f"--compression-mm {args.compression_mm} must be > 0 and less than the wall ({args.wall_mm} mm)",
+                         fix="give e.g. --compression-mm 0.8 for a 2 mm wall")
+    if not (args.grid_mm > 0):
+        raise InputError(f"--grid-mm {args.grid_mm} must be > 0", fix="give e.g. --grid-mm 5")
+    return replace(
+        p,
+        tbt=tbt,
+        body=replace(p.body, margin_mm=args.margin_mm, plate_thickness_mm=args.plate_thickness_mm,
+                     plate_inset_mm=args.plate_inset_mm),
+        cutting=replace(p.cutting, grid_mm=args.grid_mm, wall_mm=args.wall_mm),
+        criticality=replace(p.criticality, fixed_theta_min_deg=args.theta_min_deg, wall_mm=args.wall_mm,
+                            compression_mm=args.compression_mm),
+        pull=replace(p.pull, wall_mm=args.wall_mm, compression_mm=args.compression_mm),
+        checks=replace(p.checks, wall_mm=args.wall_mm, compression_mm=args.compression_mm),
+    )
+
+
+def design_and_write(case, params, outdir: Path, picture: bool) -> int:
+    """Run the design, write it, print a summary; exit status 3 if a check failed."""
+    from moldtools.core.design import run_design, write_design
+
+    result = run_design(case, params)
+    files = write_design(outdir, result, picture=picture)
+    t = result.timings_s
+    print(f"mold: {len(result.parts)} parts, {len(result.critical_edges)} critical edges, "
+          f"{len(result.cutting_planes)} cutting planes, design {t['total']:.2f} s")
+    for part in result.parts:
+        d = part.pull.direction
+        pull = "none" if d is None else "(" + ", ".join(f"{x:+.3f}" for x in d) + ")"
+        print(f"  part {part.name}: {part.mesh.volume() / 1000:.2f} cm3, pull {pull}")
+    for w in result.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    print(f"wrote {len(files)} files to {outdir}")
+    if not result.checks.passed:
+        for f in result.checks.failures():
+            print(f"error: check failed: {f}", file=sys.stderr)
+        return 3
+    return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("design", help="design the mold parts of an airway (STL per part, report.json, picture)",
+                       description=__doc__)
+    p.add_argument("lumen", type=Path, help="lumen surface (STL, OBJ, PLY; .gz ok), mm")
+    p.add_argument("centerline", type=Path, help="centerline (IGES, VTK/VTP, Slicer .mrk.json, CSV)")
+    p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    p.add_argument("--units", choices=["mm", "cm", "m"], default=None, help="units of the input files (default mm)")
+    p.add_argument("--root", default=None, help="override the root (upper trachea end) as X,Y,Z in mm")
+    add_design_options(p)
+    p.set_defaults(run=run)
+
+
+def parse_root(text: str | None):
+    if text is None:
+        return None
+    try:
+        xyz = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        xyz = ()
+    if len(xyz) != 3:
+        raise InputError(f"--root {text!r} is not X,Y,Z", fix="give three numbers in mm, e.g. --root 1.5,-20,88")
+    return xyz
+
+
+def run(args: argparse.Namespace) -> int:
+    from moldtools.core.case import load_case
+
+    t0 = time.perf_counter()
+    params = params_from_args(args)
+    case = load_case(args.lumen, args.centerline, units=args.units, root_mm=parse_root(args.root))
+    status = design_and_write(case, params, args.output, picture=not args.no_picture)
+    print(f"total {time.perf_counter() - t0:.2f} s")
+    return status

@@ -1,0 +1,239 @@
+"""The whole mold design (paper 2.2, 3.2-3.3, 4.2-4.4) as one pure function, and its output.
+
+`run_design` chains the steps of `moldtools.core` in the paper's order, times each one and
+runs the self-checks; `write_design` writes the parts, the TBT part, `report.json` and the
+exploded-view picture, all-or-nothing. The CLI (`moldtools design`, `moldtools demo`) and the
+benchmark call these; the FreeCAD objects call the steps one by one.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from moldtools.core.body import BodyParams, BodyResult, build_main_body
+from moldtools.core.case import AirwayCase
+from moldtools.core.centerline_tree import simplify_tree
+from moldtools.core.checks import ChecksParams, ChecksReport, run_checks
+from moldtools.core.criticality import CriticalEdge, CriticalityParams, find_critical_edges
+from moldtools.core.cutting_mesh import CuttingMesh, CuttingMeshParams, build_cutting_mesh, split_body
+from moldtools.core.cutting_planes import apply_cuts, plan_cuts
+from moldtools.core.errors import GeometryError, InputError
+from moldtools.core.frame import MainFrame, fit_main_frame
+from moldtools.core.io.mesh_io import write_stl
+from moldtools.core.io.staging import staged_output
+from moldtools.core.mesh import TriMesh
+from moldtools.core.parts import CleanParams, clean_parts
+from moldtools.core.render import View, render, write_png
+from moldtools.core.pull import PullParams, PullResult, part_pull_direction
+from moldtools.core.tbt import TBTParams, TBTResult, build_tbt
+from moldtools.core.tree import CenterlineTree
+
+REPORT_VERSION = 1
+
+
+@dataclass
+class DesignParams:
+    """Every parameter of the design, with the paper's values as defaults."""
+
+    simplify_tol_mm: float = 0.5
+    tbt: TBTParams = field(default_factory=TBTParams)
+    body: BodyParams = field(default_factory=BodyParams)
+    cutting: CuttingMeshParams = field(default_factory=CuttingMeshParams)
+    criticality: CriticalityParams = field(default_factory=CriticalityParams)
+    clean: CleanParams = field(default_factory=CleanParams)
+    pull: PullParams = field(default_factory=PullParams)
+    checks: ChecksParams = field(default_factory=ChecksParams)
+
+    def validate(self) -> None:
+        if not (np.isfinite(self.simplify_tol_mm) and self.simplify_tol_mm >= 0):
+            raise InputError(f"simplify tolerance {self.simplify_tol_mm} mm must be >= 0",
+                             fix="give --simplify-mm 0.5 (the paper's value) or another non-negative number")
+        self.tbt.validate()
+        self.body.validate()
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class MoldPart:
+    """One printed mold part with the way it comes off the cast."""
+
+    name: str
+    mesh: TriMesh
+    pull: PullResult
+
+
+@dataclass
+class DesignResult:
+    """Everything `write_design` writes, and the intermediate steps for inspection."""
+
+    params: DesignParams
+    tree: CenterlineTree  # simplified
+    simplify_report: dict
+    frame: MainFrame
+    tbt: TBTResult
+    body: BodyResult
+    cutting: CuttingMesh
+    critical_edges: list[CriticalEdge]
+    cutting_planes: list[dict]
+    parts: list[MoldPart]
+    checks: ChecksReport
+    warnings: list[str]
+    timings_s: dict[str, float]
+
+    def report(self, files: dict[str, str] | None = None) -> dict:
+        """The `report.json` content (version 1 keys; later versions only add keys)."""
+        files = files or {}
+        return {
+            "version": REPORT_VERSION,
+            "params": self.params.to_dict(),
+            "centerline": {"branches": len(self.tree.branches), **self.simplify_report},
+            "main_plane": {"origin": _r(self.frame.origin), "normal": _r(self.frame.normal)},
+            "body": {"volume_mm3": round(self.body.body.volume(), 3),
+                     "local_min_mm": _r(self.body.local_min), "local_max_mm": _r(self.body.local_max)},
+            "cavity": {"volume_mm3": round(self.tbt.gross.volume(), 3)},
+            "tbt_part": {"file": files.get("tbt_part"), "volume_mm3": round(self.tbt.part.volume(), 3),
+                         "watertight": self.tbt.part.is_watertight()},
+            "cutting_mesh": {"vertices": len(self.cutting.surface.vertices), "faces": self.cutting.surface.n_faces,
+                             "threshold_mm": round(self.cutting.threshold_mm, 4),
+                             "centerline_edges": self.cutting.n_centerline_edges},
+            "parts": [
+                {"name": p.name, "file": files.get(p.name), "volume_mm3": round(p.mesh.volume(), 3),
+                 "pull_direction": None if p.pull.direction is None else _r(p.pull.direction),
+                 "watertight": p.mesh.is_watertight(), "triangles": p.mesh.n_faces,
+                 "pull": p.pull.to_dict()}
+                for p in self.parts
+            ],
+            "critical_edges": [e.to_dict() for e in self.critical_edges],
+            "cutting_planes": self.cutting_planes,
+            "checks": self.checks.to_dict(),
+            "warnings": list(self.warnings),
+            "timings_s": {k: round(v, 4) for k, v in self.timings_s.items()},
+        }
+
+
+def _r(v: np.ndarray, nd: int = 6) -> list[float]:
+    return [round(float(x), nd) for x in np.asarray(v).reshape(-1)]
+
+
+class _Clock:
+    """Wall time per step, in the order the steps ran."""
+
+    def __init__(self) -> None:
+        self.timings: dict[str, float] = {}
+        self._t0 = time.perf_counter()
+        self._last = self._t0
+
+    def lap(self, step: str) -> None:
+        now = time.perf_counter()
+        self.timings[step] = now - self._last
+        self._last = now
+
+    def total(self) -> None:
+        self.timings["total"] = time.perf_counter() - self._t0
+
+
+def run_design(case: AirwayCase, params: DesignParams | None = None) -> DesignResult:
+    """Mold parts for an airway case; raises GeometryError if a part fails its checks."""
+    params = params or DesignParams()
+    params.validate()
+    clock = _Clock()
+    warnings: list[str] = list(case.tree.warnings)
+
+    tree, simplify_report = simplify_tree(case.tree, params.simplify_tol_mm)
+    clock.lap("simplify")
+    frame = fit_main_frame(tree)
+    clock.lap("main_plane")
+    tbt = build_tbt(case.lumen, tree, frame, params.tbt)
+    warnings += tbt.warnings
+    clock.lap("tbt_part")
+    body = build_main_body(tbt, frame, params.body)
+    clock.lap("main_body")
+    cut = build_cutting_mesh(tree, frame, body, params.cutting)
+    warnings += cut.warnings
+    clock.lap("cutting_mesh")
+    split = split_body(body.body, cut, frame)
+    warnings += split.warnings
+    clock.lap("split_ab")
+    critical = find_critical_edges(cut, tree, frame, params.criticality)
+    clock.lap("criticality")
+    planes = plan_cuts(critical, frame)
+    sub_parts, plane_records = apply_cuts({"A": split[0], "B": split[1]}, planes)
+    warnings += [p.warning for p in planes if p.warning]
+    clock.lap("cutting_planes")
+    cleaned, clean_notes = clean_parts(sub_parts, params.clean)
+    warnings += clean_notes
+    clock.lap("clean_parts")
+    parts = [
+        MoldPart(name, mesh, part_pull_direction(name, mesh, tbt, frame, tree, params.pull))
+        for name, mesh in cleaned.items()
+    ]
+    clock.lap("pull_directions")
+    checks = run_checks(body, tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in parts], params.checks)
+    clock.lap("checks")
+    clock.total()
+    return DesignResult(params, tree, simplify_report, frame, tbt, body, cut, critical, plane_records,
+                        parts, checks, warnings, clock.timings)
+
+
+# Part colours of the picture (RGB 0..1): A side warm, B side cool, the silicone piece yellow.
+_COLOURS = {"A": [(0.90, 0.45, 0.20), (0.95, 0.62, 0.30), (0.80, 0.35, 0.25), (0.98, 0.75, 0.45)],
+            "B": [(0.45, 0.35, 0.75), (0.30, 0.55, 0.85), (0.55, 0.50, 0.90), (0.35, 0.70, 0.80)]}
+_SILICONE = (0.95, 0.85, 0.30)
+
+
+def exploded_view(result: DesignResult, width_px: int = 1400, height_px: int = 1000) -> np.ndarray:
+    """Picture of the parts moved apart along their pull directions around the TBT part."""
+    size = float(np.linalg.norm(result.body.local_max - result.body.local_min))
+    rot = result.frame.rotation  # world -> local
+    nominal = {"A": result.frame.normal, "B": -result.frame.normal}
+    items = [(result.tbt.part, _SILICONE)]
+    used = {"A": 0, "B": 0}
+    for part in result.parts:
+        side = part.name[0] if part.name[0] in nominal else "A"
+        d = part.pull.direction if part.pull.direction is not None else nominal[side]
+        centre = part.mesh.vertices.mean(axis=0) - result.tbt.part.vertices.mean(axis=0)
+        # move along the pull, and a little away from the middle so sub-parts separate
+        shift = 0.45 * size * d + 0.15 * centre
+        colour = _COLOURS[side][used[side] % len(_COLOURS[side])]
+        used[side] += 1
+        items.append((TriMesh(part.mesh.vertices + shift, part.mesh.faces), colour))
+    view = View(toward_viewer=rot.T @ np.array([0.9, 1.0, 0.45]), up=rot.T @ np.array([0.0, 0.0, 1.0]),
+                width_px=width_px, height_px=height_px)
+    return render(items, view)
+
+
+def write_design(outdir: str | Path, result: DesignResult, picture: bool = True) -> dict[str, Path]:
+    """Write one binary STL per part, `tbt_part.stl`, `report.json` and `exploded.png`.
+
+    Every solid is checked watertight before anything is written; the folder is replaced
+    all-or-nothing. A design that failed its checks is written too (for inspection), with
+    the failures in report.json: callers must look at `result.checks.passed`.
+    """
+    solids = {p.name: p.mesh for p in result.parts} | {"tbt_part": result.tbt.part}
+    for name, mesh in solids.items():
+        if not mesh.is_watertight():
+            raise GeometryError(f"{name} is not watertight; nothing written")
+    written: dict[str, Path] = {}
+    with staged_output(outdir) as tmp:
+        files = {}
+        for name, mesh in solids.items():
+            fname = f"{name}.stl" if name == "tbt_part" else f"part_{name}.stl"
+            write_stl(tmp / fname, mesh, name=f"MoldTools {name} (mm)")
+            files[name] = fname
+        if picture:
+            write_png(tmp / "exploded.png", exploded_view(result))
+            files["picture"] = "exploded.png"
+        report = result.report(files)
+        (tmp / "report.json").write_text(json.dumps(report, indent=1))
+        files["report"] = "report.json"
+    outdir = Path(outdir).resolve()
+    for key, fname in files.items():
+        written[key] = outdir / fname
+    return written
