@@ -137,3 +137,21 @@ def test_lidc_child_size_counts():
         assert (c.theta_deg < c.theta_min_deg) if c.cut == "B" else (c.theta_deg > 360 - c.theta_min_deg)
     again = evaluate_theta(build_cutting_mesh(tree, frame, body), tree, frame)
     assert again.theta_deg == rep.theta_deg
+
+
+def test_centerline_grid_heights_follow_an_off_plane_branch():
+    """With grid_height="centerline" the grid beside a branch 12 mm off the plane sits near
+    its height: no valley, theta near 180, no criticality (plane mode: theta < 90, cut B)."""
+    from moldtools.core.cutting_mesh import CuttingMeshParams
+
+    tree = _line_tree(-12.0)
+    body, _ = capsule_body(tree, FLAT)
+    cut = build_cutting_mesh(tree, FLAT, body, CuttingMeshParams(grid_height="centerline"))
+    rep = evaluate_theta(cut, tree, FLAT)
+    inner = [rep.theta_deg[(0, k)] for k in range(1, 7)]
+    assert all(abs(t - 180.0) < 20.0 for t in inner)
+    assert not [c for c in rep.critical if c.branch == 0 and 1 <= c.edge <= 6]
+    grid = np.abs(cut.local.vertices[:, 0]) > 8.0  # off the branch's line, away from the children
+    assert cut.local.vertices[grid, 1].min() < -6.0
+    with pytest.raises(InputError, match="grid_height"):
+        build_cutting_mesh(tree, FLAT, body, CuttingMeshParams(grid_height="smooth"))

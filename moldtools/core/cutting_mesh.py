@@ -40,6 +40,7 @@ class CuttingMeshParams:
     tip_extension_mm: float | None = None  # None: 1.5 x (branch radius + wall) past each terminal end
     wall_mm: float = 2.0  # TBT wall, only for the default tip extension
     overlap_tol_mm: float = 0.05  # projected pieces closer than this count as overlapping
+    grid_height: str = "plane"  # "plane": grid on the main plane (paper); "centerline": see _grid_heights
 
 
 @dataclass
@@ -294,6 +295,26 @@ def _resolve_conflicts(g: _Graph, tree: CenterlineTree, tol: float) -> tuple[np.
     return keep_v, keep_s, warnings
 
 
+def _grid_heights(grid: np.ndarray, g: _Graph, mode: str) -> np.ndarray:
+    """Out-of-plane height of the grid points. "plane" (the paper): 0. "centerline": an
+    inverse-square-distance blend of the heights of the nearest points of every projected
+    centerline edge, so the surface follows the tree's own height instead of ridging or
+    valleying down to the plane beside each branch that lies off it."""
+    if mode == "plane":
+        return np.zeros(len(grid))
+    if mode != "centerline":
+        raise InputError(f"grid_height={mode!r} is not known", fix='use "plane" (paper) or "centerline"')
+    S = np.array([s for s, ext in zip(g.segments, g.seg_is_ext) if not ext])
+    a, b = g.local[S[:, 0]], g.local[S[:, 1]]
+    ab = (b - a)[:, [0, 2]]
+    denom = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
+    t = np.clip(((grid[:, None, :] - a[None, :, [0, 2]]) * ab[None]).sum(-1) / denom[None], 0.0, 1.0)
+    near = a[None] + t[..., None] * (b - a)[None]  # (grid, segments, 3)
+    d2 = ((grid[:, None, :] - near[..., [0, 2]]) ** 2).sum(-1)
+    w = 1.0 / np.maximum(d2, 1e-12)
+    return (w * near[..., 1]).sum(1) / w.sum(1)
+
+
 def build_cutting_mesh(tree: CenterlineTree, frame, body, params: CuttingMeshParams = CuttingMeshParams()) -> CuttingMesh:
     """Constrained, lifted cutting mesh over the body's section (see module docstring)."""
     import triangle
@@ -335,7 +356,7 @@ def build_cutting_mesh(tree: CenterlineTree, frame, body, params: CuttingMeshPar
     if len(tri["vertices"]) != len(pts2):
         raise GeometryError(f"constrained triangulation added {len(tri['vertices']) - len(pts2)} Steiner point(s): projected centerline still self-intersects")
     faces = np.asarray(tri["triangles"], dtype=np.int64)[:, ::-1]  # triangle is CCW in (x, z): flip so normals face +y (A)
-    y = np.concatenate([g.local[keep_v, 1], np.zeros(len(grid))])
+    y = np.concatenate([g.local[keep_v, 1], _grid_heights(grid, g, params.grid_height)])
     local_v = np.column_stack([pts2[:, 0], y, pts2[:, 1]])
 
     # which two faces share each kept centerline edge

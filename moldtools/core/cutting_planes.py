@@ -76,22 +76,25 @@ def _severity(edge: CriticalEdge) -> float:
 
 
 def _run_planes(edges: list[CriticalEdge], main_normal: np.ndarray, cover_fraction: float) -> list[tuple[CuttingPlane, list[int]]]:
-    """One plane per run of consecutive critical edges of one branch and side whose vertices
-    all lie within cover_fraction x branch radius (1 mm without a radius) of the plane through
-    the run's ends: one cut opens the whole run, instead of near-parallel planes leaving wedges."""
+    """One plane per run of critical edges of one branch and side (in branch order, gaps of
+    uncritical edges allowed) whose vertices all lie within cover_fraction x branch radius
+    (1 mm without a radius) of the plane through the run's ends: one cut opens the whole run,
+    instead of near-parallel planes leaving thin wedges between them."""
     order = sorted(range(len(edges)), key=lambda i: (edges[i].branch, edges[i].edge))
     runs: list[list[int]] = []
+    open_run: dict[tuple[int, str], int] = {}  # (branch, side) -> index of its last run
     for i in order:
         e = edges[i]
-        if runs:
-            last = edges[runs[-1][-1]]
-            if (e.branch, e.edge - 1, e.cut) == (last.branch, last.edge, last.cut):
-                pts = np.vstack([edges[k].p0 for k in runs[-1]] + [e.p0, e.p1])
-                plane = _plane(pts[0], pts[-1], main_normal, e)
-                tol = cover_fraction * e.radius_mm if np.isfinite(e.radius_mm) else 1.0
-                if plane is not None and np.abs(plane.signed_distance(pts)).max() <= tol:
-                    runs[-1].append(i)
-                    continue
+        key = (e.branch, e.cut)
+        if key in open_run:
+            run = runs[open_run[key]]
+            pts = np.vstack([np.vstack([edges[k].p0, edges[k].p1]) for k in run] + [e.p0, e.p1])
+            plane = _plane(np.asarray(edges[run[0]].p0, float), np.asarray(e.p1, float), main_normal, e)
+            tol = cover_fraction * e.radius_mm if np.isfinite(e.radius_mm) else 1.0
+            if plane is not None and np.abs(plane.signed_distance(pts)).max() <= tol:
+                run.append(i)
+                continue
+        open_run[key] = len(runs)
         runs.append([i])
     out = []
     for run in runs:
