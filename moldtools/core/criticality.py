@@ -16,8 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from moldtools.core.cutting_mesh import CuttingMesh, frame_matrix
+from moldtools.core.cutting_mesh import CuttingMesh
 from moldtools.core.errors import InputError
+from moldtools.core.frame import MainFrame
 from moldtools.core.tree import CenterlineTree
 
 PAPER_THETA_MIN_DEG = 106.0  # paper 3.3.1: valid for inner radii up to 4 mm
@@ -91,9 +92,8 @@ def edge_theta_deg(p0: np.ndarray, p1: np.ndarray, q_a: np.ndarray, q_b: np.ndar
     return math.degrees((a_neg - a_pos) % (2 * math.pi))
 
 
-def evaluate_theta(cut: CuttingMesh, tree: CenterlineTree, frame, params: CriticalityParams = CriticalityParams()) -> ThetaReport:
+def evaluate_theta(cut: CuttingMesh, tree: CenterlineTree, frame: MainFrame, params: CriticalityParams = CriticalityParams()) -> ThetaReport:
     """theta at every centerline edge that is a cutting-mesh edge; the critical ones listed."""
-    R, origin = frame_matrix(frame)
     local = cut.local.vertices
     faces = cut.local.faces
     warnings: list[str] = []
@@ -107,7 +107,7 @@ def evaluate_theta(cut: CuttingMesh, tree: CenterlineTree, frame, params: Critic
         else:
             tmin = PAPER_THETA_MIN_DEG
             warnings.append(f"branch {b.id} has no measured radius: theta_min = {PAPER_THETA_MIN_DEG} deg (paper) used")
-        pts = (b.points - origin) @ R.T
+        pts = frame.to_local(b.points)
         for k in range(len(pts) - 1):
             key = (b.id, k)
             if key not in cut.edge_faces:
@@ -130,6 +130,6 @@ def evaluate_theta(cut: CuttingMesh, tree: CenterlineTree, frame, params: Critic
     return ThetaReport(thetas, critical, warnings)
 
 
-def find_critical_edges(cut: CuttingMesh, tree: CenterlineTree, frame, params: CriticalityParams = CriticalityParams()) -> list[CriticalEdge]:
+def find_critical_edges(cut: CuttingMesh, tree: CenterlineTree, frame: MainFrame, params: CriticalityParams = CriticalityParams()) -> list[CriticalEdge]:
     """The critical centerline edges (see `evaluate_theta` for all thetas and the warnings)."""
     return evaluate_theta(cut, tree, frame, params).critical

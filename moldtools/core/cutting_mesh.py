@@ -28,6 +28,7 @@ import numpy as np
 
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.mesh import TriMesh
+from moldtools.core.frame import MainFrame
 from moldtools.core.tree import CenterlineTree
 
 
@@ -54,27 +55,6 @@ class CuttingMesh:
     local: TriMesh | None = None  # the same surface in frame-local coordinates
     rect_local: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # x0, x1, z0, z1 of the grid
     n_centerline_edges: int = 0  # centerline edges in the tree (kept or dropped)
-
-
-def frame_matrix(frame) -> tuple[np.ndarray, np.ndarray]:
-    """(R, origin) with local = R @ (p - origin), R = R2 @ R1 (see MainFrame)."""
-    R = np.asarray(frame.R2, dtype=np.float64) @ np.asarray(frame.R1, dtype=np.float64)
-    return R, np.asarray(frame.origin, dtype=np.float64).reshape(3)
-
-
-def to_local(frame, points: np.ndarray) -> np.ndarray:
-    """World (n, 3) -> frame-local (n, 3)."""
-    R, origin = frame_matrix(frame)
-    return (np.asarray(points, dtype=np.float64).reshape(-1, 3) - origin) @ R.T
-
-
-def local_to_world_matrix(frame) -> np.ndarray:
-    """4x4 affine matrix taking frame-local coordinates to world."""
-    R, origin = frame_matrix(frame)
-    m = np.eye(4)
-    m[:3, :3] = R.T
-    m[:3, 3] = origin
-    return m
 
 
 # --- 2D geometry helpers ------------------------------------------------------------------
@@ -122,22 +102,20 @@ def _dist_to_segments(points: np.ndarray, seg_a: np.ndarray, seg_b: np.ndarray, 
 @dataclass
 class _Graph:
     local: np.ndarray  # (n, 3) vertex positions, frame-local
-    owner: list[int]  # branch id that first placed each vertex (parents come first)
     segments: list[tuple[int, int]]  # vertex index pairs
     seg_key: list[tuple[int, int] | None]  # (branch id, edge index), None for extensions
     seg_branch: list[int]  # branch id (extensions: their branch)
     seg_is_ext: list[bool]
 
 
-def _centerline_graph(tree: CenterlineTree, frame) -> tuple[_Graph, dict[int, int], int]:
+def _centerline_graph(tree: CenterlineTree, frame: MainFrame) -> tuple[_Graph, dict[int, int], int]:
     """Deduplicated centerline vertices (a child's first point is its parent's last);
     also each branch's last vertex and the root vertex."""
     local: list[np.ndarray] = []
-    owner: list[int] = []
     last_index: dict[int, int] = {}
-    g = _Graph(np.zeros((0, 3)), owner, [], [], [], [])
+    g = _Graph(np.zeros((0, 3)), [], [], [], [])
     for b in tree.branches:
-        pts = to_local(frame, b.points)
+        pts = frame.to_local(b.points)
         if len(pts) < 2:
             raise InputError(f"centerline branch {b.id} has {len(pts)} point(s)", fix="give every branch at least two points")
         idx = []
@@ -147,7 +125,6 @@ def _centerline_graph(tree: CenterlineTree, frame) -> tuple[_Graph, dict[int, in
                 continue
             idx.append(len(local))
             local.append(p)
-            owner.append(b.id)
         last_index[b.id] = idx[-1]
         for k in range(len(idx) - 1):
             g.segments.append((idx[k], idx[k + 1]))
@@ -158,7 +135,7 @@ def _centerline_graph(tree: CenterlineTree, frame) -> tuple[_Graph, dict[int, in
     return g, last_index, 0  # parents come first: the root branch's first point is vertex 0
 
 
-def _add_extensions(g: _Graph, tree: CenterlineTree, frame, last_index: dict[int, int], root_vertex: int, rect, params: CuttingMeshParams, threshold: float) -> None:
+def _add_extensions(g: _Graph, tree: CenterlineTree, frame: MainFrame, last_index: dict[int, int], root_vertex: int, rect, params: CuttingMeshParams, threshold: float) -> None:
     """Terminal ends along their end direction past the cap; trachea straight up to the grid top."""
     x0, x1, z0, z1 = rect
     inset = 0.25 * params.grid_mm
@@ -167,7 +144,7 @@ def _add_extensions(g: _Graph, tree: CenterlineTree, frame, last_index: dict[int
     for b in tree.branches:
         if b.children:
             continue
-        pts = to_local(frame, b.points)
+        pts = frame.to_local(b.points)
         d = pts[-1] - pts[-2]
         d /= max(np.linalg.norm(d), 1e-12)
         r = b.radius_mm if np.isfinite(b.radius_mm) else threshold
@@ -189,13 +166,12 @@ def _add_extensions(g: _Graph, tree: CenterlineTree, frame, last_index: dict[int
         scale *= min(1.0, 0.5 * t)
         new.append((v0, pts[-1] + max(scale, 0.0) * length * d, b.id))
     root = tree.root_branch
-    top = to_local(frame, root.points[:1])[0].copy()
+    top = frame.to_local(root.points[:1])[0].copy()
     top[2] = z1  # on the grid's top edge: the trachea's cut runs out through the top of the body
     new.append((root_vertex, top, root.id))
     for start, end, bid in new:
         g.segments.append((start, len(g.local)))
         g.local = np.vstack([g.local, end[None]])
-        g.owner.append(bid)
         g.seg_key.append(None)
         g.seg_branch.append(bid)
         g.seg_is_ext.append(True)
@@ -315,7 +291,7 @@ def _grid_heights(grid: np.ndarray, g: _Graph, mode: str) -> np.ndarray:
     return (w * near[..., 1]).sum(1) / w.sum(1)
 
 
-def build_cutting_mesh(tree: CenterlineTree, frame, body, params: CuttingMeshParams = CuttingMeshParams()) -> CuttingMesh:
+def build_cutting_mesh(tree: CenterlineTree, frame: MainFrame, body, params: CuttingMeshParams = CuttingMeshParams()) -> CuttingMesh:
     """Constrained, lifted cutting mesh over the body's section (see module docstring)."""
     import triangle
 
@@ -376,7 +352,7 @@ def build_cutting_mesh(tree: CenterlineTree, frame, body, params: CuttingMeshPar
             raise GeometryError(f"centerline edge {key} is used by {len(f)} cutting-mesh faces, expected 2")
         edge_faces[key] = (int(f[0]), int(f[1]))
     local = TriMesh(local_v, faces)
-    surface = local.transformed(local_to_world_matrix(frame))
+    surface = local.transformed(frame.local_to_world())
     return CuttingMesh(surface, edge_faces, threshold, warnings, local, rect, n_cl)
 
 
@@ -429,7 +405,7 @@ def _solid_pieces(solid, name: str, warnings: list[str], sliver_mm3: float = 1e-
     return mesh
 
 
-def split_body(body: TriMesh, cut: CuttingMesh, frame) -> BodySplit:
+def split_body(body: TriMesh, cut: CuttingMesh, frame: MainFrame) -> BodySplit:
     """Split the body by the cutting surface: (A on the +main-plane-normal side, B).
 
     Zero-volume slivers of the boolean are dropped; islands (pieces trapped between
@@ -438,12 +414,12 @@ def split_body(body: TriMesh, cut: CuttingMesh, frame) -> BodySplit:
     """
     if cut.local is None:
         raise GeometryError("cutting mesh has no local vertices (build it with build_cutting_mesh)")
-    body_local_y = to_local(frame, body.vertices)[:, 1]
+    body_local_y = frame.to_local(body.vertices)[:, 1]
     y_top = max(float(body_local_y.max()), float(cut.local.vertices[:, 1].max())) + 10.0
     upper = _upper_solid(cut, y_top)
     if upper.volume() < 0:
         upper = TriMesh(upper.vertices, upper.faces[:, ::-1])
-    upper = upper.transformed(local_to_world_matrix(frame))
+    upper = upper.transformed(frame.local_to_world())
     solid = body.to_manifold()
     try:
         up = upper.to_manifold()

@@ -25,6 +25,7 @@ import numpy as np
 
 from moldtools.core.criticality import CriticalEdge
 from moldtools.core.errors import GeometryError
+from moldtools.core.frame import MainFrame
 from moldtools.core.mesh import TriMesh
 
 
@@ -108,7 +109,7 @@ def _run_planes(edges: list[CriticalEdge], main_normal: np.ndarray, cover_fracti
     return out
 
 
-def plan_cuts(edges: list[CriticalEdge], frame, cover_fraction: float = 0.5) -> list[CuttingPlane]:
+def plan_cuts(edges: list[CriticalEdge], frame: MainFrame, cover_fraction: float = 0.5) -> list[CuttingPlane]:
     """Cutting planes for the critical edges (one per straight run, see `_run_planes`), ordered
     so that no plane crosses a critical edge of its side still to be cut (Fig. 13); see the
     module docstring for ties and cycles."""
