@@ -27,7 +27,7 @@ def gui(tmp_path_factory):
 
 def test_no_traceback(gui):
     assert "Traceback" not in gui.log, gui.log[-3000:]
-    assert gui.result["report_view"] is not None
+    assert "MoldTools GUI test: report view capture" in gui.result["report_view"]
     assert "Traceback" not in gui.result["report_view"], gui.result["report_view"][-3000:]
     assert "MOLDTOOLS-RESULT ok" in gui.log
 
@@ -64,8 +64,9 @@ def test_import_through_panel(gui):
     assert v["facets"] == 44_316
     assert v["lumen_vp"] == "ViewProviderLumen" and v["centerline_vp"] == "ViewProviderCenterline"
     assert len(v["line_colours"]) == v["edges"]
-    expected = {tuple(round(c, 3) for c in GENERATION_COLOURS[g % len(GENERATION_COLOURS)]) for g in v["generations"]}
-    assert set(v["line_colours"]) == expected and len(expected) >= 4
+    expected = {tuple(round(c * 255) for c in GENERATION_COLOURS[g % len(GENERATION_COLOURS)])
+                for g in v["generations"]}
+    assert {tuple(c) for c in v["line_colours"]} == expected and len(expected) >= 4
 
 
 def test_reopened_in_gui(gui):

@@ -70,7 +70,7 @@ class ViewProviderCenterline(_StatelessViewProvider):
 
     def __init__(self, vobj) -> None:
         vobj.LineWidth = 3.0
-        vobj.PointSize = 4.0
+        vobj.PointSize = 2.0
         super().__init__(vobj)
 
     def attach(self, vobj) -> None:

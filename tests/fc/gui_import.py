@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 
 import harness
@@ -20,6 +21,7 @@ def main(args: dict) -> dict:
     out: dict = {"freecad_version": App.Version()[:3], "numpy_file": numpy.__file__,
                  "scipy_file": scipy.spatial.__file__, "manifold3d_file": manifold3d.__file__}
     mw = Gui.getMainWindow()
+    App.Console.PrintMessage("MoldTools GUI test: report view capture\n")  # proves the capture works
     Gui.activateWorkbench("MoldToolsWorkbench")
     Gui.updateGui()
     out["workbench"] = type(Gui.activeWorkbench()).__name__
@@ -30,8 +32,9 @@ def main(args: dict) -> dict:
         "actions": [a.text() for a in toolbar.actions()],
         "icons": [not a.icon().isNull() for a in toolbar.actions()],
     }
-    menu = next((a.menu() for a in mw.menuBar().actions() if a.text().replace("&", "") == "MoldTools"), None)
-    out["menu"] = None if menu is None else [a.text() for a in menu.actions()]
+    # FreeCAD rebuilds its menus: read the entries while the QMenu is alive
+    out["menu"] = next(([m.text() for m in a.menu().actions()] for a in mw.menuBar().actions()
+                        if a.text().replace("&", "") == "MoldTools"), None)
 
     Gui.runCommand("MoldTools_ImportAirway")
     Gui.updateGui()
@@ -78,17 +81,19 @@ def main(args: dict) -> dict:
     lumen = next(o for o in doc.Objects if getattr(o, "ObjectType", "") == "MoldTools::Lumen")
     centerline = next(o for o in doc.Objects if getattr(o, "ObjectType", "") == "MoldTools::Centerline")
 
-    def view_state() -> dict:
+    def view_state(lumen, centerline) -> dict:
         cv = centerline.ViewObject
         return {"lumen_vp": type(lumen.ViewObject.Proxy).__name__,
                 "centerline_vp": type(cv.Proxy).__name__,
-                "line_colours": [tuple(round(c, 3) for c in col[:3]) for col in cv.LineColorArray],
+                # 8-bit, as FreeCAD stores colours in the file
+                "line_colours": [tuple(round(c * 255) for c in col[:3]) for col in cv.LineColorArray],
                 "edges": len(centerline.Shape.Edges),
-                "generations": sorted({b["generation"] for b in __import__("json").loads(centerline.TreeJson)["branches"]}),
+                "generations": sorted({b["generation"] for b in json.loads(centerline.TreeJson)["branches"]}),
                 "branch_count": centerline.BranchCount, "tree_json": centerline.TreeJson,
                 "facets": lumen.Mesh.CountFacets}
 
-    out["view"] = view_state()
+    out["view"] = view_state(lumen, centerline)
+    names = lumen.Name, centerline.Name
     view = Gui.activeDocument().activeView()
 
     def shot(name: str) -> str:
@@ -110,8 +115,7 @@ def main(args: dict) -> dict:
     Gui.updateGui()
     doc = App.openDocument(path)
     Gui.updateGui()
-    lumen, centerline = doc.getObject(lumen.Name), doc.getObject(centerline.Name)
-    out["view_reopened"] = view_state()
+    out["view_reopened"] = view_state(*(doc.getObject(n) for n in names))
 
     Gui.updateGui()
     report = mw.findChild(QtGui.QTextEdit, "Report view")
