@@ -1,0 +1,117 @@
+"""The main body (paper 3.2.2, 4.2) and the core plate's gross shape (paper 3.4).
+
+The box is axis-aligned in the main frame. Paper Eq. 3 pads the centerline's bounding box by
+5 mm, which the tube itself overruns (lumen radius + wall > 5 mm in the trachea); here the
+box pads the TBT gross shape (offset lumen ∪ connection disk) by `margin_mm` on the sides,
+the front, the back and the bottom.
+
+The top is set by the core instead: the core plate's gross shape is the body's upper face
+(local +z) inset by `plate_inset_mm`, extruded `plate_thickness_mm` down into the box, and
+its bottom face lies on the disk's top face (the TBT's flat top), so the box's top is the
+disk top + `plate_thickness_mm`. That way the plate forms the disk's top face, the pouring
+basin cut later into the plate opens straight into the disk's cavity (paper 3.4, Fig. 9),
+and the complete lumen's loft, `loft_mm` above the disk top, reaches into the plate: the
+core (complete lumen ∪ plate) is one solid. Both are checked here.
+
+body = box − plate gross shape − TBT gross shape.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import manifold3d as m3d
+import numpy as np
+
+from moldtools.core.errors import GeometryError, InputError
+from moldtools.core.frame import MainFrame
+from moldtools.core.mesh import TriMesh
+from moldtools.core.tbt import TBTResult
+
+@dataclass
+class BodyParams:
+    """Margin around the TBT gross shape and the core plate's size."""
+
+    margin_mm: float = 5.0
+    plate_thickness_mm: float = 5.0
+    plate_inset_mm: float = 5.0
+
+    def validate(self) -> None:
+        for name in ("margin_mm", "plate_thickness_mm", "plate_inset_mm"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InputError(f"main body parameter {name} = {value} must be a positive number of mm",
+                                 fix=f"give a positive {name}")
+
+
+@dataclass
+class BodyResult:
+    """Main body solids (world coordinates) and the box bounds in the main frame."""
+
+    box: TriMesh
+    plate_gross: TriMesh  # the core plate's gross shape
+    body: TriMesh  # box − plate gross − TBT gross
+    local_min: np.ndarray  # (3,) box corner in the main frame
+    local_max: np.ndarray  # (3,)
+    # the same solids as double-precision manifold3d objects (see TBTResult.solids)
+    solids: dict[str, m3d.Manifold] = field(default_factory=dict, repr=False, compare=False)
+
+
+def _local_box(lo: np.ndarray, hi: np.ndarray, to_world: np.ndarray) -> m3d.Manifold:
+    size = tuple(float(s) for s in hi - lo)
+    return m3d.Manifold.cube(size).translate(tuple(float(c) for c in lo)).transform(to_world[:3, :])
+
+
+def build_main_body(tbt: TBTResult, frame: MainFrame, params: BodyParams = BodyParams()) -> BodyResult:
+    """Box around the TBT gross shape with the core plate pocket and the cavity cut out."""
+    params.validate()
+    gross_local = frame.to_local(tbt.gross.vertices)
+    lo, hi = gross_local.min(axis=0), gross_local.max(axis=0)
+    m = params.margin_mm
+    local_min = lo - m
+    # the disk top (exact, from the TBT's top point) plus the plate
+    local_max = np.array([hi[0] + m, hi[1] + m, frame.to_local(tbt.top_point)[2] + params.plate_thickness_mm])
+
+    inset = params.plate_inset_mm
+    plate_lo = np.array([local_min[0] + inset, local_min[1] + inset, local_max[2] - params.plate_thickness_mm])
+    plate_hi = np.array([local_max[0] - inset, local_max[1] - inset, local_max[2]])
+    if np.any(plate_hi[:2] <= plate_lo[:2]):
+        raise InputError(f"the core plate inset ({inset:g} mm) leaves no plate on a "
+                         f"{local_max[0] - local_min[0]:.1f} x {local_max[1] - local_min[1]:.1f} mm body",
+                         fix="give a smaller plate_inset_mm")
+
+    # The core is one piece when the plate sits on the disk top and covers the opening:
+    # the loft (in the opening, `loft_mm` up from the disk top) then runs into the plate.
+    top = frame.to_local(tbt.top_point)
+    if np.linalg.norm(np.cross(tbt.top_axis, frame.axis(2))) > 1e-9 or hi[2] > top[2] + 1e-3:
+        raise GeometryError("main body: the TBT was built in another main frame (its top is "
+                            "not square to this frame's +z)")
+    r = tbt.top_radius_mm
+    if np.any(top[:2] - r < plate_lo[:2]) or np.any(top[:2] + r > plate_hi[:2]):
+        raise InputError(
+            f"the core plate (inset {inset:g} mm) does not cover the trachea's opening: the "
+            "core's loft would run into the mold", fix="give a plate_inset_mm no larger than margin_mm")
+
+    to_world = frame.local_to_world()
+    box_m = _local_box(local_min, local_max, to_world)
+    plate_m = _local_box(plate_lo, plate_hi, to_world)
+    # the pocket is cut with a plate standing 1 mm proud of the box: no coinciding faces there
+    pocket_m = _local_box(plate_lo, plate_hi + [0.0, 0.0, 1.0], to_world)
+    gross_m = tbt.solids.get("gross")
+    if gross_m is None:
+        try:
+            gross_m = tbt.gross.to_manifold()
+        except ValueError as exc:
+            raise GeometryError(f"main body: the TBT gross shape is not a closed solid ({exc})") from exc
+    body_m = box_m - m3d.Manifold.batch_boolean([pocket_m, gross_m], m3d.OpType.Add)
+    if body_m.status() != m3d.Error.NoError or body_m.is_empty():
+        raise GeometryError(f"main body: the box minus plate and cavity is not a valid solid ({body_m.status()})")
+    return BodyResult(
+        box=TriMesh.from_manifold(box_m),
+        plate_gross=TriMesh.from_manifold(plate_m),
+        body=TriMesh.from_manifold(body_m),
+        local_min=local_min,
+        local_max=local_max,
+        solids={"box": box_m, "plate_gross": plate_m, "body": body_m},
+    )
