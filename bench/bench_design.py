@@ -1,0 +1,155 @@
+"""Benchmark of `moldtools design` on the built-in sample at three sizes.
+
+    .venv/bin/python bench/bench_design.py [--sizes 50000,200000,1000000] [--runs 5]
+
+Each size runs in its own process (so peak memory is that size's own): the sample is written
+and read back through the normal import, then `run_design` runs `--runs` times; every step's
+median is reported. The baseline, run once in this process, is the same cavity cut done two
+ways on the same part: the main-body box minus the lumen of a 20k-triangle sample, in
+OpenCASCADE (the lumen sewn into a faceted B-rep solid, then BRepAlgoAPI_Cut) and in
+manifold3d. Figures are quoted as seconds and as a ratio to the OpenCASCADE cut, since
+machines here are noisy. Results go to bench/results.json and bench/RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def _sample_case(triangles: int, workdir: Path):
+    from moldtools.core.case import load_case
+    from moldtools.core.sample import SampleParams, write_sample
+
+    files = write_sample(workdir / f"sample_{triangles}", SampleParams(target_triangles=triangles))
+    t0 = time.perf_counter()
+    case = load_case(files["lumen.stl"], files["centerline.csv"])
+    return case, time.perf_counter() - t0
+
+
+def run_size(triangles: int, runs: int) -> dict:
+    """All runs of one size (called in a child process)."""
+    from moldtools.core.design import DesignParams, run_design
+
+    with tempfile.TemporaryDirectory() as tmp:
+        case, load_s = _sample_case(triangles, Path(tmp))
+    steps: dict[str, list[float]] = {}
+    result = None
+    for _ in range(runs):
+        result = run_design(case, DesignParams())
+        for k, v in result.timings_s.items():
+            steps.setdefault(k, []).append(v)
+    return {
+        "triangles": case.lumen.n_faces,
+        "load_s": load_s,
+        "median_s": {k: statistics.median(v) for k, v in steps.items()},
+        "runs": runs,
+        "parts": len(result.parts),
+        "critical_edges": len(result.critical_edges),
+        "checks_passed": result.checks.passed,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    }
+
+
+def occt_baseline() -> dict:
+    """The same box-minus-lumen cut in OpenCASCADE and in manifold3d, on a 20k-triangle lumen."""
+    import manifold3d as m3d
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakePolygon, BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakeSolid, BRepBuilderAPI_Sewing
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox
+    from OCP.BRepGProp import BRepGProp
+    from OCP.gp import gp_Pnt
+    from OCP.GProp import GProp_GProps
+    from OCP.TopoDS import TopoDS
+
+    from moldtools.core.sample import SampleParams, make_sample
+
+    lumen = make_sample(SampleParams(target_triangles=20_000)).lumen
+    lo, hi = lumen.bbox()
+    lo, hi = lo - 5.0, hi + 5.0
+
+    t0 = time.perf_counter()
+    box = m3d.Manifold.cube(tuple(hi - lo)).translate(tuple(lo))
+    cut_m = box - lumen.to_manifold()
+    manifold_s = time.perf_counter() - t0
+    manifold_volume = cut_m.volume()
+
+    t0 = time.perf_counter()
+    sewing = BRepBuilderAPI_Sewing(1e-6)
+    pts = [gp_Pnt(*map(float, v)) for v in lumen.vertices]
+    for a, b, c in lumen.faces:
+        poly = BRepBuilderAPI_MakePolygon(pts[a], pts[b], pts[c], True)
+        sewing.Add(BRepBuilderAPI_MakeFace(poly.Wire(), True).Face())
+    sewing.Perform()
+    shell = TopoDS.Shell_s(sewing.SewedShape())
+    solid = BRepBuilderAPI_MakeSolid(shell).Solid()
+    sew_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    occ_box = BRepPrimAPI_MakeBox(gp_Pnt(*map(float, lo)), gp_Pnt(*map(float, hi))).Shape()
+    cut = BRepAlgoAPI_Cut(occ_box, solid)
+    cut.Build()
+    occt_s = time.perf_counter() - t0
+    props = GProp_GProps()
+    BRepGProp.VolumeProperties_s(cut.Shape(), props)
+    return {"lumen_triangles": lumen.n_faces, "occt_sew_s": sew_s, "occt_cut_s": occt_s,
+            "manifold_cut_s": manifold_s, "occt_volume_mm3": props.Mass(), "manifold_volume_mm3": manifold_volume}
+
+
+def _table(baseline: dict, sizes: list[dict]) -> str:
+    base = baseline["occt_cut_s"]
+    lines = [
+        "# Benchmark: moldtools design on the built-in sample",
+        "",
+        f"Baseline (same process family, this machine): box minus a {baseline['lumen_triangles']}-triangle lumen "
+        f"in OpenCASCADE: sewing {baseline['occt_sew_s']:.2f} s + cut {base:.2f} s; the same cut in manifold3d "
+        f"{baseline['manifold_cut_s'] * 1000:.1f} ms (x{base / max(baseline['manifold_cut_s'], 1e-9):.0f} faster).",
+        "",
+        "| step | " + " | ".join(f"{s['triangles']:,} tri (s)" for s in sizes) + " |",
+        "|---|" + "---|" * len(sizes),
+    ]
+    steps = list(sizes[-1]["median_s"].keys())
+    for step in steps:
+        lines.append(f"| {step} | " + " | ".join(f"{s['median_s'].get(step, float('nan')):.3f}" for s in sizes) + " |")
+    lines.append("| total / OCCT cut | " + " | ".join(f"{s['median_s']['total'] / base:.3f}" for s in sizes) + " |")
+    lines.append("| load (import, s) | " + " | ".join(f"{s['load_s']:.2f}" for s in sizes) + " |")
+    lines.append("| peak RSS (MB) | " + " | ".join(f"{s['peak_rss_mb']:.0f}" for s in sizes) + " |")
+    lines.append("| parts / critical edges | " + " | ".join(f"{s['parts']} / {s['critical_edges']}" for s in sizes) + " |")
+    lines.append("")
+    lines.append(f"Medians of {sizes[0]['runs']} runs per size.")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="50000,200000,1000000")
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child is not None:
+        print(json.dumps(run_size(args.child, args.runs)))
+        return 0
+    baseline = occt_baseline()
+    print(f"baseline: OCCT cut {baseline['occt_cut_s']:.2f} s, manifold {baseline['manifold_cut_s']:.4f} s", flush=True)
+    sizes = []
+    for n in (int(s) for s in args.sizes.split(",")):
+        out = subprocess.run([sys.executable, __file__, "--child", str(n), "--runs", str(args.runs)],
+                             capture_output=True, text=True, check=True)
+        sizes.append(json.loads(out.stdout.strip().splitlines()[-1]))
+        print(f"{n}: total {sizes[-1]['median_s']['total']:.3f} s", flush=True)
+    (HERE / "results.json").write_text(json.dumps({"baseline": baseline, "sizes": sizes}, indent=1))
+    (HERE / "RESULTS.md").write_text(_table(baseline, sizes))
+    print(_table(baseline, sizes))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
