@@ -28,7 +28,7 @@ Where the dimensions come from:
 - Lobar and segmental calibres: Weibel's homothety ratio, each generation about 2^(-1/3) = 0.79
   of its parent (Weibel ER, Morphometry of the Human Lung, 1963), applied per branch below.
 - Tracheomalacia (`malacia=True`): antero-posterior collapse of the lower half of the trachea
-  to AP/lateral ~0.45, the lateral diameter widened by 15 % (the flattened "lunate" section).
+  to AP/lateral ~0.45, the lateral diameter widened by 10 % (the flattened "lunate" section).
 
 The surface is what a CT segmentation gives: the zero level of an implicit field (union of tapered
 tubes with rounded blind ends, smoothly blended where branches meet, flat-cut normal to the
@@ -155,10 +155,10 @@ def _build_branches(params: SampleParams) -> list[_Branch]:
             ratio = np.full(n, semi_ap / semi_lat)
             lat = np.full(n, semi_lat)
             if params.malacia:
-                w = np.clip((s - 0.4) / 0.15, 0.0, 1.0)
+                w = np.clip((s - 0.3) / 0.3, 0.0, 1.0)
                 w = w * w * (3 - 2 * w)  # smoothstep: collapse over the lower half
                 ratio = ratio + w * (0.45 - ratio)
-                lat = lat * (1.0 + 0.15 * w)
+                lat = lat * (1.0 + 0.1 * w)
             b = _Branch(0, name, -1, 0, lobar, pts, lat, ratio)
         else:
             par = by_name[parent]
@@ -224,12 +224,14 @@ def _segments(branches: list[_Branch], top_ext_mm: float) -> _Segments:
                      np.array([row[6] for row in rows], dtype=np.int64))
 
 
-def _segment_field(p: np.ndarray, s: _Segments) -> np.ndarray:
-    """(n_points, n_segments) signed field of each tube segment (negative inside).
+def _segment_field(p: np.ndarray, s: _Segments) -> tuple[np.ndarray, np.ndarray]:
+    """(n_points, n_segments) signed field of each tube segment (negative inside), and each
+    point's Euclidean distance to the segment's axis.
 
-    Equals the Euclidean distance for round sections and stays about 1-Lipschitz for tapered
-    and elliptic ones. Written with elementwise +, *, / and sqrt only (no BLAS, no einsum), so
-    a point's value is bitwise the same whichever block and segment subset it is evaluated in.
+    The field equals the Euclidean distance for round sections and stays about 1-Lipschitz for
+    tapered and elliptic ones. Written with elementwise +, *, / and sqrt only (no BLAS, no
+    einsum), so a point's values are bitwise the same whichever block and segment subset they
+    are evaluated in.
     """
     px, py, pz = p[:, 0:1], p[:, 1:2], p[:, 2:3]
     bax, bay, baz = (s.b - s.a).T
@@ -241,18 +243,32 @@ def _segment_field(p: np.ndarray, s: _Segments) -> np.ndarray:
     u_lat = (qx * s.lat[:, 0] + qy * s.lat[:, 1] + qz * s.lat[:, 2]) / r
     u_ap = (qx * s.ap[:, 0] + qy * s.ap[:, 1] + qz * s.ap[:, 2]) / rk
     u_ax = (qx * s.axis[:, 0] + qy * s.axis[:, 1] + qz * s.axis[:, 2]) / r
-    return (np.sqrt(u_lat * u_lat + u_ap * u_ap + u_ax * u_ax) - 1.0) * rk
+    field = (np.sqrt(u_lat * u_lat + u_ap * u_ap + u_ax * u_ax) - 1.0) * rk
+    return field, np.sqrt(qx * qx + qy * qy + qz * qz)
 
 
-def _two_min_blend(values: np.ndarray, branch: np.ndarray) -> np.ndarray:
+def _branch_values(field: np.ndarray, dist: np.ndarray, branch: np.ndarray) -> np.ndarray:
+    """Each branch's field at each point: that of its segment nearest to the point.
+
+    A sweep, not a union of capped segments: where the section changes along a branch
+    (taper, tracheomalacia) a union would let each segment's end cap bulge over its
+    neighbour and ripple the surface. Columns are grouped by branch (`branch` sorted).
+    """
+    starts = np.r_[0, np.nonzero(np.diff(branch))[0] + 1, len(branch)]
+    rows = np.arange(field.shape[0])
+    out = np.empty((field.shape[0], len(starts) - 1))
+    for g, (s0, s1) in enumerate(zip(starts[:-1], starts[1:])):
+        out[:, g] = field[rows, s0 + np.argmin(dist[:, s0:s1], axis=1)]
+    return out
+
+
+def _two_min_blend(per_branch: np.ndarray) -> np.ndarray:
     """Smooth union: polynomial smooth-min of the two nearest branches at each point.
 
-    `values` columns are grouped by branch (`branch` sorted). Depends only on the two smallest
-    branch values, so dropping a branch more than BLEND_MM above the nearest one leaves the
-    result bit for bit unchanged (what makes the per-block culling exact).
+    Depends only on the two smallest branch values, so dropping a branch more than BLEND_MM
+    above the nearest one leaves the result bit for bit unchanged (what makes the per-block
+    culling exact).
     """
-    starts = np.r_[0, np.nonzero(np.diff(branch))[0] + 1]
-    per_branch = np.minimum.reduceat(values, starts, axis=1)
     if per_branch.shape[1] == 1:
         return per_branch[:, 0]
     two = np.partition(per_branch, 1, axis=1)
@@ -271,26 +287,30 @@ class _Field:
     top: np.ndarray
     up: np.ndarray
 
-    def bounds(self, centers: np.ndarray, half_diag: float) -> tuple[np.ndarray, np.ndarray]:
-        """Per-center lower/upper bounds of every segment's field over a cube."""
-        f = _segment_field(centers, self.segments)
-        return f - _LIPSCHITZ * half_diag, f + _LIPSCHITZ * half_diag
-
     def evaluate(self, p: np.ndarray, segments: _Segments | None = None) -> np.ndarray:
         s = self.segments if segments is None else segments
-        union = _two_min_blend(_segment_field(p, s), s.branch)
-        return np.maximum(union, (p - self.top) @ self.up)  # flat cut at the trachea top
+        union = _two_min_blend(_branch_values(*_segment_field(p, s), s.branch))
+        cut = (p[:, 0] - self.top[0]) * self.up[0] + (p[:, 1] - self.top[1]) * self.up[1] \
+            + (p[:, 2] - self.top[2]) * self.up[2]
+        return np.maximum(union, cut)  # flat cut at the trachea top
 
-    def culled(self, lb: np.ndarray, ub: np.ndarray) -> _Segments:
-        """Segments that can matter inside one cube, given their bounds there (exact culling)."""
+    def culling(self, centers: np.ndarray, half_diag: float) -> list[np.ndarray]:
+        """For each cube (center, half diagonal): the segments that can matter inside it.
+
+        Exact: a dropped segment is never the nearest of its branch anywhere in the cube
+        (distance bounds), and a dropped branch is everywhere more than BLEND_MM above the
+        nearest branch (field bounds, Lipschitz constant _LIPSCHITZ).
+        """
+        field, dist = _segment_field(centers, self.segments)
         br = self.segments.branch
-        b_lb = np.full(self.n_branches, np.inf)
-        b_ub = np.full(self.n_branches, np.inf)
-        np.minimum.at(b_lb, br, lb)
-        np.minimum.at(b_ub, br, ub)
-        keep_branch = b_lb <= b_ub.min() + BLEND_MM
-        keep = keep_branch[br] & (lb <= b_ub[br])
-        return self.segments.take(np.nonzero(keep)[0])
+        per_branch = _branch_values(field, dist, br)
+        b_lb = per_branch - _LIPSCHITZ * half_diag
+        b_ub = per_branch + _LIPSCHITZ * half_diag
+        keep_branch = b_lb <= b_ub.min(axis=1, keepdims=True) + BLEND_MM
+        starts = np.r_[0, np.nonzero(np.diff(br))[0] + 1]
+        d_ub = np.minimum.reduceat(dist + half_diag, starts, axis=1)
+        keep = keep_branch[:, br] & (dist - half_diag <= d_ub[:, br])
+        return [np.nonzero(row)[0] for row in keep]
 
 
 def _estimated_area(branches: list[_Branch]) -> float:
@@ -315,19 +335,19 @@ def _marching_cubes(fld: _Field, lo: np.ndarray, hi: np.ndarray, h: float) -> Tr
     bidx = np.stack(np.meshgrid(*(np.arange(k) for k in nb), indexing="ij"), -1).reshape(-1, 3)
     half_diag = 0.5 * np.sqrt(3.0) * n * h
     centers = lo + (bidx * n + 0.5 * n) * h
-    lb, ub = fld.bounds(centers, half_diag)
     # a block holds surface only if the field can vanish in one of its 8 sub-cubes
     sub = (bidx[:, None, :] * n + (np.indices((2, 2, 2)).reshape(3, -1).T[None] + 0.5) * (n / 2))
     sub_centers = lo + sub.reshape(-1, 3) * h
     coarse = np.concatenate([fld.evaluate(sub_centers[i : i + 4096])
                              for i in range(0, len(sub_centers), 4096)])
     band = np.nonzero((np.abs(coarse) <= _LIPSCHITZ * half_diag / 2).reshape(-1, 8).any(axis=1))[0]
+    kept = fld.culling(centers[band], half_diag)
     eps = 1e-3 * h  # no sample exactly on the level: vertices stay strictly inside edges
     offsets = np.stack(np.meshgrid(*([np.arange(n + 1)] * 3), indexing="ij"), -1).reshape(-1, 3)
     all_keys, all_pos, all_faces, base = [], [], [], 0
-    for bi in band:
+    for bi, keep in zip(band, kept):
         o = bidx[bi] * n
-        segs = fld.culled(lb[bi], ub[bi])
+        segs = fld.segments.take(keep)
         gidx = o + offsets
         inside = (gidx < dims).all(axis=1)
         vals = np.full(len(offsets), 10.0 * h)
