@@ -16,8 +16,7 @@ from moldtools.core.criticality import (
 )
 from moldtools.core.cutting_mesh import build_cutting_mesh
 from moldtools.core.errors import InputError
-from moldtools.core.frame import fit_main_frame
-from tests.test_cutting_cases import capsule_body, frame_from_axes, lidc_tree, tree_from_branches
+from tests.test_cutting_cases import capsule_body, frame_from_axes, real_setup, tree_from_branches
 
 FLAT = frame_from_axes([0, 0, 0], [0, 1, 0], [0, 0, 1])
 
@@ -122,9 +121,7 @@ def test_fixed_threshold_and_missing_radius():
 
 
 def test_lidc_child_size_counts():
-    tree = lidc_tree()
-    frame = fit_main_frame(tree)
-    body, _ = capsule_body(tree, frame)
+    tree, frame, body = real_setup("lidc")
     cut = build_cutting_mesh(tree, frame, body)
     rep = evaluate_theta(cut, tree, frame)
     assert len(rep.theta_deg) == len(cut.edge_faces)

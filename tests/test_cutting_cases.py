@@ -6,8 +6,8 @@ local_min, local_max), so the cutting steps are tested on their own. No tests he
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -63,32 +63,38 @@ def child_tree() -> CenterlineTree:
                                (3, 1, rul, 2.0), (4, 1, rll, 2.0), (5, 2, lul, 2.0), (6, 2, lll, 2.0)])
 
 
-def lidc_tree(scale: float = 0.6, keep_every: int = 5) -> CenterlineTree:
-    """LIDC0066's centerline scaled to child size, thinned to every `keep_every`-th point."""
+def scaled_tree(tree: CenterlineTree, factor: float) -> CenterlineTree:
+    """The tree scaled about the world origin (points and radii)."""
+    out = CenterlineTree.from_dict(tree.to_dict())
+    for b in out.branches:
+        b.points = b.points * factor
+        b.radius_mm *= factor
+    out.root_point = out.root_point * factor
+    return out
+
+
+@lru_cache(maxsize=None)
+def lidc_tree(scale: float = 0.6) -> CenterlineTree:
+    """LIDC0066's centerline built against its gen0-4 lumen ([centerline]: trimmed, radii
+    measured), scaled to child size, then Douglas-Peucker 0.5 mm as the design does."""
+    from moldtools.core.case import load_case
+    from moldtools.core.centerline_tree import simplify_tree
     from tests.conftest import LIDC
 
-    rows = list(csv.DictReader(open(Path(LIDC) / "LIDC0066_centerline_mm.csv")))
-    pts: dict[int, list] = {}
-    parent: dict[int, int] = {}
-    rad: dict[int, list] = {}
-    for r in rows:
-        b = int(r["branch_id"])
-        pts.setdefault(b, []).append([float(r["x_mm"]), float(r["y_mm"]), float(r["z_mm"])])
-        rad.setdefault(b, []).append(float(r["radius_mm"]))
-        parent[b] = int(r["parent_id"])
-    spec = []
-    for b in sorted(pts, key=lambda k: (parent[k] >= 0, k)):
-        p = np.array(pts[b]) * scale
-        idx = sorted(set(range(0, len(p), keep_every)) | {len(p) - 1})
-        spec.append((b, parent[b], p[idx], float(np.median(rad[b])) * scale))
-    # parents first
-    order, done = [], set()
-    while len(order) < len(spec):
-        for s in spec:
-            if s[0] not in done and (s[1] < 0 or s[1] in done):
-                order.append(s)
-                done.add(s[0])
-    return tree_from_branches(order)
+    case = load_case(Path(LIDC) / "LIDC0066_airway_gen0-4_mm.stl", Path(LIDC) / "LIDC0066_centerline_mm.csv")
+    return simplify_tree(scaled_tree(case.tree, scale), 0.5)[0]
+
+
+@lru_cache(maxsize=None)
+def sample_tree(seed: int = 0) -> CenterlineTree:
+    """The built-in paediatric sample's centerline tree (radii from its lumen), simplified."""
+    from moldtools.core.centerline_tree import build_tree, simplify_tree
+    from moldtools.core.io.centerline_io import RawCenterline
+    from moldtools.core.sample import SampleParams, make_sample
+
+    sample = make_sample(SampleParams(seed=seed))
+    tree = build_tree(RawCenterline(sample.polylines, None, None, None, "sample"), sample.lumen)
+    return simplify_tree(tree, 0.5)[0]
 
 
 def capsule_body(tree: CenterlineTree, frame: MainFrame, wall_mm: float = 2.0, margin_mm: float = 5.0) -> tuple[Body, TriMesh]:
@@ -120,3 +126,13 @@ def capsule_body(tree: CenterlineTree, frame: MainFrame, wall_mm: float = 2.0, m
     box = box.transform(frame.local_to_world()[:3, :])
     body = TriMesh.from_manifold(box - gross)
     return Body(body, lo, hi), gross_mesh
+
+
+@lru_cache(maxsize=None)
+def real_setup(name: str) -> tuple[CenterlineTree, MainFrame, Body]:
+    """("lidc" | "sample") -> simplified tree, fitted main frame, capsule body (cached)."""
+    from moldtools.core.frame import fit_main_frame
+
+    tree = lidc_tree() if name == "lidc" else sample_tree()
+    frame = fit_main_frame(tree)
+    return tree, frame, capsule_body(tree, frame)[0]

@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 from moldtools.core.cutting_mesh import CuttingMeshParams, build_cutting_mesh, split_body
-from moldtools.core.frame import fit_main_frame
 from moldtools.core.tree import CenterlineTree
-from tests.test_cutting_cases import Body, capsule_body, child_tree, frame_from_axes, lidc_tree, tree_from_branches
+from tests.test_cutting_cases import Body, capsule_body, child_tree, frame_from_axes, real_setup, tree_from_branches
 
 FLAT = frame_from_axes([0, 0, 0], [0, 1, 0], [0, 0, 1])  # world = local
 
@@ -55,9 +54,7 @@ def child_case():
 
 @pytest.fixture(scope="module")
 def lidc_case():
-    tree = lidc_tree()
-    frame = fit_main_frame(tree)
-    body, _ = capsule_body(tree, frame)
+    tree, frame, body = real_setup("lidc")
     return tree, frame, body, build_cutting_mesh(tree, frame, body)
 
 
@@ -215,10 +212,11 @@ def test_lidc_child_size(lidc_case):
     tree, frame, body, cut = lidc_case
     n_edges = len(tree.edges())
     kept = _check_edges_constrained(tree, cut)
-    assert kept == len(cut.edge_faces) and kept >= n_edges - 8
-    dropped = n_edges - kept
-    named = sum(1 for w in cut.warnings if "gives way" in w)
-    assert (dropped == 0) == (named == 0)
+    assert kept == len(cut.edge_faces) and kept >= 0.9 * n_edges
+    # every edge left out is on a branch a warning says gave way
+    for bid, k, *_ in tree.edges():
+        if (bid, k) not in cut.edge_faces:
+            assert any(f"branch {bid} gives way" in w for w in cut.warnings), (bid, k)
     a, b = split_body(body.body, cut, frame)
     total = body.body.to_manifold().volume()
     assert (a.volume() + b.volume()) == pytest.approx(total, rel=1e-6)

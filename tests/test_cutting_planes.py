@@ -154,3 +154,29 @@ def test_names_count_per_side():
     parts, records = apply_cuts(_parts(), plan_cuts(edges, FLAT))
     assert sorted(parts) == ["A1", "A2", "A3", "B1", "B2", "B3", "B4"]
     assert all(p.is_watertight() for p in parts.values())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["sample", "lidc"])
+def test_whole_chain_on_real_trees(name):
+    """Sample and LIDC0066 x 0.6: split, theta, planned cuts; every part a solid, volume kept."""
+    from moldtools.core.criticality import find_critical_edges
+    from moldtools.core.cutting_mesh import build_cutting_mesh, split_body
+    from tests.test_cutting_cases import real_setup
+
+    tree, frame, body = real_setup(name)
+    cut = build_cutting_mesh(tree, frame, body)
+    a, b = split_body(body.body, cut, frame)
+    critical = find_critical_edges(cut, tree, frame)
+    planes = plan_cuts(critical, frame)
+    covered = sorted(c for p in planes for c in p.covers)
+    assert covered == sorted((c.branch, c.edge) for c in critical)
+    parts, records = apply_cuts({"A": a, "B": b}, planes)
+    applied = [r for r in records if r["splits"]]
+    assert len(parts) == 2 + len(applied) and len(applied) >= len(planes) - 2
+    assert all(p.is_watertight() for p in parts.values())
+    total = body.body.to_manifold().volume()
+    assert sum(p.volume() for p in parts.values()) == pytest.approx(total, rel=1e-6)
+    # a plane cuts only parts of its own side
+    for r in applied:
+        assert r["splits"]["from"][0] == r["edge"]["cut"] and all(n[0] == r["edge"]["cut"] for n in r["splits"]["into"])
