@@ -13,8 +13,20 @@ pytestmark = pytest.mark.freecad
 
 
 @pytest.fixture(scope="module")
-def airway(tmp_path_factory):
+def sample(tmp_path_factory) -> dict:
+    from moldtools.core.sample import SampleParams, write_sample
+
+    files = write_sample(tmp_path_factory.mktemp("sample"), SampleParams())
+    return {"files": {k: str(v) for k, v in files.items()},
+            "truth": json.loads(files["truth.json"].read_text())}
+
+
+@pytest.fixture(scope="module")
+def airway(tmp_path_factory, sample):
+    files = sample["files"]
     args = {
+        "sample": {"lumen": files["lumen.stl"],
+                   "centerlines": {"igs": files["centerline.igs"], "csv": files["centerline.csv"]}},
         "lumen": str(LIDC / "LIDC0066_airway_gen0-4_mm.stl"),
         "centerlines": {"csv": str(LIDC / "LIDC0066_centerline_mm.csv"),
                         "vtk": str(LIDC / "LIDC0066_centerline_mm.vtk")},
@@ -53,6 +65,18 @@ def test_centerline_object(airway):
 def test_csv_and_vtk_give_the_same_tree(airway):
     imports = airway["imports"]
     assert imports["csv"]["branches"] == imports["vtk"]["branches"] == airway["before"]["branch_count"]
+
+
+@pytest.mark.slow
+def test_sample_iges_and_csv(airway, sample):
+    """The built-in sample (~200k triangles), its IGES curves read by OCP inside FreeCAD."""
+    n_true = len(sample["truth"]["branches"])
+    for fmt in ("igs", "csv"):
+        r = airway["sample"][fmt]
+        assert r["facets"] == r["triangles"] and 100_000 <= r["triangles"] <= 300_000
+        assert r["branches"] == n_true, fmt
+        assert r["max_generation"] == max(b["generation"] for b in sample["truth"]["branches"])
+    assert airway["sample"]["igs"]["root"] == pytest.approx(airway["sample"]["csv"]["root"], abs=0.5)
 
 
 def test_bad_input_is_refused_before_anything_is_added(airway):

@@ -1,4 +1,5 @@
-"""freecadcmd: import LIDC0066 as Lumen + Centerline objects, save, close, reopen, compare."""
+"""freecadcmd: import LIDC0066 (and the built-in sample, IGES included) as Lumen +
+Centerline objects, with timings; save, close, reopen, compare."""
 
 from __future__ import annotations
 
@@ -37,7 +38,16 @@ def main(args: dict) -> dict:
     from moldtools.core.errors import InputError
     from moldtools.fc.airway import make_airway
 
-    out: dict = {"imports": {}}
+    out: dict = {"imports": {}, "sample": {}}
+    if "sample" in args:
+        sample_doc = App.newDocument("Sample")
+        for fmt, path in args["sample"]["centerlines"].items():
+            t = time.perf_counter()
+            lumen, centerline = make_airway(sample_doc, args["sample"]["lumen"], path)
+            out["sample"][fmt] = {"seconds": time.perf_counter() - t, "triangles": lumen.Triangles,
+                                  "facets": lumen.Mesh.CountFacets, "branches": centerline.BranchCount,
+                                  "max_generation": centerline.MaxGeneration, "root": list(centerline.Root)}
+        App.closeDocument(sample_doc.Name)
     doc = App.newDocument("Airway")
     for fmt, path in args["centerlines"].items():
         t = time.perf_counter()
