@@ -137,14 +137,12 @@ class _Graph:
         self.pos: list[np.ndarray] = []
         self.rad: list[float] = []
         self.adj: list[set[int]] = []
-        self.pieces: list[set[int]] = []  # the input pieces a point belongs to
         self.alive: list[bool] = []
 
-    def add(self, p: np.ndarray, r: float, piece: int) -> int:
+    def add(self, p: np.ndarray, r: float) -> int:
         self.pos.append(np.asarray(p, dtype=np.float64))
         self.rad.append(float(r))
         self.adj.append(set())
-        self.pieces.append({piece} if piece >= 0 else set())
         self.alive.append(True)
         return len(self.pos) - 1
 
@@ -162,7 +160,6 @@ class _Graph:
         for k in list(self.adj[gone]):
             self.unlink(gone, k)
             self.link(keep, k)
-        self.pieces[keep] |= self.pieces[gone]
         self.alive[gone] = False
 
     def remove(self, i: int) -> None:
@@ -190,8 +187,8 @@ def _graph_from_pieces(pieces: list[np.ndarray], radii: list[np.ndarray]) -> tup
 
     g = _Graph()
     ends = []
-    for k, (line, rad) in enumerate(zip(pieces, radii)):
-        ids = [g.add(p, r, k) for p, r in zip(line, rad)]
+    for line, rad in zip(pieces, radii):
+        ids = [g.add(p, r) for p, r in zip(line, rad)]
         for i, j in zip(ids[:-1], ids[1:]):
             g.link(i, j)
         ends += [ids[0], ids[-1]]
@@ -218,30 +215,34 @@ def _graph_from_pieces(pieces: list[np.ndarray], radii: list[np.ndarray]) -> tup
 
 # --- 2. gaps ---------------------------------------------------------------------------------
 def _connect_gaps(g: _Graph, ends: list[int], gap_mm: float) -> int:
-    """Join free ends to the graph within gap_mm, closest gaps first. Returns joins made."""
+    """Join free ends to the graph within gap_mm, closest gaps first. Returns joins made.
+    Only pieces not yet connected are joined: a bridge inside one piece would close a loop
+    (a skeleton spur whose tip lies near its parent is not a gap)."""
     joins = 0
     done: set[int] = set()
     while True:
         free = [e for e in ends if g.alive[e] and len(g.adj[e]) == 1 and e not in done]
         if not free:
             return joins
+        label = np.full(len(g.pos), -1)
+        for c, comp in enumerate(_components(g)):
+            label[comp] = c
         edges = g.edges()
         best = None  # (distance, end, kind, target)
         end_nodes = np.array([e for e in ends if g.alive[e]])
         end_pts = g.points(end_nodes)
         for e in free:
             p = g.pos[e]
-            own = g.pieces[e]  # never join an end to its own polyline
             # ends of other pieces (exporters split polylines at the junctions)
             d_end = np.linalg.norm(end_pts - p, axis=1)
-            ok = np.array([not (g.pieces[x] & own) for x in end_nodes])
+            ok = label[end_nodes] != label[e]
             cand = None
             if ok.any():
                 j = int(np.argmin(np.where(ok, d_end, np.inf)))
                 if d_end[j] <= gap_mm:
                     cand = (float(d_end[j]), e, "node", int(end_nodes[j]))
             if cand is None:
-                mask = np.array([not (g.pieces[i] & g.pieces[j] & own) for i, j in edges])
+                mask = label[edges[:, 0]] != label[e]
                 if mask.any():
                     sub = np.flatnonzero(mask)
                     a = g.points(edges[sub, 0])
@@ -266,8 +267,7 @@ def _connect_gaps(g: _Graph, ends: list[int], gap_mm: float) -> int:
             else:
                 q = g.pos[i] + t * (g.pos[j] - g.pos[i])
                 r = g.rad[i] + t * (g.rad[j] - g.rad[i])
-                node = g.add(q, r, -1)
-                g.pieces[node] = g.pieces[i] & g.pieces[j]
+                node = g.add(q, r)
                 g.unlink(i, j)
                 g.link(i, node)
                 g.link(node, j)
