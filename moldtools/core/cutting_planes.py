@@ -104,6 +104,10 @@ def _run_planes(edges: list[CriticalEdge], main_normal: np.ndarray, cover_fracti
         plane = _plane(*ends, main_normal, edges[worst])
         if plane is None:
             plane = plane_for_edge(edges[worst], main_normal)
+        # origin: the worst edge's midpoint moved onto the plane, so it stays on the centerline
+        # (the chord's midpoint can lie far off it where the branch arcs out of the main plane)
+        mid = 0.5 * (np.asarray(edges[worst].p0, float) + np.asarray(edges[worst].p1, float))
+        plane.origin = mid - float(plane.signed_distance(mid)[0]) * plane.normal
         plane.covers = [(edges[k].branch, edges[k].edge) for k in run]
         out.append((plane, run))
     return out
