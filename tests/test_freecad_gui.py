@@ -13,6 +13,7 @@ from fc.freecad_process import REPO, run_freecad
 from moldtools.gui.view_providers import GENERATION_COLOURS
 
 pytestmark = [pytest.mark.freecad, pytest.mark.gui, pytest.mark.slow]
+ROOT_MM = (-1.3, 171.5, 465.0)  # typed into the panel: near the upper end of the LIDC0066 trachea
 
 
 @pytest.fixture(scope="module")
@@ -21,6 +22,7 @@ def gui(tmp_path_factory):
         "lumen": str(LIDC / "LIDC0066_airway_gen0-4_mm.stl"),
         "centerline": str(LIDC / "LIDC0066_centerline_mm.vtk"),
         "bad_lumen": str(SHARED / "data" / "bad" / "trachea_patch_open_cm.stl.gz"),
+        "root_mm": ROOT_MM,
     }
     return run_freecad("gui_import.py", args, tmp_path_factory.mktemp("fc-gui"), gui=True)
 
@@ -61,7 +63,8 @@ def test_import_through_panel(gui):
     assert r["good_messages"] == [] and not r["dialog_open_after_good"]
     assert r["undo_names"] == ["Import airway"]
     v = r["view"]
-    assert v["facets"] == 44_316
+    assert v["facets"] == 44_316 and v["units"] == "mm"
+    assert np.linalg.norm(np.subtract(v["root"], ROOT_MM)) < 2.0  # the root given in the panel
     assert v["lumen_vp"] == "ViewProviderLumen" and v["centerline_vp"] == "ViewProviderCenterline"
     assert len(v["line_colours"]) == v["edges"]
     expected = {tuple(round(c * 255) for c in GENERATION_COLOURS[g % len(GENERATION_COLOURS)])

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import FreeCAD as App
 import FreeCADGui as Gui
-from PySide import QtGui
+from PySide import QtCore, QtGui
 
 from moldtools.core.errors import GeometryError, InputError
 
@@ -86,7 +86,11 @@ class ImportAirwayPanel:
         try:
             if not lumen or not centerline:
                 raise InputError("both files are needed", fix="choose the lumen mesh and the centerline file")
-            import_airway(lumen, centerline, units, root)
+            QtGui.QApplication.setOverrideCursor(QtCore.Qt.WaitCursor)  # the import takes seconds
+            try:
+                import_airway(lumen, centerline, units, root)
+            finally:
+                QtGui.QApplication.restoreOverrideCursor()
         except (InputError, GeometryError) as exc:
             text = exc.message() if isinstance(exc, InputError) else str(exc)
             QtGui.QMessageBox.critical(self.form, "MoldTools: cannot import", text)

@@ -36,15 +36,24 @@ def main(args: dict) -> dict:
     import FreeCAD as App
 
     from moldtools.core.errors import InputError
+    from moldtools.core.case import load_case
     from moldtools.fc.airway import make_airway
+    from moldtools.fc.centerline import make_centerline
+    from moldtools.fc.lumen import make_lumen
 
     out: dict = {"imports": {}, "sample": {}}
     if "sample" in args:
         sample_doc = App.newDocument("Sample")
         for fmt, path in args["sample"]["centerlines"].items():
+            # timed apart: reading/validating (core) and making the document objects (fc)
             t = time.perf_counter()
-            lumen, centerline = make_airway(sample_doc, args["sample"]["lumen"], path)
-            out["sample"][fmt] = {"seconds": time.perf_counter() - t, "triangles": lumen.Triangles,
+            case = load_case(args["sample"]["lumen"], path)
+            t_case = time.perf_counter() - t
+            t = time.perf_counter()
+            lumen = make_lumen(sample_doc, case.lumen, case.lumen_report, args["sample"]["lumen"])
+            centerline = make_centerline(sample_doc, case.tree, path, lumen=lumen)
+            out["sample"][fmt] = {"load_case_s": t_case, "objects_s": time.perf_counter() - t,
+                                  "triangles": lumen.Triangles,
                                   "facets": lumen.Mesh.CountFacets, "branches": centerline.BranchCount,
                                   "max_generation": centerline.MaxGeneration, "root": list(centerline.Root)}
         App.closeDocument(sample_doc.Name)

@@ -72,6 +72,10 @@ def main(args: dict) -> dict:
     out["documents_after_bad"] = sorted(App.listDocuments())
 
     lumen_edit.setText(args["lumen"])
+    mw.findChild(QtGui.QComboBox, "MoldTools_Units").setCurrentIndex(1)  # explicit "mm"
+    mw.findChild(QtGui.QCheckBox, "MoldTools_RootByHand").setChecked(True)
+    for axis, value in zip("XYZ", args["root_mm"]):
+        mw.findChild(QtGui.QDoubleSpinBox, f"MoldTools_Root{axis}").setValue(value)
     t = time.perf_counter()
     out["good_messages"] = click_ok_answering_message_box()
     out["import_seconds"] = time.perf_counter() - t
@@ -90,6 +94,7 @@ def main(args: dict) -> dict:
                 "edges": len(centerline.Shape.Edges),
                 "generations": sorted({b["generation"] for b in json.loads(centerline.TreeJson)["branches"]}),
                 "branch_count": centerline.BranchCount, "tree_json": centerline.TreeJson,
+                "root": list(centerline.Root), "units": lumen.Units,
                 "facets": lumen.Mesh.CountFacets}
 
     out["view"] = view_state(lumen, centerline)
