@@ -1,7 +1,8 @@
 """Pytest side: run a script of tests/fc in real FreeCAD, isolated from the user's set-up.
 
-FREECAD_USER_DATA and FREECAD_USER_HOME point into a temporary folder whose Mod/MoldTools
-links to this checkout, exactly as tools/setup.sh links it for a user.
+FREECAD_USER_DATA, FREECAD_USER_HOME and XDG_CONFIG_HOME point into a temporary folder whose
+Mod/MoldTools links to this checkout, exactly as tools/setup.sh links it for a user; the
+user's own FreeCAD set-up is neither used nor touched.
 """
 
 from __future__ import annotations
@@ -42,8 +43,10 @@ def user_dirs(tmp: Path) -> dict[str, str]:
     if not link.exists():
         link.symlink_to(REPO, target_is_directory=True)
     home = tmp / "fc-home"
-    home.mkdir(exist_ok=True)
-    return {"FREECAD_USER_DATA": f"{data}/", "FREECAD_USER_HOME": str(home)}
+    (home / "config").mkdir(parents=True, exist_ok=True)
+    # user.cfg/system.cfg follow XDG_CONFIG_HOME (FreeCAD 0.20 and 1.0 on Linux)
+    return {"FREECAD_USER_DATA": f"{data}/", "FREECAD_USER_HOME": str(home),
+            "XDG_CONFIG_HOME": str(home / "config")}
 
 
 def run_freecad(script: str, args: dict, tmp: Path, gui: bool = False, timeout_s: float = 300) -> FreeCADRun:
