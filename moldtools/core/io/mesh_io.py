@@ -68,8 +68,7 @@ def read_mesh(path: str | Path) -> TriMesh:
     fmt = mesh_format(path)
     data = _read_bytes(path)
     if fmt == ".stl":
-        triangles = _parse_stl(data, path)
-        mesh = weld_vertices(TriMesh(triangles.reshape(-1, 3), np.arange(3 * len(triangles)).reshape(-1, 3)))
+        mesh = weld_vertices(TriMesh(*_parse_stl(data, path)))
     elif fmt == ".obj":
         mesh = TriMesh(*_parse_obj(data, path))
     else:
@@ -201,10 +200,11 @@ def _numbers_per_line(text: bytes) -> tuple[np.ndarray, np.ndarray] | None:
     ws = _WS[b]
     starts = ~ws
     starts[1:] &= ws[:-1]
-    line = np.concatenate(([0], np.cumsum(b == 10)[:-1])) if len(b) else np.zeros(0, np.int64)
-    counts = np.bincount(line[starts], minlength=int(line[-1]) + 1 if len(b) else 0)
+    tokens = np.flatnonzero(starts)
+    before_newline = np.searchsorted(tokens, np.flatnonzero(b == 10))
+    counts = np.diff(np.concatenate(([0], before_newline, [len(tokens)])))
     values = _parse_floats(text)
-    if values is None or len(values) != int(starts.sum()):
+    if values is None or len(values) != len(tokens):
         return None
     return values, counts
 
@@ -221,8 +221,8 @@ def _polygons(values: np.ndarray, first: np.ndarray, sizes: np.ndarray) -> np.nd
 # --- STL ---------------------------------------------------------------------------------
 
 
-def _parse_stl(data: bytes, path: Path) -> np.ndarray:
-    """(m, 3, 3) triangle corners of a binary or ASCII STL.
+def _parse_stl(data: bytes, path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and faces of a binary or ASCII STL (not yet welded: see `weld_vertices`).
 
     Binary is recognised by its size (84 + 50 n bytes), not by the header, since many
     binary exporters start the header with "solid" too.
@@ -232,7 +232,7 @@ def _parse_stl(data: bytes, path: Path) -> np.ndarray:
         if claimed > MAX_TRIANGLES:
             raise _too_large(path, f"{claimed:,} triangles")
         records = np.frombuffer(data, dtype=_STL_DTYPE, count=claimed, offset=84)
-        return records["v"].astype(np.float64)
+        return records["v"].reshape(-1, 3).astype(np.float64), np.arange(3 * claimed).reshape(-1, 3)
     head = data[:1024]
     if data.lstrip()[:5].lower() == b"solid" and b"\0" not in head:
         return _parse_ascii_stl(data, path)
@@ -261,19 +261,26 @@ def _parse_stl(data: bytes, path: Path) -> np.ndarray:
 _ASCII_VERTEX = re.compile(rb"vertex([^\n]*)")
 
 
-def _parse_ascii_stl(data: bytes, path: Path) -> np.ndarray:
-    """ASCII STL: the numbers after each `vertex` keyword, checked against the facet count."""
+def _parse_ascii_stl(data: bytes, path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """ASCII STL: the numbers after each `vertex` keyword, checked against the facet count.
+
+    Identical vertex lines are merged before their numbers are parsed: each vertex is
+    written ~6 times (once per triangle around it) and float parsing is the slow part.
+    """
     if b"vertex" not in data and b"VERTEX" in data:
         data = data.lower()
     n_facets = data.count(b"endfacet")
     if n_facets > MAX_TRIANGLES:
         raise _too_large(path, f"{n_facets:,} facets")
     rows = _ASCII_VERTEX.findall(data)
-    values = _parse_floats(b"\n".join(rows))
+    unique = dict.fromkeys(rows)  # insertion-ordered distinct vertex texts
+    number = dict(zip(unique, range(len(unique))))
+    corners = np.fromiter(map(number.__getitem__, rows), dtype=np.int64, count=len(rows))
+    values = _parse_floats(b"\n".join(unique))
     ended = b"endsolid" in data[-512:]
     if n_facets == 0 and not rows:
         raise InputError("ASCII STL holds no facets", path=path, fix=_EXPORT_FIX)
-    if not ended or len(rows) != 3 * n_facets or values is None or len(values) != 3 * len(rows):
+    if not ended or len(rows) != 3 * n_facets or values is None or len(values) != 3 * len(unique):
         if not ended:
             problem = (f"ASCII STL is truncated: it ends without 'endsolid' after {n_facets:,} complete facets "
                        f"and {len(rows):,} vertex lines")
@@ -283,7 +290,7 @@ def _parse_ascii_stl(data: bytes, path: Path) -> np.ndarray:
         else:
             problem = "ASCII STL is malformed: some vertex lines do not hold three numbers"
         raise InputError(problem, path=path, fix="copy the file again, or export it again (binary STL is smaller and exact)")
-    return values.reshape(-1, 3, 3)
+    return values.reshape(-1, 3), corners.reshape(-1, 3)
 
 
 # --- OBJ ---------------------------------------------------------------------------------
@@ -292,13 +299,11 @@ def _parse_ascii_stl(data: bytes, path: Path) -> np.ndarray:
 def _parse_obj(data: bytes, path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Wavefront OBJ: `v x y z [w]` and `f a b c ...` with a, a/t, a//n or a/t/n corners,
     1-based or negative (relative) indices; polygons fan-triangulated; other lines ignored."""
-    if re.search(rb"(?m)^[ \t]+[vf][ \t]", data):
+    c0, c1 = _line_heads(data)
+    if ((c0 == 32) | (c0 == 9)).any():  # indented lines (rare): unindent, then look again
         data = re.sub(rb"(?m)^[ \t]+", b"", data)
+        c0, c1 = _line_heads(data)
     lines = data.split(b"\n")
-    b = np.frombuffer(data, dtype=np.uint8)
-    starts = np.concatenate(([0], np.flatnonzero(b == 10) + 1))
-    padded = np.concatenate((b, [10, 10]))
-    c0, c1 = padded[starts], padded[starts + 1]
     sep = (c1 == 32) | (c1 == 9)
     v_lines = np.flatnonzero((c0 == ord("v")) & sep)
     f_lines = np.flatnonzero((c0 == ord("f")) & sep)
@@ -331,6 +336,14 @@ def _parse_obj(data: bytes, path: Path) -> tuple[np.ndarray, np.ndarray]:
     return vertices, faces
 
 
+def _line_heads(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """First and second byte of every line (newline if the line is shorter)."""
+    b = np.frombuffer(data, dtype=np.uint8)
+    starts = np.concatenate(([0], np.flatnonzero(b == 10) + 1))
+    padded = np.concatenate((b, [10, 10]))
+    return padded[starts], padded[starts + 1]
+
+
 _V_TO_SPACE = bytes(32 if c == ord("v") else c for c in range(256))
 _F_TO_SPACE = bytes(32 if c == ord("f") else c for c in range(256))
 
@@ -341,13 +354,19 @@ def _pick(lines: list[bytes], index: np.ndarray) -> tuple[bytes, ...]:
 
 
 def _drop_slash_suffixes(text: bytes) -> bytes:
-    """'12/5/7' -> '12': blank every byte from a '/' to the end of its token."""
-    b = np.frombuffer(text, dtype=np.uint8).copy()
-    pos = np.arange(len(b))
-    last_ws = np.maximum.accumulate(np.where(_WS[b], pos, -1))
-    last_slash = np.maximum.accumulate(np.where(b == 47, pos, -1))
-    b[last_slash > last_ws] = 32
-    return b.tobytes()
+    """'12/5/7' -> '12': blank every byte from a token's first '/' up to its end."""
+    b = np.frombuffer(text, dtype=np.uint8)
+    slash = np.flatnonzero(b == 47)
+    if not len(slash):
+        return text
+    ws = np.append(np.flatnonzero(_WS[b]), len(b))
+    end = ws[np.searchsorted(ws, slash)]  # the whitespace ending each slash's token
+    first = np.ones(len(slash), dtype=bool)
+    first[1:] = end[1:] != end[:-1]
+    start, length = slash[first], end[first] - slash[first]
+    out = b.copy()
+    out[np.repeat(start - np.cumsum(length) + length, length) + np.arange(int(length.sum()))] = 32
+    return out.tobytes()
 
 
 # --- PLY ---------------------------------------------------------------------------------
