@@ -1,7 +1,7 @@
 """The one meeting point of `TriMesh` and FreeCAD's `Mesh.Mesh`.
 
-To FreeCAD: through a binary STL read by FreeCAD's own reader (0.24 s for 200k triangles,
-4x faster than `Mesh.Mesh(list of triangles)`; `Mesh.Mesh((points, facets))` and
+To FreeCAD: through a binary STL read by FreeCAD's own reader (0.25-0.7 s for 200k
+triangles here, against 1.0 s for `Mesh.Mesh(list of triangles)`; `Mesh.Mesh((points, facets))` and
 `addFacets((points, facets))` segfault in FreeCAD 0.20.2). STL stores float32, the
 precision FreeCAD's mesh kernel keeps anyway. Back: from `Mesh.Topology`.
 """

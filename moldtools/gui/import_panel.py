@@ -32,7 +32,8 @@ class ImportAirwayPanel:
         self.units_combo.setObjectName("MoldTools_Units")
         for text, _ in UNIT_CHOICES:
             self.units_combo.addItem(text)
-        layout.addRow("Units of the lumen file", self.units_combo)
+        self.units_combo.setToolTip("Unit of the lumen file; a CSV or VTK centerline (no unit of its own) follows it")
+        layout.addRow("Units", self.units_combo)
         self.root_check = QtGui.QCheckBox("Set the root (upper end of the trachea) by hand")
         self.root_check.setObjectName("MoldTools_RootByHand")
         layout.addRow(self.root_check)
