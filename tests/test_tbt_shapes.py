@@ -4,12 +4,15 @@
 flat top, two main bronchi with round blind ends) and its CenterlineTree, optionally
 moved by a rigid transform so that nothing lies on the world axes. In the airway's own frame
 x is the patient's right, y anterior, z superior; the right main bronchus is the shorter,
-steeper one. `lidc_tree()` builds the LIDC0066 tree straight from its CSV columns.
+steeper one. `lidc_tree()` builds the LIDC0066 tree straight from its CSV columns (the
+centerline import's build_tree refuses the file for a loop in its deeper generations).
+`synthetic_case()` and `lidc_case()` build frame and TBT once per session.
 """
 
 from __future__ import annotations
 
 import csv
+import functools
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,9 +20,12 @@ from pathlib import Path
 import manifold3d as m3d
 import numpy as np
 import pytest
+from conftest import LIDC
 
-from moldtools.core.frame import rotation_between
+from moldtools.core.frame import MainFrame, fit_main_frame, rotation_between
+from moldtools.core.io.mesh_io import read_mesh
 from moldtools.core.mesh import TriMesh
+from moldtools.core.tbt import TBTResult, build_tbt
 from moldtools.core.tree import Branch, CenterlineTree
 
 SEGMENTS = 96
@@ -167,3 +173,26 @@ def test_y_airway_tree_matches_the_tubes():
     assert a.tree.root_branch.children == [1, 2]
     np.testing.assert_allclose(a.tree.branch(1).points[0], a.tree.branch(0).points[-1])
     assert a.tree.branch(1).length_mm < a.tree.branch(2).length_mm  # right is shorter
+
+
+# --- built once per test session, shared by test_tbt and test_body ------------------------
+@functools.lru_cache(maxsize=None)
+def synthetic_case(kind: str) -> tuple[Airway, MainFrame, TBTResult]:
+    """"square": planar Y airway, trachea cut square; "oblique": the left bronchus 20 deg out
+    of the plane and the trachea top cut 15 deg obliquely, as a CT slice cuts it."""
+    if kind == "square":
+        airway = y_airway(random_pose(4))
+    else:
+        airway = y_airway(random_pose(5), left_lift_deg=20, top_tilt_deg=15)
+    frame = fit_main_frame(airway.tree)
+    return airway, frame, build_tbt(airway.lumen, airway.tree, frame)
+
+
+@functools.lru_cache(maxsize=None)
+def lidc_case() -> tuple[TriMesh, CenterlineTree, MainFrame, TBTResult]:
+    """LIDC0066 gen0-4 at child size (x 0.6), its tree from the CSV (generations 0-4)."""
+    mesh = read_mesh(LIDC / "LIDC0066_airway_gen0-4_mm.stl")
+    lumen = TriMesh(mesh.vertices * 0.6, mesh.faces)
+    tree = lidc_tree(LIDC / "LIDC0066_centerline_mm.csv", scale=0.6, max_generation=4)
+    frame = fit_main_frame(tree)
+    return lumen, tree, frame, build_tbt(lumen, tree, frame)

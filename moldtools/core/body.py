@@ -29,6 +29,12 @@ from moldtools.core.frame import MainFrame
 from moldtools.core.mesh import TriMesh
 from moldtools.core.tbt import TBTResult
 
+# The plate (and its pocket) reaches this far into the disk's top face, so that the pocket's
+# floor and the cavity's top never coincide: coplanar faces of separate solids, a rounding
+# error apart, leave films and slivers in the boolean.
+_PLATE_INTO_DISK_MM = 1e-3
+
+
 @dataclass
 class BodyParams:
     """Margin around the TBT gross shape and the core plate's size."""
@@ -74,7 +80,8 @@ def build_main_body(tbt: TBTResult, frame: MainFrame, params: BodyParams = BodyP
     local_max = np.array([hi[0] + m, hi[1] + m, frame.to_local(tbt.top_point)[2] + params.plate_thickness_mm])
 
     inset = params.plate_inset_mm
-    plate_lo = np.array([local_min[0] + inset, local_min[1] + inset, local_max[2] - params.plate_thickness_mm])
+    plate_lo = np.array([local_min[0] + inset, local_min[1] + inset,
+                         local_max[2] - params.plate_thickness_mm - _PLATE_INTO_DISK_MM])
     plate_hi = np.array([local_max[0] - inset, local_max[1] - inset, local_max[2]])
     if np.any(plate_hi[:2] <= plate_lo[:2]):
         raise InputError(f"the core plate inset ({inset:g} mm) leaves no plate on a "

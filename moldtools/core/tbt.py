@@ -193,8 +193,12 @@ def build_tbt(lumen: TriMesh, tree: CenterlineTree, frame: MainFrame,
             fix=f"give a disk diameter larger than {need:.1f} mm (disk_diameter_mm)")
 
     segments = max(64, 4 * math.ceil(math.pi / math.acos(1 - _DISK_CHORD_MM / disk_r) / 4))
-    disk_m = m3d.Manifold.cylinder(params.disk_thickness_mm, disk_r, disk_r, segments).translate(
-        (float(centre[0]), float(centre[1]), h_cut - params.disk_thickness_mm))
+    disk_bottom = (float(centre[0]), float(centre[1]), h_cut - params.disk_thickness_mm)
+    disk_m = m3d.Manifold.cylinder(params.disk_thickness_mm, disk_r, disk_r, segments).translate(disk_bottom)
+    # merged 1 mm taller and trimmed with the offset: the top face comes from the trim alone
+    # (a disk top a rounding error off the trim plane would leave slivers)
+    tall_disk_m = m3d.Manifold.cylinder(params.disk_thickness_mm + 1.0, disk_r, disk_r, segments
+                                        ).translate(disk_bottom)
     loft_m = m3d.Manifold.extrude(section, params.loft_mm + _LOFT_OVERLAP_MM).translate(
         (0.0, 0.0, h_cut - _LOFT_OVERLAP_MM))
     complete_m = _checked(cut_m + loft_m, "complete lumen")
@@ -204,7 +208,7 @@ def build_tbt(lumen: TriMesh, tree: CenterlineTree, frame: MainFrame,
         offset_m = offset_surface(cut_mesh, params.wall_mm).to_manifold()
     except ValueError as exc:
         raise GeometryError(f"TBT: the lumen's offset is not a closed manifold solid ({exc})") from exc
-    gross_m = _checked((offset_m + disk_m).trim_by_plane((0.0, 0.0, -1.0), -h_cut), "gross shape")
+    gross_m = _checked((offset_m + tall_disk_m).trim_by_plane((0.0, 0.0, -1.0), -h_cut), "gross shape")
     part_m = _checked(gross_m - complete_m, "TBT part")
 
     to_world = frame.local_to_world()[:3, :]

@@ -1,0 +1,90 @@
+"""Main body (paper 3.2.2, 4.2) and the core plate's gross shape (paper 3.4)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from test_tbt_shapes import lidc_case, synthetic_case
+
+from moldtools.core.body import BodyParams, build_main_body
+from moldtools.core.errors import GeometryError, InputError
+from moldtools.core.frame import fit_main_frame
+from moldtools.core.tbt import TBTResult
+
+
+def _check_body(frame, tbt: TBTResult, params: BodyParams = BodyParams()) -> None:
+    body = build_main_body(tbt, frame, params)
+    lo, hi = body.local_min, body.local_max
+    h = frame.to_local(tbt.top_point)[2]  # the disk's top face
+
+    # the box is axis-aligned in the main frame, with the reported bounds
+    corners = np.array(list(itertools.product(*zip(lo, hi))))
+    box_local = frame.to_local(body.box.vertices)
+    assert len(box_local) == 8
+    assert np.abs(box_local[:, None, :] - corners[None]).sum(axis=2).min(axis=1).max() < 1e-4
+    # it encloses the gross shape (offset lumen + disk, not just the centerline) by the
+    # margin on five sides; the top is the disk top + the plate
+    g = frame.to_local(tbt.gross.vertices)
+    assert (g.min(axis=0) - lo).min() == pytest.approx(params.margin_mm, abs=1e-4)
+    assert (hi[:2] - g.max(axis=0)[:2]).min() == pytest.approx(params.margin_mm, abs=1e-4)
+    assert hi[2] - g[:, 2].max() == pytest.approx(params.plate_thickness_mm, abs=1e-4)
+    assert hi[2] == pytest.approx(h + params.plate_thickness_mm, abs=1e-9)
+    assert (frame.to_local(tbt.part.vertices).min(axis=0) - lo).min() >= params.margin_mm - 1e-4
+
+    # the plate: the upper face inset on every side, extruded down to the disk top (1 um into it)
+    p = frame.to_local(body.plate_gross.vertices)
+    np.testing.assert_allclose(p.min(axis=0), [lo[0] + params.plate_inset_mm, lo[1] + params.plate_inset_mm,
+                                               h - 1e-3], atol=1e-4)
+    np.testing.assert_allclose(p.max(axis=0), [hi[0] - params.plate_inset_mm, hi[1] - params.plate_inset_mm, hi[2]],
+                               atol=1e-4)
+
+    # body = box − plate − gross, every solid closed, the body one shell: the cavity opens
+    # into the plate pocket (no film of mold left over the disk top)
+    for mesh in (body.box, body.plate_gross, body.body):
+        assert mesh.is_watertight()
+    expected = body.box.volume() - body.plate_gross.volume() - tbt.gross.volume()
+    assert body.body.volume() == pytest.approx(expected, rel=1e-4)
+    assert len(body.solids["body"].decompose()) == 1
+    assert body.solids["body"].genus() == tbt.solids["part"].genus()
+
+    # the core (complete lumen ∪ plate) is one piece: the loft runs loft_mm into the plate
+    core = tbt.solids["complete_lumen"] + body.solids["plate_gross"]
+    assert len(core.decompose()) == 1
+    loft_in_plate = tbt.complete_lumen.volume() - tbt.lumen.volume()
+    assert core.volume() == pytest.approx(
+        tbt.complete_lumen.volume() + body.plate_gross.volume() - loft_in_plate, rel=1e-4)
+
+
+@pytest.mark.parametrize("kind", ["square", "oblique"])
+def test_synthetic_body(kind):
+    _, frame, tbt = synthetic_case(kind)
+    _check_body(frame, tbt)
+
+
+def test_other_margins_and_plate():
+    _, frame, tbt = synthetic_case("square")
+    _check_body(frame, tbt, BodyParams(margin_mm=8.0, plate_thickness_mm=6.0, plate_inset_mm=3.0))
+
+
+def test_plate_inset_beyond_the_opening_is_refused():
+    _, frame, tbt = synthetic_case("square")
+    # an inset wider than the margin leaves the trachea's opening (or all) uncovered
+    with pytest.raises(InputError, match="plate"):
+        build_main_body(tbt, frame, BodyParams(plate_inset_mm=25.0))
+    with pytest.raises(InputError, match="margin_mm"):
+        build_main_body(tbt, frame, BodyParams(margin_mm=0.0))
+
+
+def test_a_tbt_from_another_frame_is_refused():
+    _, _, tbt = synthetic_case("oblique")
+    moved = fit_main_frame(synthetic_case("square")[0].tree)  # posed differently: another +z
+    with pytest.raises(GeometryError, match="another main frame"):
+        build_main_body(tbt, moved, BodyParams())
+
+
+@pytest.mark.slow
+def test_lidc_child_size_body():
+    _, _, frame, tbt = lidc_case()
+    _check_body(frame, tbt)
