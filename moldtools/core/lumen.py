@@ -106,6 +106,9 @@ def validate_lumen(mesh: TriMesh, units: str | None = None, path: str | Path | N
         raise InputError(f"unknown units '{units}'", path=path, fix="use --units mm, cm or m")
     t0 = time.perf_counter()
     mesh, repairs = _safe_repairs(mesh)
+    if mesh.n_faces == 0:
+        raise InputError("the surface has no faces of non-zero size", path=path,
+                         fix="export the lumen again as a closed triangle surface")
     topo = edge_topology(mesh)
     labels = face_components(mesh.n_faces, np.concatenate([topo.face_pairs, topo.nonmanifold_links]))
     n_comp = int(labels.max()) + 1
@@ -153,7 +156,8 @@ def validate_lumen(mesh: TriMesh, units: str | None = None, path: str | Path | N
     lo, hi = mesh.bbox()
     euler = len(mesh.vertices) - (3 * mesh.n_faces) // 2 + mesh.n_faces
     report = LumenReport(
-        triangles=mesh.n_faces, watertight=True, volume_mm3=mesh.volume(),  # watertight: checked above
+        triangles=mesh.n_faces, watertight=True,  # boundary, non-manifold and winding checked above
+        volume_mm3=mesh.volume(),
         bbox_mm=(lo.tolist(), hi.tolist()), components=n_comp, self_intersections=n_x,
         orientation=orientation, repairs=repairs, units=units or "mm", scale=scale,
         path=str(path) if path is not None else "", vertices=len(mesh.vertices), genus=(2 - euler) // 2,
@@ -260,7 +264,7 @@ def _shell_sizes(mesh: TriMesh, labels: np.ndarray) -> str:
     for c in order[:5]:
         shell = TriMesh(mesh.vertices, mesh.faces[labels == c])
         ext = shell.bbox()[1] - shell.bbox()[0]
-        parts.append(f"{sizes[c]:,} triangles, {ext.max():.3g} across")
+        parts.append(f"{sizes[c]:,} triangles, extent {ext.max():.3g}")
     more = f", and {len(order) - 5} more" if len(order) > 5 else ""
     return "; ".join(parts) + more
 
@@ -272,14 +276,16 @@ def orient_consistently(mesh: TriMesh, topo: EdgeTopology) -> tuple[TriMesh, int
     n = mesh.n_faces
     p, q = topo.face_pairs[:, 0], topo.face_pairs[:, 1]
     w = topo.same_direction.astype(np.int8) + 1  # 1 = keep relative, 2 = flip relative (0 is "no edge")
-    g = sparse.coo_matrix((np.concatenate([w, w]), (np.concatenate([p, q]), np.concatenate([q, p]))),
-                          shape=(n, n)).tocsr()
-    labels = connected_components(g, directed=False)[1]
-    parent = np.full(n, -1, dtype=np.int64)
-    for root in np.unique(labels, return_index=True)[1]:
-        _, pred = breadth_first_order(g, int(root), directed=False, return_predecessors=True)
-        reached = pred >= 0
-        parent[reached] = pred[reached]
+    shells = connected_components(sparse.coo_matrix((w, (p, q)), shape=(n, n)), directed=False)[1]
+    roots = np.unique(shells, return_index=True)[1]
+    # one breadth-first search from a virtual node n linked to every shell's first face
+    rows = np.concatenate([p, q, roots, np.full(len(roots), n)])
+    cols = np.concatenate([q, p, np.full(len(roots), n), roots])
+    g = sparse.coo_matrix((np.concatenate([w, w, np.ones(2 * len(roots), np.int8)]), (rows, cols)),
+                          shape=(n + 1, n + 1)).tocsr()
+    _, parent = breadth_first_order(g, n, directed=False, return_predecessors=True)
+    parent = parent[:n].astype(np.int64)
+    parent[parent == n] = -1  # shell roots keep their orientation
     has = parent >= 0
     flip = np.zeros(n, dtype=np.int8)
     flip[has] = np.asarray(g[parent[has], np.flatnonzero(has)]).ravel() - 1

@@ -395,6 +395,8 @@ def _parse_ply(data: bytes, path: Path) -> tuple[np.ndarray, np.ndarray]:
     if not all(k in vertex for k in "xyz"):
         raise InputError("PLY vertex element has no x, y, z properties", path=path, fix=_EXPORT_FIX)
     vertices = np.stack([np.asarray(vertex[k], dtype=np.float64) for k in "xyz"], axis=1)
+    if "__list__" not in columns["face"]:
+        raise InputError("PLY face element has no vertex index list", path=path, fix=_EXPORT_FIX)
     values, first, sizes = columns["face"]["__list__"]
     if (sizes < 3).any():
         raise InputError(f"PLY has {int((sizes < 3).sum())} faces with fewer than 3 vertices", path=path, fix=_EXPORT_FIX)
@@ -490,6 +492,9 @@ def _ply_binary_lists(body: bytes, offset: int, count: int, props: list, endian:
                       name: str) -> tuple[dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]], int]:
     """Read an element with list properties: vectorised when every record has the same list
     lengths as the first (all-triangle or all-quad meshes), else record by record."""
+    if count == 0:
+        empty = (np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        return {i: empty for i, (_, t) in enumerate(props) if len(t) == 2}, offset
     sizes_first: list[int] = []
     pos = offset
     for _, t in props:  # list lengths of the first record give a candidate fixed layout
@@ -511,7 +516,7 @@ def _ply_binary_lists(body: bytes, offset: int, count: int, props: list, endian:
     if offset + count * dtype.itemsize <= len(body):
         records = np.frombuffer(body, dtype=dtype, count=count, offset=offset)
         list_idx = [i for i, (_, t) in enumerate(props) if len(t) == 2]
-        if all((records[f"n{i}"] == records[f"n{i}"][0]).all() for i in list_idx if count):
+        if all((records[f"n{i}"] == records[f"n{i}"][0]).all() for i in list_idx):
             lists = {}
             for i in list_idx:
                 items = records[f"p{i}"].reshape(count, -1)
