@@ -62,6 +62,7 @@ def test_import_through_panel(gui):
     r = gui.result
     assert r["good_messages"] == [] and not r["dialog_open_after_good"]
     assert r["undo_names"] == ["Import airway"]
+    assert (r["objects_after_import"], r["objects_after_undo"]) == (2, 0)  # one undo step; redone after
     v = r["view"]
     assert v["facets"] == 44_316 and v["units"] == "mm"
     assert np.linalg.norm(np.subtract(v["root"], ROOT_MM)) < 2.0  # the root given in the panel

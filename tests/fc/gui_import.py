@@ -82,6 +82,11 @@ def main(args: dict) -> dict:
     out["dialog_open_after_good"] = bool(Gui.Control.activeDialog())
     doc = App.ActiveDocument
     out["undo_names"] = list(doc.UndoNames)
+    out["objects_after_import"] = len(doc.Objects)
+    doc.undo()  # one step removes the whole import
+    out["objects_after_undo"] = len(doc.Objects)
+    doc.redo()
+    Gui.updateGui()
     lumen = next(o for o in doc.Objects if getattr(o, "ObjectType", "") == "MoldTools::Lumen")
     centerline = next(o for o in doc.Objects if getattr(o, "ObjectType", "") == "MoldTools::Centerline")
 
