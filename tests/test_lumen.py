@@ -60,7 +60,7 @@ def test_real_open_centimetre_trachea_says_both():
     err = refusal(OPEN_CM)
     msg = err.message()
     assert "open" in msg and "1 boundary loop" in msg
-    assert "8.934 file units" in msg and "read as cm it is 89.34 mm" in msg
+    assert "not in mm: the largest extent 8.934 mm is too small" in msg and "read as cm it is 89.34 mm" in msg
     assert "--units cm" in err.fix and "close the holes" in err.fix
     err = refusal(OPEN_CM, "cm")  # the right units do not make it closed
     assert "open" in err.message() and "--units" not in err.message()
@@ -138,7 +138,7 @@ def test_units_metres_and_centimetres(tmp_path, gen04):
     assert rep.volume_mm3 == pytest.approx(57_006, rel=1e-4)
     # a mm file read as cm is refused too: never scale into an implausible size
     err = refusal(GEN04, "cm")
-    assert "2155 mm: too large" in err.message() and "--units mm" in err.fix
+    assert "215.5 cm = 2155 mm is too large" in err.message() and "--units mm" in err.fix
     err = refusal(GEN04, "inch")
     assert "unknown units" in err.message()
 

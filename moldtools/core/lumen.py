@@ -176,9 +176,10 @@ def check_units(extent: float, units: str | None) -> tuple[float, tuple[str, str
         return scale, None
     fits = [u for u, s in UNIT_SCALE.items() if lo <= extent * s <= hi and u != unit]
     verdict = "too small" if extent * scale < lo else "too large"
-    problem = (f"its largest extent is {extent:.4g} file units, read as {unit} {extent * scale:.4g} mm: {verdict} "
-               f"for an airway lumen (expected {lo:g}-{hi:g} mm; a child's trachea alone is ~50 mm long, "
-               "an adult tree ~100-250 mm)")
+    size = f"{extent:.4g} {unit}" + (f" = {extent * scale:.4g} mm" if unit != "mm" else "")
+    problem = (f"its size says it is not in {unit}: the largest extent {size} is {verdict} for an airway "
+               f"lumen (expected {lo:g}-{hi:g} mm; a child's trachea alone is ~50 mm long, an adult tree "
+               "~100-250 mm)")
     if fits:
         problem += "; " + " or ".join(f"read as {u} it is {extent * UNIT_SCALE[u]:.4g} mm" for u in fits)
         fix = " or ".join(f"rerun with --units {u}" for u in fits) + " if that is the file's unit"

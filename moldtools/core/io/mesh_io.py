@@ -233,9 +233,9 @@ def _parse_stl(data: bytes, path: Path) -> tuple[np.ndarray, np.ndarray]:
             raise _too_large(path, f"{claimed:,} triangles")
         records = np.frombuffer(data, dtype=_STL_DTYPE, count=claimed, offset=84)
         return records["v"].reshape(-1, 3).astype(np.float64), np.arange(3 * claimed).reshape(-1, 3)
-    head = data[:1024]
-    if data.lstrip()[:5].lower() == b"solid" and b"\0" not in head:
-        return _parse_ascii_stl(data, path)
+    text = data.lstrip().removeprefix(b"\xef\xbb\xbf")  # a UTF-8 byte-order mark from some Windows tools
+    if text[:5].lower() == b"solid" and b"\0" not in data[:1024]:
+        return _parse_ascii_stl(text, path)
     if claimed < 0:
         raise InputError(
             f"is too short for a binary STL ({len(data)} bytes, the header alone has 84) and is not ASCII STL",
