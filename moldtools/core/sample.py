@@ -54,6 +54,7 @@ _LIPSCHITZ = 1.2  # bound on |grad field|: measured max 1.0001 (finite differenc
 _TRI_PER_AREA_VOX = 2.64  # measured: triangles * h^2 / estimated tube area
 _POINT_SPACING_MM = 0.5  # centerline sampling
 _FIELD_STEP = 4  # field segments use every 4th centerline point (2 mm chords)
+_TOP_MARGIN_MM = 0.25  # flat cut this far above the trachea's first centerline point
 
 
 @dataclass(frozen=True)
@@ -329,7 +330,7 @@ def _marching_cubes(fld: _Field, lo: np.ndarray, hi: np.ndarray, h: float) -> Tr
     """Zero level of `fld` on the grid lo + h*i, evaluated and meshed block by block near it."""
     from skimage.measure import marching_cubes
 
-    n = int(np.clip(round(_BLOCK_MM / h), 8, 32))  # block edge in voxels
+    n = int(np.clip(round(_BLOCK_MM / h), 8, 16))  # block edge in voxels (small arrays)
     dims = np.ceil((hi - lo) / h).astype(np.int64) + 1  # samples per axis
     nb = -(-(dims - 1) // n)
     bidx = np.stack(np.meshgrid(*(np.arange(k) for k in nb), indexing="ij"), -1).reshape(-1, 3)
@@ -410,9 +411,11 @@ def make_sample(params: SampleParams = SampleParams()) -> Sample:
     t0 = time.perf_counter()
     branches = _build_branches(params)
     trachea = branches[0]
-    top = trachea.points[0]
     up = trachea.points[0] - trachea.points[1]
     up /= np.linalg.norm(up)
+    # the flat cut lies just above the first centerline point, so the whole centerline is
+    # strictly inside the lumen (a centerline importer would trim a point on the cut)
+    top = trachea.points[0] + _TOP_MARGIN_MM * up
     h = float(np.sqrt(_TRI_PER_AREA_VOX * _estimated_area(branches) / params.target_triangles))
     segs = _segments(branches, top_ext_mm=2.0 * float(trachea.radius_mm[0]))
     fld = _Field(segs, len(branches), top, up)
@@ -423,13 +426,13 @@ def make_sample(params: SampleParams = SampleParams()) -> Sample:
     lumen = _marching_cubes(fld, lo, hi, h)
     _check_closed(lumen)
     polylines = [br.points.copy() for br in branches]
-    truth = _truth(params, branches, lumen, h, up)
+    truth = _truth(params, branches, lumen, h, top, up)
     truth["build_s"] = round(time.perf_counter() - t0, 3)
     return Sample(lumen, polylines, truth)
 
 
 def _truth(params: SampleParams, branches: list[_Branch], lumen: TriMesh, h: float,
-           up: np.ndarray) -> dict:
+           top: np.ndarray, up: np.ndarray) -> dict:
     r6 = lambda a: np.round(np.asarray(a, dtype=np.float64), 6).tolist()  # noqa: E731
     trachea = branches[0]
     lower = trachea.ap_ratio[len(trachea.ap_ratio) // 2 :]
@@ -440,8 +443,9 @@ def _truth(params: SampleParams, branches: list[_Branch], lumen: TriMesh, h: flo
         "frame": "+x patient right, +y anterior, +z superior; carina at the origin",
         "params": asdict(params),
         "trachea": {
-            "top": r6(trachea.points[0]),
+            "top": r6(top),
             "axis": r6(up),
+            "top_note": f"centre of the flat top cut; the centerline starts {_TOP_MARGIN_MM} mm below it",
             "axis_note": "unit normal of the flat top cut, pointing out of the lumen (upwards)",
             "length_mm": round(_arc_length(trachea.points), 4),
             "radius_mm": round(float(np.sqrt(trachea.radius_mm[0] ** 2 * trachea.ap_ratio[0])), 4),
