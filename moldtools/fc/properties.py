@@ -43,17 +43,8 @@ def ensure_properties(obj, props: tuple[Prop, ...]) -> None:
         obj.setEditorMode(p.name, p.editor_mode)
 
 
-class StatelessProxy:
-    """Proxy base: all state lives in the object's properties, none in the proxy."""
-
-    PROPERTIES: tuple[Prop, ...] = ()
-
-    def __init__(self, obj) -> None:
-        obj.Proxy = self
-        ensure_properties(obj, self.PROPERTIES)
-
-    def onDocumentRestored(self, obj) -> None:
-        ensure_properties(obj, self.PROPERTIES)
+class Stateless:
+    """Nothing of a proxy (App or view provider) is saved: its state lives in properties."""
 
     def dumps(self) -> None:
         return None
@@ -64,3 +55,16 @@ class StatelessProxy:
     # FreeCAD 0.20 calls these names; 1.0 calls dumps/loads.
     __getstate__ = dumps
     __setstate__ = loads
+
+
+class StatelessProxy(Stateless):
+    """App proxy base: declares `PROPERTIES`, adds them on creation and on restore."""
+
+    PROPERTIES: tuple[Prop, ...] = ()
+
+    def __init__(self, obj) -> None:
+        obj.Proxy = self
+        ensure_properties(obj, self.PROPERTIES)
+
+    def onDocumentRestored(self, obj) -> None:
+        ensure_properties(obj, self.PROPERTIES)

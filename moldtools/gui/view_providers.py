@@ -5,6 +5,7 @@ Stateless like the App proxies; the module path is saved in GuiDocument.xml: kee
 
 from __future__ import annotations
 
+from moldtools.fc.properties import Stateless
 from moldtools.gui.icons import icon_path
 
 # Generation 0 (trachea) red, main bronchi orange, lobar yellow, segmental green, then
@@ -38,7 +39,7 @@ def edge_colours(obj) -> list[tuple[float, float, float]]:
     return colours
 
 
-class _StatelessViewProvider:
+class _StatelessViewProvider(Stateless):
     ICON = "MoldTools"
 
     def __init__(self, vobj) -> None:
@@ -46,15 +47,6 @@ class _StatelessViewProvider:
 
     def getIcon(self) -> str:
         return icon_path(self.ICON)
-
-    def dumps(self) -> None:
-        return None
-
-    def loads(self, state) -> None:
-        return None
-
-    __getstate__ = dumps  # FreeCAD 0.20
-    __setstate__ = loads
 
 
 class ViewProviderLumen(_StatelessViewProvider):
