@@ -292,7 +292,11 @@ def _grid_heights(grid: np.ndarray, g: _Graph, mode: str) -> np.ndarray:
 
 
 def build_cutting_mesh(tree: CenterlineTree, frame: MainFrame, body, params: CuttingMeshParams = CuttingMeshParams()) -> CuttingMesh:
-    """Constrained, lifted cutting mesh over the body's section (see module docstring)."""
+    """Constrained, lifted cutting mesh over the body's section (see module docstring).
+
+    `tree`: the simplified centerline (Douglas-Peucker 0.5 mm); `body`: a `BodyResult` (only its
+    box bounds local_min/local_max in the frame are used). GeometryError if the tree leaves the
+    box or the projected centerline cannot be made a plane graph."""
     import triangle
 
     if params.grid_mm <= 0 or params.overhang_mm < 0:
