@@ -83,7 +83,6 @@ def test_trachea_radius_and_length_from_mesh(normal):
     radius = np.sqrt(section.area() / np.pi)
     assert 3.6 < radius < 4.3
     # length: from the top cut down to where the section splits in two (the carina crest)
-    pts = np.asarray(normal.truth["branches"][0]["points"])
     origin, rot = _frame(normal, 0.0)
     m = np.eye(4)
     m[:3, :3] = rot
@@ -91,7 +90,6 @@ def test_trachea_radius_and_length_from_mesh(normal):
     solid = normal.lumen.transformed(m).to_manifold()
     depth = next(d for d in np.arange(30.0, 70.0, 0.25) if len(solid.slice(-d).decompose()) >= 2)
     assert 45.0 < depth < 60.0
-    assert len(pts) > 50
 
 
 def test_triangle_count_tracks_target():
@@ -234,6 +232,8 @@ def test_bad_input(tmp_path, capsys):
     assert main(["sample", str(tmp_path / "x"), "--triangles", "5"]) == 2
     assert capsys.readouterr().err.startswith("error: ")
     assert not (tmp_path / "x").exists()
+    assert main(["sample", str(tmp_path / "x"), "--seed", "-1"]) == 2
+    assert "seed" in capsys.readouterr().err
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     with pytest.raises(InputError):

@@ -22,9 +22,11 @@ Where the dimensions come from:
   three-dimensional computed tomography-based measurements", Paediatr Anaesth 2018;28:463-467
   (45 children under 8 years): right 23-56 deg (mean 42), left 25-68 deg (mean 43). The sample
   uses right 35 deg (steeper) and left 48 deg, both inside those ranges.
-- Main bronchus lengths: left longer than right in children (Coskun ZK et al., Folia Morphol
-  2023;82:457-466, systematic review); lengths here are the textbook adult ones (right ~20 mm to
-  the upper-lobe take-off, left ~50 mm) scaled by 0.5, the child/adult ratio of tracheal length.
+- Main bronchus lengths: left longer than right in children (Coskun ZK et al., "Systematic
+  literature study of trachea and bronchus morphology in children and adults", Folia Morphol
+  2023;82:457-466). The commonly quoted adult lengths (right 1-2.5 cm to the upper-lobe
+  take-off, left ~5 cm) scaled by about 0.5, the child/adult ratio of tracheal length, give
+  right 10 mm and left 25 mm.
 - Lobar and segmental calibres: Weibel's homothety ratio, each generation about 2^(-1/3) = 0.79
   of its parent (Weibel ER, Morphometry of the Human Lung, 1963), applied per branch below.
 - Tracheomalacia (`malacia=True`): antero-posterior collapse of the lower half of the trachea
@@ -284,7 +286,6 @@ def _two_min_blend(per_branch: np.ndarray) -> np.ndarray:
 @dataclass
 class _Field:
     segments: _Segments
-    n_branches: int
     top: np.ndarray
     up: np.ndarray
 
@@ -377,9 +378,10 @@ def _marching_cubes(fld: _Field, lo: np.ndarray, hi: np.ndarray, h: float) -> Tr
     if not all_faces:
         raise GeometryError("sample: the implicit airway field has no surface on the grid")
     keys = np.concatenate(all_keys)
-    uniq, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
     faces = inverse.reshape(-1)[np.concatenate(all_faces)]
-    faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
+    distinct = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    faces = faces[distinct]  # none expected (no sample lies on the level), but never keep one
     mesh = TriMesh(np.concatenate(all_pos)[first], faces)
     if mesh.volume() < 0:
         mesh = TriMesh(mesh.vertices, mesh.faces[:, ::-1].copy())
@@ -405,6 +407,8 @@ def _check_closed(mesh: TriMesh) -> None:
 
 def make_sample(params: SampleParams = SampleParams()) -> Sample:
     """Build the sample airway: lumen mesh, centerline polylines and the true tree."""
+    if params.seed < 0:
+        raise InputError(f"seed {params.seed} is negative", fix="use --seed 0 or a positive integer")
     if not 10_000 <= int(params.target_triangles) <= 5_000_000:
         raise InputError(f"target triangles {params.target_triangles} out of range",
                          fix="use --triangles between 10000 and 5000000")
@@ -418,7 +422,7 @@ def make_sample(params: SampleParams = SampleParams()) -> Sample:
     top = trachea.points[0] + _TOP_MARGIN_MM * up
     h = float(np.sqrt(_TRI_PER_AREA_VOX * _estimated_area(branches) / params.target_triangles))
     segs = _segments(branches, top_ext_mm=2.0 * float(trachea.radius_mm[0]))
-    fld = _Field(segs, len(branches), top, up)
+    fld = _Field(segs, top, up)
     rmax = float(np.max(np.r_[segs.ra, segs.rb]))
     pts = np.vstack([segs.a, segs.b])
     lo = np.floor((pts.min(axis=0) - rmax - 3 * h) / h) * h
