@@ -7,8 +7,9 @@ the front, the back and the bottom.
 
 The top is set by the core instead: the core plate's gross shape is the body's upper face
 (local +z) inset by `plate_inset_mm`, extruded `plate_thickness_mm` down into the box, and
-its bottom face lies on the disk's top face (the TBT's flat top), so the box's top is the
-disk top + `plate_thickness_mm`. That way the plate forms the disk's top face, the pouring
+its bottom face lies on the disk's top face (the TBT's flat top; 1 um into it, so that no
+faces of the pocket and the cavity coincide), so the box's top is the disk top +
+`plate_thickness_mm`. That way the plate forms the disk's top face, the pouring
 basin cut later into the plate opens straight into the disk's cavity (paper 3.4, Fig. 9),
 and the complete lumen's loft, `loft_mm` above the disk top, reaches into the plate: the
 core (complete lumen ∪ plate) is one solid. Both are checked here.
@@ -74,10 +75,13 @@ def build_main_body(tbt: TBTResult, frame: MainFrame, params: BodyParams = BodyP
     params.validate()
     gross_local = frame.to_local(tbt.gross.vertices)
     lo, hi = gross_local.min(axis=0), gross_local.max(axis=0)
+    top = frame.to_local(tbt.top_point)  # centre of the disk's top face
+    if np.linalg.norm(np.cross(tbt.top_axis, frame.axis(2))) > 1e-9 or hi[2] > top[2] + 1e-3:
+        raise GeometryError("main body: the TBT was built in another main frame (its top is "
+                            "not square to this frame's +z)")
     m = params.margin_mm
     local_min = lo - m
-    # the disk top (exact, from the TBT's top point) plus the plate
-    local_max = np.array([hi[0] + m, hi[1] + m, frame.to_local(tbt.top_point)[2] + params.plate_thickness_mm])
+    local_max = np.array([hi[0] + m, hi[1] + m, top[2] + params.plate_thickness_mm])
 
     inset = params.plate_inset_mm
     plate_lo = np.array([local_min[0] + inset, local_min[1] + inset,
@@ -90,10 +94,6 @@ def build_main_body(tbt: TBTResult, frame: MainFrame, params: BodyParams = BodyP
 
     # The core is one piece when the plate sits on the disk top and covers the opening:
     # the loft (in the opening, `loft_mm` up from the disk top) then runs into the plate.
-    top = frame.to_local(tbt.top_point)
-    if np.linalg.norm(np.cross(tbt.top_axis, frame.axis(2))) > 1e-9 or hi[2] > top[2] + 1e-3:
-        raise GeometryError("main body: the TBT was built in another main frame (its top is "
-                            "not square to this frame's +z)")
     r = tbt.top_radius_mm
     if np.any(top[:2] - r < plate_lo[:2]) or np.any(top[:2] + r > plate_hi[:2]):
         raise InputError(

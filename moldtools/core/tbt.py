@@ -4,13 +4,14 @@
   trachea axis of paper 4.2, the axis the mold body, the core plate and the casting are
   aligned with) at the highest height where the lumen's cross-section is still whole. A lumen
   cut square already (the sample) loses 0.1 mm; an oblique CT cut (LIDC0066: the top slice,
-  ~16 deg off the trachea) loses the wedge above its lowest point. The lumen above P is
+  ~16 deg off the frame's +z) loses the wedge above its lowest point. The lumen above P is
   dropped: it cannot be flush with a disk perpendicular to the trachea.
 - offset = the cut lumen offset outwards by the wall (`offset_surface`).
 - disk = the connection disk: a cylinder on the frame's +z axis, centred on the cut's
   cross-section, its top face in P, `disk_thickness_mm` thick, going down.
 - gross = (offset ∪ disk) trimmed at P: the offset closes over the cut by one wall; trimming
-  leaves a flat top, so the core plate sits flat on the disk (paper 3.4, Fig. 9).
+  leaves a flat top, so the core plate sits flat on the disk (paper 3.4, Fig. 9). The disk
+  enters the union 1 mm taller, so that the trim alone makes the top face.
 - complete lumen = cut lumen ∪ loft: the cut's cross-section (taken 0.02 mm below P, so the
   union overlaps in volume and fuses into one solid) extruded `loft_mm` above P.
 - part = gross − complete lumen: the silicone piece, open at the top through the disk.
@@ -90,10 +91,9 @@ class TBTResult:
     top_tilt_deg: float  # angle between the trachea's tangent near the top and top_axis
     params: TBTParams
     warnings: list[str] = field(default_factory=list)
-    # The same solids as manifold3d objects in double precision (keys: the field names
-    # above): later booleans skip the mesh -> manifold conversion (~0.3 s per 200k
-    # triangles) and keep faces that touch here (disk top, plate) exactly coplanar, which
-    # the float32 vertices of a TriMesh round trip do not.
+    # The same solids as manifold3d objects (keys: the field names above): later booleans
+    # skip the mesh -> manifold conversion (~0.3-1 s per 200k triangles here) and keep
+    # double precision (a TriMesh round trip rounds to float32: ~3e-5 mm at 300 mm).
     solids: dict[str, m3d.Manifold] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -134,6 +134,8 @@ def _section_centre(section: m3d.CrossSection) -> tuple[np.ndarray, float]:
         cross = p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]
         area += cross.sum() / 2
         moment += ((p + q) * cross[:, None]).sum(axis=0) / 6
+    if not area > 0:
+        raise GeometryError("TBT: the lumen has no cross-section at the trachea top")
     centre = moment / area
     radius = max(float(np.linalg.norm(p - centre, axis=1).max()) for p in polys)
     return centre, radius
