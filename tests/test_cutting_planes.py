@@ -180,3 +180,21 @@ def test_whole_chain_on_real_trees(name):
     # a plane cuts only parts of its own side
     for r in applied:
         assert r["splits"]["from"][0] == r["edge"]["cut"] and all(n[0] == r["edge"]["cut"] for n in r["splits"]["into"])
+
+
+def test_plane_cut_stays_local_on_a_non_convex_part():
+    """B is a U in the main plane (base z < -5, pillars at both ends up to z = 15). The plane
+    of an edge over the left pillar (z = 5) also slices the right pillar; that stray top goes
+    back to the other half, so each side is one solid and the right pillar stays whole."""
+    u = TriMesh.from_manifold(
+        _box([-30, -20, -15], [30, 0, -5]).to_manifold() + _box([-30, -20, -5], [-20, 0, 15]).to_manifold()
+        + _box([20, -20, -5], [30, 0, 15]).to_manifold())
+    parts0 = {"A": _box([-30, 0, -15], [30, 20, 15]), "B": u}
+    parts, records = apply_cuts(parts0, plan_cuts([_edge(1, (-28, 5), (-22, 5))], FLAT))
+    assert records[0]["splits"] == {"from": "B", "into": ["B1", "B2"]}
+    assert records[0]["pieces"] == [1, 1] and records[0]["strays_given_back"] == 1
+    small, big = sorted((parts["B1"], parts["B2"]), key=lambda m: m.volume())
+    assert small.volume() == pytest.approx(10 * 20 * 10, rel=1e-9)  # the left pillar's top only
+    assert small.bbox()[1][0] == pytest.approx(-20.0)
+    assert big.volume() + small.volume() == pytest.approx(u.volume(), rel=1e-9)
+    assert len(big.to_manifold().decompose()) == 1

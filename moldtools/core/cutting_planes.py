@@ -166,16 +166,51 @@ def _first_hit(parts: dict[str, TriMesh], names: list[str], origin: np.ndarray, 
     return best
 
 
-def _split(mesh: TriMesh, plane: CuttingPlane) -> tuple[TriMesh, TriMesh]:
+def _split(mesh: TriMesh, plane: CuttingPlane) -> tuple[TriMesh, TriMesh, int]:
+    """Split by the plane, keeping the cut local: an infinite plane through a non-convex part
+    also slices off pieces far from the edge; each such stray piece is given back to the
+    other side's piece it touches (across the plane), so each side stays one solid where that
+    is possible. Returns (positive side, negative side, strays given back)."""
+    import manifold3d as m3d
+
     pos, neg = mesh.to_manifold().split_by_plane(tuple(plane.normal), float(plane.origin @ plane.normal))
-    return TriMesh.from_manifold(pos), TriMesh.from_manifold(neg)
+    sides = [sorted(pos.decompose(), key=lambda m: -m.volume()), sorted(neg.decompose(), key=lambda m: -m.volume())]
+    if len(sides[0]) <= 1 and len(sides[1]) <= 1:
+        return TriMesh.from_manifold(pos), TriMesh.from_manifold(neg), 0
+    # the pieces at the edge: those a ray from the edge into the part meets, just off the plane
+    eps = 1e-3
+    groups: list[list] = []
+    for sign, pieces in zip((1.0, -1.0), sides):
+        meshes = {str(i): TriMesh.from_manifold(m) for i, m in enumerate(pieces)}
+        hit = _first_hit(meshes, list(meshes), plane.origin + sign * eps * plane.normal, plane.into_part)
+        groups.append([pieces[int(hit) if hit is not None else 0]])
+    strays = [(k, m) for k in (0, 1) for m in sides[k] if not any(m is g for g in groups[k])]
+    given = 0
+    changed = True
+    while strays and changed:
+        changed = False
+        for item in list(strays):
+            k, m = item
+            other = groups[1 - k]
+            for j, g in enumerate(other):
+                merged = g + m
+                if len(merged.decompose()) == 1:
+                    other[j] = merged
+                    strays.remove(item)
+                    given += 1
+                    changed = True
+                    break
+    for k, m in strays:  # touching no main piece: stays where it fell (reported as pieces)
+        groups[k].append(m)
+    return (TriMesh.from_manifold(m3d.Manifold.compose(groups[0])),
+            TriMesh.from_manifold(m3d.Manifold.compose(groups[1])), given)
 
 
 def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[dict[str, TriMesh], list[dict]]:
     """Cut, in order, only the sub-part holding each plane's edge. Returns the new parts and one
     record per plane: origin, normal, edge, covers, splits ({"from", "into"}; None if not
-    applied, with the reason in "note"), pieces (connected pieces on each side: a plane through
-    a non-convex part can leave more than one)."""
+    applied, with the reason in "note"), pieces (connected pieces on each side after the
+    strays far from the edge were given back, see `_split`), strays_given_back."""
     parts = dict(parts)
     records: list[dict] = []
     for plane in planes:
@@ -191,7 +226,7 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[d
             rec["note"] = f"no part {side}* lies on the {side} side of the edge"
             records.append(rec)
             continue
-        pos, neg = _split(parts[holder], plane)
+        pos, neg, given = _split(parts[holder], plane)
         if pos.n_faces == 0 or neg.n_faces == 0:
             rec["note"] = f"the plane misses part {holder}"
             records.append(rec)
@@ -208,5 +243,6 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[d
         parts[into[0]], parts[into[1]] = pos, neg
         rec["splits"] = {"from": holder, "into": into}
         rec["pieces"] = [len(half.to_manifold().decompose()) for half in (pos, neg)]
+        rec["strays_given_back"] = given
         records.append(rec)
     return parts, records
