@@ -28,7 +28,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--units", choices=("mm", "cm", "m"), default=None,
                    help="the lumen file's length unit (default: mm; a size that says cm or m is refused)")
     p.add_argument("--root", type=_root, default=None, metavar="X,Y,Z",
-                   help="upper end of the trachea in mm (default: found automatically)")
+                   help="upper end of the trachea in mm, e.g. --root=-1.3,171.5,465.5 (default: found "
+                        "automatically)")
     p.set_defaults(run=run)
 
 

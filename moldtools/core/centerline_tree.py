@@ -6,16 +6,21 @@ at arbitrary points, with small gaps at junctions; VMTK writes one line per root
 its lines share their proximal parts. The steps, each deterministic and independent of the
 order and direction of the input polylines:
 
-1. overlaps: polylines are taken longest first; a run of a later polyline that stays within
-   `gap_mm` of the ones already taken over at least `overlap_mm` is dropped (merging coincident
-   segments); short contacts (a branch leaving its sibling at a junction) are kept;
-2. gaps: every free end within `gap_mm` of another polyline is joined to it, to a polyline end
-   if one is that close (exporters split at junctions), else to the nearest point of a segment;
+1. overlaps: polylines are taken longest first; a run of segments of a later polyline that
+   stays within `gap_mm` of the ones already taken over at least `overlap_factor * gap_mm` is
+   dropped (merging coincident segments), unless it was the only link between two pieces (a
+   voxel skeleton folding back at a junction); branches meeting at a junction share points,
+   not segments, and are left alone;
+2. gaps: every free end within `gap_mm` of a piece it is not yet connected to is joined to it,
+   to a polyline end if one is that close (exporters split at junctions), else to the nearest
+   point of a segment;
 3. repairs: small disconnected pieces are dropped, loops refused (InputError), with a lumen the
    portions beyond it are trimmed and skeleton spurs (terminal branches that stay inside their
    parent's tube) dropped, junctions closer than `gap_mm` merged (trifurcations are legal);
 4. root: the end of the thickest terminal branch (its highest end if several are about as
-   thick), or the end nearest `root_mm`; branches then run proximal -> distal, parents first.
+   thick), or the end nearest `root_mm`; branches then run proximal -> distal, parents first,
+   children longest subtree first. Radii: median distance centerline -> lumen surface per
+   branch (its junction point left out), else the file's radii, else NaN.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from moldtools.core.tree import Branch, CenterlineTree
 
 _MERGE_EPS_MM = 1e-4  # points closer than this are the same point
 _CHUNK = 2048
-_MIN_RUN_SEGMENTS = 3  # an overlapping path must retrace at least this many segments  # points per vectorised point-to-segment block
+
 
 
 @dataclass(frozen=True)
@@ -45,17 +50,38 @@ class TreeParams:
     piece_fraction: float = 0.1  # disconnected pieces shorter than this share of the total are dropped
 
 
-def _point_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray
+def _point_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float | None = None
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Nearest segment per point: (distance, segment index, parameter t in [0, 1])."""
+    """Nearest segment per point: (distance, segment index, parameter t in [0, 1]). With a
+    `radius`, only segments that close are looked at (KD-tree on the segment midpoints) and
+    points farther from every segment get distance inf."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     n = len(points)
     dist = np.full(n, np.inf)
     seg = np.zeros(n, dtype=np.int64)
     par = np.zeros(n)
-    if len(a) == 0:
+    if len(a) == 0 or n == 0:
         return dist, seg, par
     ab = b - a
     ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    if radius is not None:
+        from scipy.spatial import cKDTree
+
+        reach = radius + 0.5 * float(np.sqrt(ab2.max()))
+        hits = cKDTree(0.5 * (a + b)).query_ball_point(points, reach)
+        pi = np.repeat(np.arange(n), [len(h) for h in hits])
+        if len(pi) == 0:
+            return dist, seg, par
+        si = np.concatenate([np.asarray(h, dtype=np.int64) for h in hits])
+        t = np.clip(np.einsum("ij,ij->i", points[pi] - a[si], ab[si]) / ab2[si], 0.0, 1.0)
+        d = np.linalg.norm(points[pi] - (a[si] + t[:, None] * ab[si]), axis=1)
+        order = np.lexsort((d, pi))  # per point, nearest candidate first
+        first = order[np.r_[True, pi[order][1:] != pi[order][:-1]]]
+        ok = d[first] <= radius
+        dist[pi[first[ok]]] = d[first[ok]]
+        seg[pi[first[ok]]] = si[first[ok]]
+        par[pi[first[ok]]] = t[first[ok]]
+        return dist, seg, par
     step = max(1, _CHUNK * 256 // max(len(a), 1))
     for s in range(0, n, step):
         p = points[s:s + step]
@@ -75,16 +101,16 @@ def _arc(points: np.ndarray) -> np.ndarray:
 
 # --- 1. overlaps -----------------------------------------------------------------------------
 def _remove_overlaps(lines: list[np.ndarray], radii: list[np.ndarray], params: TreeParams
-                     ) -> tuple[list[np.ndarray], list[np.ndarray], int]:
-    """Pieces left after dropping runs of segments that retrace polylines taken before; and
-    how many polylines had such runs. A segment retraces when samples along it (every
+                     ) -> tuple[list[np.ndarray], list[np.ndarray], list[tuple[np.ndarray, np.ndarray]]]:
+    """Pieces left after dropping runs of segments that retrace polylines taken before, and
+    the dropped runs (points, radii). A segment retraces when samples along it (every
     gap_mm / 2) all lie within gap_mm of the segments taken so far: two branches meeting at
     a junction share points, not segments, so they are left alone."""
     order = sorted(range(len(lines)), key=lambda i: (-_arc(lines[i])[-1], lines[i][0].tolist()))
     min_run = params.overlap_factor * params.gap_mm
     seg_a = np.empty((0, 3))
     seg_b = np.empty((0, 3))
-    pieces, piece_r, merged = [], [], 0
+    pieces, piece_r, dropped = [], [], []
     for i in order:
         line, rad = lines[i], radii[i]
         arc = _arc(line)
@@ -95,7 +121,7 @@ def _remove_overlaps(lines: list[np.ndarray], radii: list[np.ndarray], params: T
             owner = np.repeat(np.arange(n_seg), m)
             t = np.concatenate([np.linspace(0.0, 1.0, k) for k in m])
             samples = line[owner] + t[:, None] * (line[owner + 1] - line[owner])
-            dist, _, _ = _point_segment(samples, seg_a, seg_b)
+            dist, _, _ = _point_segment(samples, seg_a, seg_b, radius=params.gap_mm)
             covered = np.logical_and.reduceat(dist <= params.gap_mm, np.cumsum(m) - m)
         drop = np.zeros(n_seg, dtype=bool)
         k = 0
@@ -108,11 +134,10 @@ def _remove_overlaps(lines: list[np.ndarray], radii: list[np.ndarray], params: T
                 e += 1
             # a retrace is a run: one coarse step that folds back (voxel skeletons of thick
             # slices do that) is not, and dropping it would disconnect its neighbours
-            if arc[e + 1] - arc[k] >= min_run and e - k + 1 >= _MIN_RUN_SEGMENTS:
+            if arc[e + 1] - arc[k] >= min_run:
                 drop[k:e + 1] = True
+                dropped.append((line[k:e + 2], rad[k:e + 2]))
             k = e + 1
-        if drop.any():
-            merged += 1
         k = 0
         while k < n_seg:  # pieces: maximal runs of kept segments
             if drop[k]:
@@ -126,7 +151,7 @@ def _remove_overlaps(lines: list[np.ndarray], radii: list[np.ndarray], params: T
             seg_a = np.vstack([seg_a, line[k:e + 1]])
             seg_b = np.vstack([seg_b, line[k + 1:e + 2]])
             k = e + 1
-    return pieces, piece_r, merged
+    return pieces, piece_r, dropped
 
 
 # --- the point graph -------------------------------------------------------------------------
@@ -138,13 +163,46 @@ class _Graph:
         self.rad: list[float] = []
         self.adj: list[set[int]] = []
         self.alive: list[bool] = []
+        self.is_end: list[bool] = []  # an end of an input polyline (exporters split at junctions)
 
     def add(self, p: np.ndarray, r: float) -> int:
         self.pos.append(np.asarray(p, dtype=np.float64))
         self.rad.append(float(r))
         self.adj.append(set())
         self.alive.append(True)
+        self.is_end.append(False)
         return len(self.pos) - 1
+
+    def add_polyline(self, line: np.ndarray, rad: np.ndarray) -> tuple[int, int]:
+        """Add a polyline's points and segments; returns its end nodes."""
+        ids = [self.add(p, r) for p, r in zip(line, rad)]
+        for i, j in zip(ids[:-1], ids[1:]):
+            self.link(i, j)
+        self.is_end[ids[0]] = self.is_end[ids[-1]] = True
+        return ids[0], ids[-1]
+
+    def merge_coincident(self) -> None:
+        """Fold points closer than _MERGE_EPS_MM into one (the lowest index stays)."""
+        from scipy.spatial import cKDTree
+
+        alive = np.array(self.nodes())
+        pairs = cKDTree(self.points(alive)).query_pairs(_MERGE_EPS_MM, output_type="ndarray")
+        parent = {int(i): int(i) for i in alive}
+
+        def find(i: int) -> int:
+            while parent[i] != i:
+                parent[i] = parent[parent[i]]
+                i = parent[i]
+            return i
+
+        for i, j in alive[pairs] if len(pairs) else []:
+            ri, rj = find(int(i)), find(int(j))
+            if ri != rj:
+                parent[max(ri, rj)] = min(ri, rj)
+        for i in alive:
+            r = find(int(i))
+            if r != i:
+                self.merge(r, int(i))
 
     def link(self, i: int, j: int) -> None:
         if i != j:
@@ -160,6 +218,7 @@ class _Graph:
         for k in list(self.adj[gone]):
             self.unlink(gone, k)
             self.link(keep, k)
+        self.is_end[keep] = self.is_end[keep] or self.is_end[gone]
         self.alive[gone] = False
 
     def remove(self, i: int) -> None:
@@ -181,47 +240,16 @@ class _Graph:
         return float(np.linalg.norm(self.pos[i] - self.pos[j]))
 
 
-def _graph_from_pieces(pieces: list[np.ndarray], radii: list[np.ndarray]) -> tuple[_Graph, list[int]]:
-    """Graph of the pieces with coincident points merged; returns the piece end nodes."""
-    from scipy.spatial import cKDTree
-
-    g = _Graph()
-    ends = []
-    for line, rad in zip(pieces, radii):
-        ids = [g.add(p, r) for p, r in zip(line, rad)]
-        for i, j in zip(ids[:-1], ids[1:]):
-            g.link(i, j)
-        ends += [ids[0], ids[-1]]
-    pts = np.array(g.pos)
-    parent = np.arange(len(pts))
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for i, j in sorted(cKDTree(pts).query_pairs(_MERGE_EPS_MM)):
-        ri, rj = find(i), find(j)
-        if ri != rj:
-            parent[max(ri, rj)] = min(ri, rj)
-    for i in range(len(pts)):
-        r = find(i)
-        if r != i:
-            g.merge(r, i)
-    ends = sorted({find(e) for e in ends})
-    return g, ends
-
-
 # --- 2. gaps ---------------------------------------------------------------------------------
-def _connect_gaps(g: _Graph, ends: list[int], gap_mm: float) -> int:
+def _connect_gaps(g: _Graph, gap_mm: float) -> int:
     """Join free ends to the graph within gap_mm, closest gaps first. Returns joins made.
     Only pieces not yet connected are joined: a bridge inside one piece would close a loop
     (a skeleton spur whose tip lies near its parent is not a gap)."""
     joins = 0
     done: set[int] = set()
     while True:
-        free = [e for e in ends if g.alive[e] and len(g.adj[e]) == 1 and e not in done]
+        ends = [i for i in g.nodes() if g.is_end[i]]
+        free = [e for e in ends if len(g.adj[e]) == 1 and e not in done]
         if not free:
             return joins
         label = np.full(len(g.pos), -1)
@@ -229,7 +257,7 @@ def _connect_gaps(g: _Graph, ends: list[int], gap_mm: float) -> int:
             label[comp] = c
         edges = g.edges()
         best = None  # (distance, end, kind, target)
-        end_nodes = np.array([e for e in ends if g.alive[e]])
+        end_nodes = np.array(ends)
         end_pts = g.points(end_nodes)
         for e in free:
             p = g.pos[e]
@@ -247,7 +275,7 @@ def _connect_gaps(g: _Graph, ends: list[int], gap_mm: float) -> int:
                     sub = np.flatnonzero(mask)
                     a = g.points(edges[sub, 0])
                     b = g.points(edges[sub, 1])
-                    d, s, t = _point_segment(p[None], a, b)
+                    d, s, t = _point_segment(p[None], a, b, radius=gap_mm)
                     if d[0] <= gap_mm:
                         cand = (float(d[0]), e, "segment", (int(sub[s[0]]), float(t[0])))
             if cand is not None and (best is None or cand[0] < best[0]):
@@ -277,6 +305,37 @@ def _connect_gaps(g: _Graph, ends: list[int], gap_mm: float) -> int:
             g.link(e, node)
         done.add(e)
         joins += 1
+
+
+def _restore_bridging_runs(g: _Graph, dropped: list[tuple[np.ndarray, np.ndarray]],
+                           gap_mm: float) -> int:
+    """Put back dropped runs whose two ends ended up in different pieces: such a run was the
+    only link between them (a voxel skeleton folding back at a junction looks like a retrace),
+    not a duplicate. Returns how many were put back."""
+    from scipy.spatial import cKDTree
+
+    restored: set[int] = set()
+    changed = True
+    while changed:
+        changed = False
+        alive = np.array(g.nodes())
+        tree = cKDTree(g.points(alive))
+        label = np.full(len(g.pos), -1)
+        for c, comp in enumerate(_components(g)):
+            label[comp] = c
+        for k, (line, rad) in enumerate(dropped):
+            if k in restored:
+                continue
+            dist, idx = tree.query([line[0], line[-1]])
+            a, b = alive[idx]
+            if (dist <= _MERGE_EPS_MM).all() and label[a] != label[b]:
+                g.add_polyline(line, rad)
+                g.merge_coincident()
+                _connect_gaps(g, gap_mm)
+                restored.add(k)
+                changed = True
+                break
+    return len(restored)
 
 
 # --- 3. components and loops ------------------------------------------------------------------
@@ -516,14 +575,19 @@ def build_tree(raw: RawCenterline, lumen: TriMesh | None = None,
     path = raw.source
     warnings: list[str] = []
     radii = raw.radii if raw.radii is not None else [np.full(len(p), np.nan) for p in raw.polylines]
-    pieces, piece_r, n_overlap = _remove_overlaps(
+    pieces, piece_r, dropped = _remove_overlaps(
         [np.asarray(p, dtype=np.float64) for p in raw.polylines],
         [np.asarray(r, dtype=np.float64) for r in radii], params)
-    if n_overlap:
-        warnings.append(f"merged overlapping paths: {n_overlap} polyline(s) retrace others "
-                        f"(VMTK-style root-to-end lines)")
-    g, ends = _graph_from_pieces(pieces, piece_r)
-    n_joins = _connect_gaps(g, ends, params.gap_mm)
+    g = _Graph()
+    for line, rad in zip(pieces, piece_r):
+        g.add_polyline(line, rad)
+    g.merge_coincident()
+    n_joins = _connect_gaps(g, params.gap_mm)
+    n_restored = _restore_bridging_runs(g, dropped, params.gap_mm)
+    if len(dropped) > n_restored:
+        warnings.append(f"merged {len(dropped) - n_restored} overlapping run(s) where a polyline "
+                        f"retraces another (VMTK root-to-end lines share their trunk; skeletons "
+                        f"and splines fold back at junctions)")
     _keep_main_component(g, params, warnings, path)
     _check_loops(g, path)
 
