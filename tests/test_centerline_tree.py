@@ -230,6 +230,25 @@ def test_disconnected_pieces():
     assert "cl.csv" in err.value.message() and "fix:" in err.value.message()
 
 
+def test_small_loop_opened():
+    """A skeleton 'bubble': two paths up to 3 mm apart between the same two junctions, inside
+    a 4 mm tube: opened; without a radius to say it is one tube, refused."""
+    trunk = _line([0, 0, 60], [0, 0, 30])
+    straight = _line([0, 0, 30], [0, 0, 10])
+    t = np.linspace(0, 1, 20)[:, None]
+    bent = np.hstack([3.0 * np.sin(np.pi * t), 0 * t, 30 - 20 * t])
+    a = _line([0, 0, 10], [-20, 0, -5])
+    b = _line([0, 0, 10], [20, 0, -5])
+    lines = [trunk, bent, a, straight, b]
+    tree = build_tree(RawCenterline(lines, radii=[np.full(len(p), 4.0) for p in lines]))
+    _check_structure(tree)
+    assert any("loop" in w for w in tree.warnings)
+    assert len(tree.branches) == 3 and len(tree.bifurcations) == 1
+    assert tree.branches[0].length_mm == pytest.approx(50.0, abs=1e-6)  # the straight path kept
+    with pytest.raises(InputError, match="loop"):
+        build_tree(RawCenterline(lines))
+
+
 def test_loop_refused():
     trunk = _line([0, 0, 60], [0, 0, 0])
     a = _line([0, 0, 0], [-20, 0, -15])

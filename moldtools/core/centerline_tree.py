@@ -14,9 +14,10 @@ order and direction of the input polylines:
 2. gaps: every free end within `gap_mm` of a piece it is not yet connected to is joined to it,
    to a polyline end if one is that close (exporters split at junctions), else to the nearest
    point of a segment;
-3. repairs: small disconnected pieces are dropped, loops refused (InputError), with a lumen the
-   portions beyond it are trimmed and skeleton spurs (terminal branches that stay inside their
-   parent's tube) dropped, junctions closer than `gap_mm` merged (trifurcations are legal);
+3. repairs: small disconnected pieces are dropped, small loops inside one tube opened, other
+   loops refused (InputError); with a lumen the portions beyond it are trimmed and skeleton
+   spurs (terminal branches that stay inside their parent's tube) dropped; junctions closer
+   than `gap_mm` are merged (trifurcations are legal);
 4. root: the end of the thickest terminal branch (its highest end if several are about as
    thick), or the end nearest `root_mm`; branches then run proximal -> distal, parents first,
    children longest subtree first. Radii: median distance centerline -> lumen surface per
@@ -384,6 +385,73 @@ def _keep_main_component(g: _Graph, params: TreeParams, warnings: list[str], pat
             g.remove(i)
 
 
+def _hub_chains(g: _Graph) -> list[list[int]]:
+    """Chains between nodes of degree != 2 (each listed once)."""
+    seen: set[tuple[int, int]] = set()
+    out = []
+    for h in g.nodes():
+        if len(g.adj[h]) == 2:
+            continue
+        for first in sorted(g.adj[h]):
+            if (h, first) in seen:
+                continue
+            chain = [h, first]
+            while len(g.adj[chain[-1]]) == 2 and chain[-1] != h:
+                a, b = g.adj[chain[-1]]
+                chain.append(a if b == chain[-2] else b)
+            seen.add((chain[0], chain[1]))
+            seen.add((chain[-1], chain[-2]))
+            out.append(chain)
+    return out
+
+
+def _repair_bubbles(g: _Graph, inner_r: np.ndarray, gap_mm: float, warnings: list[str]) -> None:
+    """Unambiguous loops: two paths between the same two junctions that run inside one tube
+    (within max(2 gap_mm, its radius) of each other: a skeleton of a segmentation with a small
+    hole, or a duplicate too far apart to merge) keep the path nearer the middle of the lumen
+    (larger radius; else the shorter); a ring no longer than 4 gap_mm hanging from one junction
+    is dropped. Other loops are left for `_check_loops` to refuse."""
+    chains = _hub_chains(g)
+    groups: dict[tuple[int, int], list[list[int]]] = {}
+    for c in chains:
+        groups.setdefault((min(c[0], c[-1]), max(c[0], c[-1])), []).append(c)
+    repaired = []
+    for (u, v), cs in groups.items():
+        if u == v:
+            for c in cs:
+                length = _arc(g.points(c))[-1]
+                if length <= 4 * gap_mm:
+                    for i in c[1:-1]:
+                        g.remove(i)
+                    repaired.append(length)
+            continue
+        if len(cs) < 2:
+            continue
+
+        def score(c: list[int]) -> tuple[float, float]:
+            r = inner_r[c[1:-1]] if len(c) > 2 else np.array([np.nan])
+            return (float(np.nanmedian(r)) if np.isfinite(r).any() else 0.0,
+                    -_arc(g.points(c))[-1])
+
+        cs = sorted(cs, key=score, reverse=True)
+        keep = g.points(cs[0])
+        r_keep = score(cs[0])[0]
+        for c in cs[1:]:
+            pts = g.points(c)
+            d, _, _ = _point_segment(pts, keep[:-1], keep[1:])
+            if d.max() > max(2 * gap_mm, r_keep):
+                continue
+            if len(c) == 2:
+                g.unlink(c[0], c[1])
+            for i in c[1:-1]:
+                g.remove(i)
+            repaired.append(_arc(pts)[-1])
+    if repaired:
+        lengths = ", ".join(f"{x:.1f}" for x in repaired)
+        warnings.append(f"opened {len(repaired)} small loop(s) (a duplicate path inside one tube; "
+                        f"lengths mm: {lengths})")
+
+
 def _check_loops(g: _Graph, path: str) -> None:
     nodes = g.nodes()
     n_edges = sum(len(g.adj[i]) for i in nodes) // 2
@@ -589,8 +657,6 @@ def build_tree(raw: RawCenterline, lumen: TriMesh | None = None,
                         f"retraces another (VMTK root-to-end lines share their trunk; skeletons "
                         f"and splines fold back at junctions)")
     _keep_main_component(g, params, warnings, path)
-    _check_loops(g, path)
-
     pts_all = np.array(g.pos)
     sd = None
     if lumen is not None:
@@ -602,6 +668,8 @@ def build_tree(raw: RawCenterline, lumen: TriMesh | None = None,
         inner_r = np.where(sd < 0, -sd, np.nan)
     else:
         inner_r = np.array(g.rad)
+    _repair_bubbles(g, inner_r, params.gap_mm, warnings)
+    _check_loops(g, path)
     root = _choose_root(g, inner_r, params, path)
     if sd is not None:
         if (sd[g.nodes()] > 0).all():
