@@ -36,8 +36,7 @@ from moldtools.core.mesh import TriMesh
 from moldtools.core.tree import Branch, CenterlineTree
 
 _MERGE_EPS_MM = 1e-4  # points closer than this are the same point
-_CHUNK = 2048
-
+_PAIRS_PER_BLOCK = 1 << 19  # (point, segment) pairs per block of the brute-force search
 
 
 @dataclass(frozen=True)
@@ -83,7 +82,7 @@ def _point_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray, radius: flo
         seg[pi[first[ok]]] = si[first[ok]]
         par[pi[first[ok]]] = t[first[ok]]
         return dist, seg, par
-    step = max(1, _CHUNK * 256 // max(len(a), 1))
+    step = max(1, _PAIRS_PER_BLOCK // len(a))
     for s in range(0, n, step):
         p = points[s:s + step]
         t = np.clip(np.einsum("pij,ij->pi", p[:, None, :] - a[None], ab) / ab2, 0.0, 1.0)
@@ -486,8 +485,6 @@ def _chains(g: _Graph, root: int) -> list[tuple[int, list[int]]]:
     while stack:
         parent_chain, start, prev = stack.pop()
         nxt = [k for k in g.adj[start] if k != prev] if prev is not None else sorted(g.adj[start])
-        if prev is None and len(nxt) != 1:
-            raise ValueError("root must be an end node")
         for first in sorted(nxt):
             chain = [start, first]
             while len(g.adj[chain[-1]]) == 2:
@@ -497,7 +494,6 @@ def _chains(g: _Graph, root: int) -> list[tuple[int, list[int]]]:
             here = len(out) - 1
             if len(g.adj[chain[-1]]) > 2:
                 stack.append((here, chain[-1], chain[-2]))
-    # reorder parents first (the stack walk already guarantees it), keep as is
     return out
 
 
@@ -629,7 +625,6 @@ def _merge_close_junctions(g: _Graph, root: int, gap_mm: float) -> int:
                 keep = chain[0]
                 for i in chain[1:]:
                     g.merge(keep, i)
-                g.adj[keep].discard(keep)
                 merged += 1
                 changed = True
                 break
