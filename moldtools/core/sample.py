@@ -35,6 +35,9 @@ Where the dimensions come from:
 The surface is what a CT segmentation gives: the zero level of an implicit field (union of tapered
 tubes with rounded blind ends, smoothly blended where branches meet, flat-cut normal to the
 trachea at its top) extracted by marching cubes, evaluated block by block only near the surface.
+scikit-image's marching cubes per block, stitched by grid-edge keys, rather than manifold3d's
+`Manifold.level_set`: that one calls a Python function per grid point over the whole box (0.7 us
+per call for a bare sphere; the 1M-triangle grid alone would be ~5e8 points).
 The seed varies angles (+/- 4 deg), lengths and radii (+/- 6 %) deterministically.
 """
 
