@@ -311,7 +311,8 @@ def count_self_intersections(mesh: TriMesh, chunk: int = 400_000) -> int:
     per level finds centroid pairs closer than the two levels' largest radii (so triangles of
     very different sizes cost no more than their own neighbourhood). Then bounding-box and
     plane-side rejection, then exact segment-triangle tests: pairs with no common vertex test
-    all six edges, pairs sharing one vertex the two edges opposite it; edge neighbours skip.
+    all six edges, pairs sharing one vertex the two edges opposite it (unless that vertex's
+    fan is flat, see `_flat_fans`); edge neighbours skip.
     """
     tri = mesh.triangles
     cen = tri.mean(axis=1)
@@ -326,9 +327,11 @@ def count_self_intersections(mesh: TriMesh, chunk: int = 400_000) -> int:
     eps = 1e-9 * float(np.abs(mesh.vertices).max() + 1.0)
     # float32 boxes, widened so that rounding never shrinks them
     pad = 1e-6 * float(np.abs(mesh.vertices).max() + 1.0)
-    lo, hi = (tri.min(axis=1) - pad).astype(np.float32), (tri.max(axis=1) + pad).astype(np.float32)
+    lo = [np.ascontiguousarray(c) for c in (tri.min(axis=1) - pad).astype(np.float32).T]
+    hi = [np.ascontiguousarray(c) for c in (tri.max(axis=1) + pad).astype(np.float32).T]
     normal = mesh.face_normals(normalize=True)
     offset = np.einsum("ij,ij->i", normal, tri[:, 0])
+    flat = _flat_fans(mesh)
     total = 0
     for a in range(len(groups)):
         for b in range(a, len(groups)):
@@ -340,19 +343,44 @@ def count_self_intersections(mesh: TriMesh, chunk: int = 400_000) -> int:
                 pairs = np.stack([groups[a][m["i"]], groups[b][m["j"]]], axis=1)
             for s in range(0, len(pairs), chunk):
                 part = pairs[s:s + chunk]
-                i, j = part[:, 0], part[:, 1]
-                part = part[((lo[i] <= hi[j]) & (lo[j] <= hi[i])).all(axis=1)]
-                total += int(_crossing_pairs(mesh, part, normal, offset, eps).sum())
+                for k in range(3):  # boxes overlap: one axis at a time, on the survivors
+                    i, j = part[:, 0], part[:, 1]
+                    part = part[(lo[k][i] <= hi[k][j]) & (lo[k][j] <= hi[k][i])]
+                total += int(_crossing_pairs(mesh, part, normal, offset, eps, flat).sum())
     return total
 
 
+def _flat_fans(mesh: TriMesh) -> np.ndarray:
+    """Per vertex: its faces, projected along the vertex normal, tile a disk exactly once
+    (every corner angle positive, the angles summing to 2 pi). Two faces of such a fan that
+    share only this vertex project into disjoint sectors, so they cannot cross."""
+    v, f = mesh.vertices, mesh.faces
+    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    s, a, b = f.ravel(), f[:, [1, 2, 0]].ravel(), f[:, [2, 0, 1]].ravel()
+    vn = np.stack([np.bincount(s, weights=np.repeat(fn[:, k], 3), minlength=len(v)) for k in range(3)], axis=1)
+    vn /= np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-300)
+    n = vn[s]
+    e1, e2 = v[a] - v[s], v[b] - v[s]
+    e1 -= np.einsum("ij,ij->i", e1, n)[:, None] * n
+    e2 -= np.einsum("ij,ij->i", e2, n)[:, None] * n
+    angle = np.arctan2(np.einsum("ij,ij->i", np.cross(e1, e2), n), np.einsum("ij,ij->i", e1, e2))
+    folded = np.bincount(s, weights=angle <= 1e-9, minlength=len(v))
+    return (folded == 0) & (np.abs(np.bincount(s, weights=angle, minlength=len(v)) - 2 * np.pi) < 1e-6)
+
+
 def _crossing_pairs(mesh: TriMesh, pairs: np.ndarray, normal: np.ndarray, offset: np.ndarray,
-                    eps: float) -> np.ndarray:
-    """Per candidate pair (bounding boxes overlap), whether the two triangles cross."""
+                    eps: float, flat: np.ndarray | None = None) -> np.ndarray:
+    """Per candidate pair (bounding boxes overlap), whether the two triangles cross;
+    `flat` (per vertex, see `_flat_fans`) lets pairs that share a flat-fan vertex skip."""
     fi, fj = mesh.faces[pairs[:, 0]], mesh.faces[pairs[:, 1]]
     shared = fi[:, :, None] == fj[:, None, :]
-    n_shared = shared.sum(axis=(1, 2))
-    keep = np.flatnonzero(n_shared < 2)
+    n_shared = np.count_nonzero(shared.reshape(-1, 9), axis=1)
+    test = n_shared < 2
+    if flat is not None:
+        one = np.flatnonzero(n_shared == 1)
+        corner = shared[one].any(axis=2).argmax(axis=1)
+        test[one[flat[fi[one, corner]]]] = False
+    keep = np.flatnonzero(test)
     pi, pj = pairs[keep, 0], pairs[keep, 1]
     A, B = mesh.vertices[fi[keep]], mesh.vertices[fj[keep]]
     side = _straddles(B, normal[pi], offset[pi], eps) & _straddles(A, normal[pj], offset[pj], eps)
