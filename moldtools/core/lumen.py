@@ -11,9 +11,12 @@ Refused, each with one `InputError` that names every problem found: an open surf
 cannot be made consistent, and a size that says the file is not in millimetres.
 
 Units. The largest bounding-box extent of an airway lumen lies between `LUMEN_EXTENT_MM`
-= 15 and 500 mm: a newborn's trachea alone is ~40 mm long and a child's (2-6 years) ~50-60 mm
-(Griscom & Wohl 1986); an adult tree to the segmental bronchi spans ~100-250 mm (LIDC0066
-gen0-4: 216 mm; all generations: 262 mm), and 500 mm is twice that. A file whose extent is in
+= 15 and 500 mm: the trachea alone is ~43 mm long at birth and 60-75 mm at 2-6 years
+(Griscom et al., "Dimensions of the trachea to age 6 years related to height": length_cm =
+0.050 height_cm + 1.78), so 15 mm leaves room for a short tracheal segment of a neonate; an
+adult tree to the segmental bronchi spans ~100-250 mm (LIDC0066 gen0-4: 216 mm; all
+generations: 262 mm), and 500 mm is twice that. The ranges read as mm, cm and m do not overlap
+below 15 mm, so a too-small extent points to one unit. A file whose extent is in
 range read as mm is taken as mm; outside it, the message names the extent found and the unit
 that would make it an airway ("rerun with --units cm"). Explicit units are checked the same way.
 """
@@ -178,7 +181,7 @@ def check_units(extent: float, units: str | None) -> tuple[float, tuple[str, str
     verdict = "too small" if extent * scale < lo else "too large"
     size = f"{extent:.4g} {unit}" + (f" = {extent * scale:.4g} mm" if unit != "mm" else "")
     problem = (f"its size says it is not in {unit}: the largest extent {size} is {verdict} for an airway "
-               f"lumen (expected {lo:g}-{hi:g} mm; a child's trachea alone is ~50 mm long, an adult tree "
+               f"lumen (expected {lo:g}-{hi:g} mm; a newborn's trachea alone is ~40 mm long, an adult tree "
                "~100-250 mm)")
     if fits:
         problem += "; " + " or ".join(f"read as {u} it is {extent * UNIT_SCALE[u]:.4g} mm" for u in fits)
