@@ -242,14 +242,30 @@ def _segment_field(p: np.ndarray, s: _Segments) -> tuple[np.ndarray, np.ndarray]
     px, py, pz = p[:, 0:1], p[:, 1:2], p[:, 2:3]
     bax, bay, baz = (s.b - s.a).T
     qx, qy, qz = px - s.a[:, 0], py - s.a[:, 1], pz - s.a[:, 2]
-    t = np.clip((qx * bax + qy * bay + qz * baz) / (bax * bax + bay * bay + baz * baz), 0.0, 1.0)
-    qx, qy, qz = qx - t * bax, qy - t * bay, qz - t * baz
-    r = s.ra + t * (s.rb - s.ra)
-    rk = r * (s.ka + t * (s.kb - s.ka))
-    u_lat = (qx * s.lat[:, 0] + qy * s.lat[:, 1] + qz * s.lat[:, 2]) / r
-    u_ap = (qx * s.ap[:, 0] + qy * s.ap[:, 1] + qz * s.ap[:, 2]) / rk
-    u_ax = (qx * s.axis[:, 0] + qy * s.axis[:, 1] + qz * s.axis[:, 2]) / r
-    field = (np.sqrt(u_lat * u_lat + u_ap * u_ap + u_ax * u_ax) - 1.0) * rk
+    t = qx * bax
+    t += qy * bay
+    t += qz * baz
+    t /= bax * bax + bay * bay + baz * baz
+    np.clip(t, 0.0, 1.0, out=t)
+    qx -= t * bax
+    qy -= t * bay
+    qz -= t * baz
+    r = t * (s.rb - s.ra)
+    r += s.ra
+    rk = t * (s.kb - s.ka)
+    rk += s.ka
+    rk *= r
+    field = np.zeros_like(t)
+    for vec, scale in ((s.lat, r), (s.ap, rk), (s.axis, r)):
+        u = qx * vec[:, 0]
+        u += qy * vec[:, 1]
+        u += qz * vec[:, 2]
+        u /= scale
+        u *= u
+        field += u
+    np.sqrt(field, out=field)
+    field -= 1.0
+    field *= rk
     return field, np.sqrt(qx * qx + qy * qy + qz * qz)
 
 
