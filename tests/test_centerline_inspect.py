@@ -73,17 +73,22 @@ def test_units_cm_scale_lumen_and_centerline(tmp_path):
     assert case.tree.branches[0].radius_mm == pytest.approx(ref.tree.branches[0].radius_mm, rel=1e-3)
 
 
-@pytest.mark.parametrize("text,words", [
-    ("x,y,z\n1,2,oops\n", "numeric"),
-    ("x,y,z\n0,0,0\n1,1,1\n2,2,2\n", "inside the lumen"),
+@pytest.mark.parametrize("name,text,words", [
+    ("bad.csv", "x,y,z\n1,2,oops\n", "numeric"),
+    ("bad.csv", "x,y,z\n0,0,0\n1,1,1\n2,2,2\n", "inside the lumen"),
+    ("bad.vtp", '<?xml version="1.0"?>\n<VTKFile type="PolyData" version="0.1">\n<PolyData>', "VTK"),
+    ("bad.vtk", "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 5 float\n0 0 0\n",
+     "LINES"),
+    ("bad.igs", "not IGES at all\n" * 4, "IGES"),
 ])
-def test_inspect_bad_centerline(capfd, tmp_path, text, words):
-    bad = tmp_path / "bad.csv"
+def test_inspect_bad_centerline(capfd, tmp_path, name, text, words):
+    """One `error:` line on stderr (no VTK/OCCT chatter), nothing on stdout, exit 2."""
+    bad = tmp_path / name
     bad.write_text(text)
     rc, out, err = _inspect(capfd, MESH, bad)
     assert rc == 2 and out == ""
     assert err.startswith("error: ") and err.count("\n") == 1
-    assert "bad.csv" in err and words in err and "fix:" in err
+    assert name in err and words in err and "fix:" in err
 
 
 def test_inspect_bad_root(capfd):

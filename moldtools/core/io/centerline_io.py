@@ -195,6 +195,23 @@ def _array(data, names: tuple[str, ...]):
     return None
 
 
+@contextmanager
+def _vtk_quiet() -> Iterator[None]:
+    """Route VTK's own error and warning text (its parsers print to stderr) into a string
+    window: bad files are reported once, as an InputError."""
+    from vtkmodules.vtkCommonCore import vtkLogger, vtkOutputWindow, vtkStringOutputWindow
+
+    previous = vtkOutputWindow.GetInstance()
+    level = vtkLogger.GetCurrentVerbosityCutoff()
+    vtkOutputWindow.SetInstance(vtkStringOutputWindow())
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
+    try:
+        yield
+    finally:
+        vtkLogger.SetStderrVerbosity(vtkLogger.ConvertToVerbosity(level))
+        vtkOutputWindow.SetInstance(previous)
+
+
 def _read_vtk(path: Path, xml: bool) -> RawCenterline:
     """Polylines from the LINES cells; cell data BranchId/ParentId and point data Radius
     (or VMTK's MaximumInscribedSphereRadius) when present. All XML encodings (ascii, base64,
@@ -212,10 +229,11 @@ def _read_vtk(path: Path, xml: bool) -> RawCenterline:
     if xml:
         reader.GetExecutive().AddObserver(vtkCommand.ErrorEvent, lambda obj, ev: errors.append(ev))
     reader.SetFileName(str(path))
-    if not xml and not reader.IsFilePolyData():
-        raise InputError("not a VTK legacy POLYDATA file", path=path,
-                         fix="save the centerline as polydata (vmtkcenterlines -ofile x.vtk)")
-    reader.Update()
+    with _vtk_quiet():
+        if not xml and not reader.IsFilePolyData():
+            raise InputError("not a VTK legacy POLYDATA file", path=path,
+                             fix="save the centerline as polydata (vmtkcenterlines -ofile x.vtk)")
+        reader.Update()
     poly = reader.GetOutput()
     if errors or poly is None or poly.GetNumberOfPoints() == 0:
         raise InputError("VTK could not read any points from this file", path=path,
