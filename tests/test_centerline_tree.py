@@ -272,8 +272,8 @@ def test_lidc_trimmed_to_the_gen04_mesh(lidc_raw, lidc_tree, lidc_trimmed):
     assert t.root_point == pytest.approx(LIDC_ROOT)
     lumen = read_mesh(LIDC / "LIDC0066_airway_gen0-4_mm.stl")
     sd = signed_distance(lumen, t.all_points())
-    assert sd.max() < 1.0  # only the skeleton's small excursions through the wall are left
-    assert (sd < 0).mean() > 0.97
+    assert sd.max() < 0  # the skeleton's excursions through the wall are pulled back inside
+    assert any("outside the wall" in w for w in t.warnings)
     # radii measured from the surface, against the file's skeleton radius_mm (a voxel distance
     # transform, which reads larger)
     for b in t.branches:

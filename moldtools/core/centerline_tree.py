@@ -15,7 +15,8 @@ order and direction of the input polylines:
    to a polyline end if one is that close (exporters split at junctions), else to the nearest
    point of a segment;
 3. repairs: small disconnected pieces are dropped, small loops inside one tube opened, other
-   loops refused (InputError); with a lumen the portions beyond it are trimmed and skeleton
+   loops refused (InputError); with a lumen the portions beyond it are trimmed, points that
+   graze through the wall (their subtree is inside) are put back just inside, and skeleton
    spurs (terminal branches that stay inside their parent's tube) dropped; junctions closer
    than `gap_mm` are merged (trifurcations are legal);
 4. root: the end of the thickest terminal branch (its highest end if several are about as
@@ -36,6 +37,7 @@ from moldtools.core.mesh import TriMesh
 from moldtools.core.tree import Branch, CenterlineTree
 
 _MERGE_EPS_MM = 1e-4  # points closer than this are the same point
+_INSIDE_MM = 0.5  # how far inside the wall a centerline point found outside it is put
 _PAIRS_PER_BLOCK = 1 << 19  # (point, segment) pairs per block of the brute-force search
 
 
@@ -581,11 +583,34 @@ def _trim_outside(g: _Graph, root: int, sd: np.ndarray, warnings: list[str]) -> 
         dropped += 1
     if dropped:
         warnings.append(f"trimmed {dropped} centerline points above the lumen at the root")
-    outside = [i for i in g.nodes() if sd[i] > 0]
-    if outside:
-        warnings.append(f"{len(outside)} centerline points lie outside the lumen inside the tree "
-                        f"(max {sd[outside].max():.2f} mm); kept, their subtrees are inside")
     return root
+
+
+def _pull_inside(g: _Graph, dist, sd: np.ndarray, warnings: list[str]) -> None:
+    """Move the points left outside the wall (a skeleton grazing it: their subtrees are
+    inside) through their closest surface point to `_INSIDE_MM` inside, or half way to the
+    surface's other side for thin tubes; `dist` is the lumen's MeshDistance."""
+    outside = np.array([i for i in g.nodes() if sd[i] > 0], dtype=np.int64)
+    if not len(outside):
+        return
+    p = g.points(outside)
+    d, closest, _ = dist.closest_points(p)
+    inward = (closest - p) / np.maximum(d, 1e-12)[:, None]
+    # how deep the neighbours lie: a thin tube gets the point half as deep as them
+    inner = np.array([max([0.0] + [-sd[k] for k in g.adj[i] if sd[k] < 0]) for i in outside])
+    depth = np.minimum(_INSIDE_MM, np.maximum(0.5 * inner, 0.05))
+    moved = closest + depth[:, None] * inward
+    sd_new = dist.signed_distance(moved)
+    ok = sd_new < 0
+    for i, q, s_new in zip(outside[ok], moved[ok], sd_new[ok]):
+        g.pos[i] = q
+        sd[i] = s_new
+    text = f"moved {int(ok.sum())} centerline point(s) that lay outside the wall"
+    if ok.any():
+        text += f" (by up to {d[ok].max():.2f} mm) just inside it"
+    if not ok.all():
+        text += f"; {int((~ok).sum())} could not be moved and stay outside"
+    warnings.append(text)
 
 
 def _drop_spurs(g: _Graph, root: int, inner_r: np.ndarray, gap_mm: float,
@@ -657,9 +682,10 @@ def build_tree(raw: RawCenterline, lumen: TriMesh | None = None,
     if lumen is not None:
         from moldtools.core.distance import MeshDistance
 
+        dist = MeshDistance(lumen)
         sd = np.full(len(pts_all), np.nan)
         alive = np.array(g.nodes())
-        sd[alive] = MeshDistance(lumen).signed_distance(pts_all[alive])
+        sd[alive] = dist.signed_distance(pts_all[alive])
         inner_r = np.where(sd < 0, -sd, np.nan)
     else:
         inner_r = np.array(g.rad)
@@ -671,6 +697,8 @@ def build_tree(raw: RawCenterline, lumen: TriMesh | None = None,
             raise InputError("no centerline point lies inside the lumen", path=path,
                              fix="check that the lumen and the centerline share one frame and unit")
         root = _trim_outside(g, root, sd, warnings)
+        _pull_inside(g, dist, sd, warnings)
+        inner_r = np.where(sd < 0, -sd, np.nan)
     if len(g.nodes()) < 2:
         raise InputError("less than two centerline points left", path=path,
                          fix="check that the centerline runs inside the lumen")
