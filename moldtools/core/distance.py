@@ -115,6 +115,67 @@ def _build_bvh(lo, hi, centroid, leaf_size):
 
 
 @numba.njit(**_JIT)
+def _node_cylinders(tri, area_normal, span, order):
+    """Per node a flat cylinder (axis, centre, half-thickness, radius) holding its faces.
+
+    The axis is the node's mean normal, so a nearly flat patch gets a thin disk: the
+    distance to it bounds the faces' distances far more tightly than the box does where
+    the query point sits a few mm off an oblique surface."""
+    n_nodes = len(span)
+    axis = np.zeros((n_nodes, 3))
+    centre = np.zeros((n_nodes, 3))
+    cyl = np.zeros((n_nodes, 2))  # half-thickness, radius
+    for node in range(n_nodes):
+        s, e = span[node, 0], span[node, 1]
+        nx = ny = nz = 0.0
+        cx = cy = cz = 0.0
+        for i in range(s, e):
+            f = order[i]
+            nx += area_normal[f, 0]
+            ny += area_normal[f, 1]
+            nz += area_normal[f, 2]
+            for c in range(3):
+                cx += tri[f, c, 0]
+                cy += tri[f, c, 1]
+                cz += tri[f, c, 2]
+        length = np.sqrt(nx * nx + ny * ny + nz * nz)
+        if length > 0.0:
+            nx, ny, nz = nx / length, ny / length, nz / length
+        else:
+            nx, ny, nz = 0.0, 0.0, 1.0
+        k = 3.0 * (e - s)
+        cx, cy, cz = cx / k, cy / k, cz / k
+        thick = 0.0
+        rad2 = 0.0
+        for i in range(s, e):
+            f = order[i]
+            for c in range(3):
+                rx, ry, rz = tri[f, c, 0] - cx, tri[f, c, 1] - cy, tri[f, c, 2] - cz
+                hgt = rx * nx + ry * ny + rz * nz
+                thick = max(thick, abs(hgt))
+                rad2 = max(rad2, rx * rx + ry * ry + rz * rz - hgt * hgt)
+        axis[node, 0], axis[node, 1], axis[node, 2] = nx, ny, nz
+        centre[node, 0], centre[node, 1], centre[node, 2] = cx, cy, cz
+        # a hair of slack covers the rounding of the sums above
+        cyl[node, 0] = thick * (1.0 + 1e-9) + 1e-12
+        cyl[node, 1] = np.sqrt(rad2) * (1.0 + 1e-9) + 1e-12
+    return axis, centre, cyl
+
+
+@numba.njit(**_JIT)
+def _node_dist2(px, py, pz, node, node_lo, node_hi, axis, centre, cyl):
+    """Lower bound of the squared distance from p to any face under the node:
+    the larger of the distances to its box and to its flat cylinder."""
+    box = _box_dist2(px, py, pz, node_lo[node], node_hi[node])
+    rx, ry, rz = px - centre[node, 0], py - centre[node, 1], pz - centre[node, 2]
+    hgt = abs(rx * axis[node, 0] + ry * axis[node, 1] + rz * axis[node, 2])
+    rho = np.sqrt(max(rx * rx + ry * ry + rz * rz - hgt * hgt, 0.0))
+    dh = max(hgt - cyl[node, 0], 0.0)
+    dr = max(rho - cyl[node, 1], 0.0)
+    return max(box, dh * dh + dr * dr)
+
+
+@numba.njit(**_JIT)
 def _box_dist2(px, py, pz, lo, hi):
     dx = max(lo[0] - px, 0.0, px - hi[0])
     dy = max(lo[1] - py, 0.0, py - hi[1])
@@ -123,7 +184,7 @@ def _box_dist2(px, py, pz, lo, hi):
 
 
 @numba.njit(**_JIT)
-def _query_bvh(points, a, ab, ac, gram, node_lo, node_hi, child, span, order,
+def _query_bvh(points, a, ab, ac, gram, node_lo, node_hi, child, span, order, axis, centre, cyl,
                out_d2, out_face, out_v, out_w, out_code):
     """Exact nearest face for every point: nearest-child-first descent with box pruning."""
     stack = np.empty(256, dtype=np.int64)
@@ -133,7 +194,7 @@ def _query_bvh(points, a, ab, ac, gram, node_lo, node_hi, child, span, order,
         best, bface, bv, bw, bcode = np.inf, -1, 0.0, 0.0, 0
         top = 1
         stack[0] = 0
-        stack_d2[0] = _box_dist2(px, py, pz, node_lo[0], node_hi[0])
+        stack_d2[0] = _node_dist2(px, py, pz, 0, node_lo, node_hi, axis, centre, cyl)
         while top > 0:
             top -= 1
             node = stack[top]
@@ -141,14 +202,14 @@ def _query_bvh(points, a, ab, ac, gram, node_lo, node_hi, child, span, order,
                 continue
             c0, c1 = child[node, 0], child[node, 1]
             if c0 < 0:
+                # face data are stored in tree order: a leaf's faces are contiguous
                 for j in range(span[node, 0], span[node, 1]):
-                    f = order[j]
-                    d2, v, w, code = _closest_on_triangle(px, py, pz, a[f], ab[f], ac[f], gram[f])
+                    d2, v, w, code = _closest_on_triangle(px, py, pz, a[j], ab[j], ac[j], gram[j])
                     if d2 < best:
-                        best, bface, bv, bw, bcode = d2, f, v, w, code
+                        best, bface, bv, bw, bcode = d2, order[j], v, w, code
                 continue
-            e0 = _box_dist2(px, py, pz, node_lo[c0], node_hi[c0])
-            e1 = _box_dist2(px, py, pz, node_lo[c1], node_hi[c1])
+            e0 = _node_dist2(px, py, pz, c0, node_lo, node_hi, axis, centre, cyl)
+            e1 = _node_dist2(px, py, pz, c1, node_lo, node_hi, axis, centre, cyl)
             if e0 > e1:  # push the far child first so the near one is popped next
                 c0, c1, e0, e1 = c1, c0, e1, e0
             if e1 < best:
@@ -181,6 +242,10 @@ class MeshDistance:
             np.einsum("ij,ij->i", self._ab, self._ac)], axis=1))
         self._bvh = _build_bvh(np.ascontiguousarray(tri.min(axis=1)), np.ascontiguousarray(tri.max(axis=1)),
                                np.ascontiguousarray(tri.mean(axis=1)), _LEAF_FACES)
+        order = self._bvh[-1]
+        area_normal = np.cross(self._ab, self._ac)
+        self._bvh = self._bvh + _node_cylinders(np.ascontiguousarray(tri), area_normal, self._bvh[3], order)
+        self._tree_faces = tuple(np.ascontiguousarray(x[order]) for x in (self._a, self._ab, self._ac, self._gram))
         self._pseudo: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def query(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -195,7 +260,7 @@ class MeshDistance:
         ps = np.ascontiguousarray(p[order])
         d2, face, v, w = np.empty(n), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n)
         code = np.empty(n, dtype=np.int8)
-        _query_bvh(ps, self._a, self._ab, self._ac, self._gram, *self._bvh, d2, face, v, w, code)
+        _query_bvh(ps, *self._tree_faces, *self._bvh, d2, face, v, w, code)
         back = np.empty(n, dtype=np.int64)
         back[order] = np.arange(n)
         face, v, w, code = face[back], v[back], w[back], code[back]
