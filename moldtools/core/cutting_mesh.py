@@ -389,7 +389,12 @@ class BodySplit(tuple):
 
 
 def _solid_pieces(solid, name: str, warnings: list[str], sliver_mm3: float = 1e-6) -> TriMesh:
-    """The solid without zero-volume boolean slivers; islands left are named in `warnings`."""
+    """The solid without zero-volume boolean slivers; islands left are named in `warnings`.
+    manifold3d's results are manifold by construction; their status is checked."""
+    import manifold3d as m3d
+
+    if solid.status() != m3d.Error.NoError:
+        raise GeometryError(f"part {name} of the body split is not a valid solid: {solid.status()}")
     pieces = sorted(solid.decompose(), key=lambda m: -m.volume())
     kept = [m for m in pieces if m.volume() > sliver_mm3]
     if len(kept) < len(pieces):
@@ -401,12 +406,7 @@ def _solid_pieces(solid, name: str, warnings: list[str], sliver_mm3: float = 1e-
             f"{m.volume():.1f} mm3 at {np.round(TriMesh.from_manifold(m).vertices.mean(axis=0), 1).tolist()}" for m in kept[1:]
         )
         warnings.append(f"part {name} has {len(kept) - 1} island(s) besides its main piece ({kept[0].volume():.1f} mm3): {where}")
-    import manifold3d as m3d
-
-    mesh = TriMesh.from_manifold(m3d.Manifold.compose(kept))
-    if not mesh.is_watertight():
-        raise GeometryError(f"part {name} of the body split is not watertight")
-    return mesh
+    return TriMesh.from_manifold(solid if len(kept) == len(pieces) else m3d.Manifold.compose(kept))
 
 
 def split_body(body: TriMesh, cut: CuttingMesh, frame: MainFrame) -> BodySplit:

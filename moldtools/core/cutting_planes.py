@@ -145,45 +145,32 @@ def plan_cuts(edges: list[CriticalEdge], frame: MainFrame, cover_fraction: float
     return order
 
 
-def _first_hit(parts: dict[str, TriMesh], names: list[str], origin: np.ndarray, direction: np.ndarray) -> str | None:
-    """The part among `names` whose surface the ray origin + t * direction (t > 0) meets first."""
+def _first_hit(solids: list, origin: np.ndarray, direction: np.ndarray, reach_mm: float = 1e4) -> int | None:
+    """Index of the solid whose surface the ray origin + t * direction (t > 0) meets first."""
     best, best_t = None, np.inf
-    for name in names:
-        tri = parts[name].triangles
-        e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-        p = np.cross(direction, e2)
-        det = np.einsum("ij,ij->i", e1, p)
-        ok = np.abs(det) > 1e-12
-        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-        s = origin - tri[:, 0]
-        u = np.einsum("ij,ij->i", s, p) * inv
-        q = np.cross(s, e1)
-        v = (q @ direction) * inv
-        t = np.einsum("ij,ij->i", e2, q) * inv
-        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9)
-        if hit.any() and t[hit].min() < best_t:
-            best, best_t = name, float(t[hit].min())
+    end = tuple(np.asarray(origin, float) + reach_mm * np.asarray(direction, float))
+    for i, solid in enumerate(solids):
+        hits = [h.distance for h in solid.ray_cast(tuple(np.asarray(origin, float)), end) if h.distance > 1e-12]
+        if hits and min(hits) < best_t:
+            best, best_t = i, min(hits)
     return best
 
 
-def _split(mesh: TriMesh, plane: CuttingPlane) -> tuple[TriMesh, TriMesh, int]:
-    """Split by the plane, keeping the cut local: an infinite plane through a non-convex part
-    also slices off pieces far from the edge; each such stray piece is given back to the
-    other side's piece it touches (across the plane), so each side stays one solid where that
-    is possible. Returns (positive side, negative side, strays given back)."""
-    import manifold3d as m3d
-
-    pos, neg = mesh.to_manifold().split_by_plane(tuple(plane.normal), float(plane.origin @ plane.normal))
+def _split(solid, plane: CuttingPlane) -> tuple[list, list, int]:
+    """Split a manifold3d solid by the plane, keeping the cut local: an infinite plane through
+    a non-convex part also slices off pieces far from the edge; each such stray piece is given
+    back to the other side's piece it touches (across the plane), so each side stays one solid
+    where that is possible. Returns (positive-side pieces, negative-side pieces, strays given back)."""
+    pos, neg = solid.split_by_plane(tuple(plane.normal), float(plane.origin @ plane.normal))
     sides = [sorted(pos.decompose(), key=lambda m: -m.volume()), sorted(neg.decompose(), key=lambda m: -m.volume())]
     if len(sides[0]) <= 1 and len(sides[1]) <= 1:
-        return TriMesh.from_manifold(pos), TriMesh.from_manifold(neg), 0
+        return sides[0], sides[1], 0
     # the pieces at the edge: those a ray from the edge into the part meets, just off the plane
     eps = 1e-3
     groups: list[list] = []
     for sign, pieces in zip((1.0, -1.0), sides):
-        meshes = {str(i): TriMesh.from_manifold(m) for i, m in enumerate(pieces)}
-        hit = _first_hit(meshes, list(meshes), plane.origin + sign * eps * plane.normal, plane.into_part)
-        groups.append([pieces[int(hit) if hit is not None else 0]])
+        hit = _first_hit(pieces, plane.origin + sign * eps * plane.normal, plane.into_part)
+        groups.append([pieces[hit if hit is not None else 0]] if pieces else [])
     strays = [(k, m) for k in (0, 1) for m in sides[k] if not any(m is g for g in groups[k])]
     given = 0
     changed = True
@@ -202,16 +189,18 @@ def _split(mesh: TriMesh, plane: CuttingPlane) -> tuple[TriMesh, TriMesh, int]:
                     break
     for k, m in strays:  # touching no main piece: stays where it fell (reported as pieces)
         groups[k].append(m)
-    return (TriMesh.from_manifold(m3d.Manifold.compose(groups[0])),
-            TriMesh.from_manifold(m3d.Manifold.compose(groups[1])), given)
+    return groups[0], groups[1], given
 
 
 def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[dict[str, TriMesh], list[dict]]:
     """Cut, in order, only the sub-part holding each plane's edge. Returns the new parts and one
     record per plane: origin, normal, edge, covers, splits ({"from", "into"}; None if not
     applied, with the reason in "note"), pieces (connected pieces on each side after the
-    strays far from the edge were given back, see `_split`), strays_given_back."""
-    parts = dict(parts)
+    strays far from the edge were given back, see `_split`), strays_given_back.
+    The solids stay manifold3d objects between cuts (manifold by construction, status checked)."""
+    import manifold3d as m3d
+
+    solids = {k: v.to_manifold() for k, v in parts.items()}
     records: list[dict] = []
     for plane in planes:
         side = plane.edge.cut
@@ -220,29 +209,30 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[d
                "covers": [list(c) for c in plane.covers], "splits": None}
         if plane.warning:
             rec["warning"] = plane.warning
-        names = sorted(k for k in parts if k.startswith(side))
-        holder = _first_hit(parts, names, plane.origin, plane.into_part)
-        if holder is None:
+        names = sorted(k for k in solids if k.startswith(side))
+        hit = _first_hit([solids[k] for k in names], plane.origin, plane.into_part)
+        if hit is None:
             rec["note"] = f"no part {side}* lies on the {side} side of the edge"
             records.append(rec)
             continue
-        pos, neg, given = _split(parts[holder], plane)
-        if pos.n_faces == 0 or neg.n_faces == 0:
+        holder = names[hit]
+        pos, neg, given = _split(solids[holder], plane)
+        if not pos or not neg:
             rec["note"] = f"the plane misses part {holder}"
             records.append(rec)
             continue
-        for half in (pos, neg):
-            if not half.is_watertight():
-                raise GeometryError(f"cutting part {holder} by the plane of branch {plane.edge.branch} edge {plane.edge.edge} left an open solid")
+        halves = [m3d.Manifold.compose(pos), m3d.Manifold.compose(neg)]
+        if any(h.status() != m3d.Error.NoError or h.is_empty() for h in halves):
+            raise GeometryError(f"cutting part {holder} by the plane of branch {plane.edge.branch} edge {plane.edge.edge} left an invalid solid")
         if holder == side:
             into = [f"{side}1", f"{side}2"]
         else:
-            used = [int(k[len(side):]) for k in parts if k.startswith(side) and k[len(side):].isdigit()]
+            used = [int(k[len(side):]) for k in solids if k.startswith(side) and k[len(side):].isdigit()]
             into = [holder, f"{side}{max(used) + 1}"]
-        del parts[holder]
-        parts[into[0]], parts[into[1]] = pos, neg
+        del solids[holder]
+        solids[into[0]], solids[into[1]] = halves
         rec["splits"] = {"from": holder, "into": into}
-        rec["pieces"] = [len(half.to_manifold().decompose()) for half in (pos, neg)]
+        rec["pieces"] = [len(pos), len(neg)]
         rec["strays_given_back"] = given
         records.append(rec)
-    return parts, records
+    return {k: TriMesh.from_manifold(v) for k, v in solids.items()}, records
