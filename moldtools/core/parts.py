@@ -1,0 +1,145 @@
+"""Mold parts as single connected solids (paper 3.3.2; ARCHITECTURE.md "Pitfalls").
+
+Splitting the main body by the lifted cutting mesh and then by the cutting planes can leave
+pieces of one part that are not connected to it: loose islands of mold material trapped
+between branches (108 mm3 in the quick trial) and zero-volume slivers along the cuts. A part
+that falls apart would come off the cast as loose pieces, so every part must be ONE solid.
+
+`clean_parts` splits each part into its connected pieces (manifold3d `decompose`, voids kept),
+keeps the largest as the part, drops components below `sliver_mm3` (numerical debris, no
+material), and merges every other component into the part it shares the largest face
+contact with (the union of two face-touching solids is one solid; the contact area is
+(area(P) + area(I) - area(P u I)) / 2, exact for coincident faces). An island that touches
+no other part becomes a part of its own, and the report says so.
+
+The main body handed to the cutting steps is already hollow (the [tbt] step's
+`build_main_body` removes the TBT gross shape), so the sub-parts ARE the mold parts with the
+cavity: nothing is subtracted here; `moldtools.core.checks.check_volumes` confirms that no
+part intrudes into the cavity.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from moldtools.core.errors import GeometryError
+from moldtools.core.mesh import TriMesh
+
+
+@dataclass
+class CleanParams:
+    """sliver_mm3: connected components smaller than this are debris of the booleans and are
+    dropped (an island of real material is ~1-100 mm3); min_contact_mm2: the least shared
+    face area that counts as touching (edge or vertex contact does not hold a piece)."""
+
+    sliver_mm3: float = 1e-3
+    min_contact_mm2: float = 1e-4
+
+
+def _fmt_point(p: np.ndarray) -> str:
+    return "(" + ", ".join(f"{x:.1f}" for x in p) + ")"
+
+
+def _centre(solid) -> np.ndarray:
+    lo, hi = (np.asarray(v, dtype=float) for v in _bounds(solid))
+    return 0.5 * (lo + hi)
+
+
+def _bounds(solid) -> tuple[np.ndarray, np.ndarray]:
+    box = solid.bounding_box()
+    return np.asarray(box[:3], dtype=float), np.asarray(box[3:], dtype=float)
+
+
+def _boxes_touch(a, b, tol_mm: float = 1e-3) -> bool:
+    alo, ahi = _bounds(a)
+    blo, bhi = _bounds(b)
+    return bool(np.all(alo <= bhi + tol_mm) and np.all(blo <= ahi + tol_mm))
+
+
+def face_contact_mm2(a, b) -> tuple[float, object | None]:
+    """Shared face area of two manifold3d solids and their union if they form one solid
+    (else 0 and None). Solids touching only along an edge or at a point stay two."""
+    if not _boxes_touch(a, b):
+        return 0.0, None
+    union = a + b
+    if len(union.decompose()) != 1:
+        return 0.0, None
+    contact = 0.5 * (a.surface_area() + b.surface_area() - union.surface_area())
+    return float(contact), union
+
+
+def connected_solids(solid) -> list:
+    """The connected pieces of a manifold3d solid, each with its own internal voids:
+    `decompose` returns a void as a separate, negative-volume shell, so each outer shell
+    (positive volume) is intersected with the solid to get its piece back."""
+    shells = solid.decompose()
+    if len(shells) == 1:
+        return shells
+    return [solid ^ shell for shell in shells if shell.volume() > 0]
+
+
+def clean_parts(parts: dict[str, TriMesh], params: CleanParams = CleanParams()
+                ) -> tuple[dict[str, TriMesh], list[str]]:
+    """Each part as one connected, watertight solid, and a report line for every action.
+
+    Parts are kept in input order; an island that touches no part is appended as
+    "<part>_island<k>". A part made only of slivers is dropped (reported).
+    """
+    report: list[str] = []
+    mains: dict[str, object] = {}
+    islands: list[tuple[str, object, float]] = []
+    for name, mesh in parts.items():
+        try:
+            solid = mesh.to_manifold()
+        except ValueError as exc:
+            raise GeometryError(f"part {name}: not a valid solid ({exc})") from exc
+        comps = sorted(connected_solids(solid), key=lambda c: -c.volume())
+        kept = []
+        for comp in comps:
+            vol = comp.volume()
+            if vol < params.sliver_mm3:
+                report.append(f"part {name}: dropped a sliver of {vol:.3g} mm3 "
+                              f"at {_fmt_point(_centre(comp))}")
+            else:
+                kept.append((comp, vol))
+        if not kept:
+            report.append(f"part {name}: only slivers, part dropped")
+            continue
+        mains[name] = kept[0][0]
+        islands.extend((name, comp, vol) for comp, vol in kept[1:])
+
+    # biggest islands first; repeat while merging lets a deferred island touch a grown part
+    islands.sort(key=lambda item: -item[2])
+    pending = islands
+    while pending:
+        deferred = []
+        for origin, comp, vol in pending:
+            best_name, best_contact, best_union = None, params.min_contact_mm2, None
+            for name, main in mains.items():
+                contact, union = face_contact_mm2(main, comp)
+                if contact > best_contact:
+                    best_name, best_contact, best_union = name, contact, union
+            if best_name is None:
+                deferred.append((origin, comp, vol))
+                continue
+            mains[best_name] = best_union
+            report.append(f"part {origin}: island of {vol:.3f} mm3 at {_fmt_point(_centre(comp))} "
+                          f"merged into part {best_name} (contact {best_contact:.2f} mm2)")
+        if len(deferred) == len(pending):
+            for k, (origin, comp, vol) in enumerate(deferred, start=1):
+                name = f"{origin}_island{k}"
+                mains[name] = comp
+                report.append(f"part {origin}: island of {vol:.3f} mm3 at {_fmt_point(_centre(comp))} "
+                              f"touches no other part; kept as part {name}")
+            break
+        pending = deferred
+
+    out: dict[str, TriMesh] = {}
+    for name, solid in mains.items():
+        mesh = TriMesh.from_manifold(solid)
+        if len(solid.decompose()) != 1 or not mesh.is_watertight():
+            raise GeometryError(f"part {name}: not one watertight solid after cleaning")
+        out[name] = mesh
+    return out, report

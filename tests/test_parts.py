@@ -1,0 +1,93 @@
+"""clean_parts: every mold part one connected solid; islands merged, slivers dropped (real
+booleans on the capsule-in-a-box case, tests/test_parts_geometry.py)."""
+
+from __future__ import annotations
+
+import manifold3d as m3d
+import numpy as np
+import pytest
+
+from moldtools.core.errors import GeometryError
+from moldtools.core.mesh import TriMesh
+from moldtools.core.parts import CleanParams, clean_parts, face_contact_mm2
+from test_parts_geometry import capsule_case
+
+
+def _components(mesh: TriMesh) -> int:
+    return len(mesh.to_manifold().decompose())
+
+
+@pytest.fixture(scope="module")
+def case():
+    return capsule_case()
+
+
+def test_clean_split_is_left_alone(case):
+    out, report = clean_parts(case.parts)
+    assert report == []
+    assert list(out) == ["A", "B"]
+    for name in out:
+        assert _components(out[name]) == 1 and out[name].is_watertight()
+        assert abs(out[name].volume() - case.parts[name].volume()) < 1e-6
+
+
+def test_trapped_island_merges_into_the_part_it_touches_most(case):
+    # a 4 mm cube of B's material (away from the cavity) wrongly labelled A: an island of A
+    # enclosed by B, as the lifted cutting mesh leaves between branches
+    cube = m3d.Manifold.cube([4.0, 4.0, 4.0]).translate([8.0, -14.0, 5.0])
+    b_solid = case.parts["B"].to_manifold()
+    b_holed = b_solid - cube
+    a_with_island = m3d.Manifold.compose([case.parts["A"].to_manifold(), cube])
+    parts = {"A": TriMesh.from_manifold(a_with_island), "B": TriMesh.from_manifold(b_holed)}
+    assert _components(parts["A"]) == 2
+    out, report = clean_parts(parts)
+    assert len(report) == 1 and "island of 64.000 mm3" in report[0] and "merged into part B" in report[0]
+    assert "contact 96.00 mm2" in report[0]  # all six faces of the cube touch B
+    assert all(_components(m) == 1 and m.is_watertight() for m in out.values())
+    assert abs(out["A"].volume() - case.parts["A"].volume()) < 1e-3
+    assert abs(out["B"].volume() - b_solid.volume()) < 1e-3
+    total_in = sum(m.volume() for m in parts.values())
+    assert abs(sum(m.volume() for m in out.values()) - total_in) < 1e-3
+
+
+def test_island_goes_to_the_largest_contact():
+    # Q's island (a slab) lies on top of P (10 x 10 mm2 shared) and against R (10 x 1 mm2)
+    p = m3d.Manifold.cube([10.0, 10.0, 10.0])
+    r = m3d.Manifold.cube([10.0, 2.0, 10.0]).translate([0.0, 10.0, 10.0])
+    slab = m3d.Manifold.cube([10.0, 10.0, 1.0]).translate([0.0, 0.0, 10.0])
+    q = m3d.Manifold.cube([5.0, 5.0, 5.0]).translate([30.0, 0.0, 0.0])
+    assert face_contact_mm2(p, slab)[0] == pytest.approx(100.0, abs=1e-6)
+    assert face_contact_mm2(r, slab)[0] == pytest.approx(10.0, abs=1e-6)
+    assert face_contact_mm2(p, r) == (0.0, None)  # they share only an edge
+    parts = {name: TriMesh.from_manifold(s) for name, s in
+             (("P", p), ("Q", m3d.Manifold.compose([q, slab])), ("R", r))}
+    out, report = clean_parts(parts)
+    assert report == ["part Q: island of 100.000 mm3 at (5.0, 5.0, 10.5) merged into part P (contact 100.00 mm2)"]
+    assert out["P"].volume() == pytest.approx(1100.0, abs=1e-6)
+    assert out["Q"].volume() == pytest.approx(125.0, abs=1e-6)
+    assert out["R"].volume() == pytest.approx(200.0, abs=1e-6)
+
+
+def test_sliver_dropped_and_lone_island_kept(case):
+    tiny = m3d.Manifold.cube([0.05, 0.05, 0.05]).translate([40.0, 0.0, 0.0])  # 1.25e-4 mm3
+    far = m3d.Manifold.cube([2.0, 2.0, 2.0]).translate([100.0, 0.0, 0.0])  # touches nothing
+    a = m3d.Manifold.compose([case.parts["A"].to_manifold(), tiny, far])
+    out, report = clean_parts({"A": TriMesh.from_manifold(a), "B": case.parts["B"]})
+    assert any("dropped a sliver of 0.000125 mm3" in r for r in report)
+    assert any("touches no other part; kept as part A_island1" in r for r in report)
+    assert list(out) == ["A", "B", "A_island1"]
+    assert out["A_island1"].volume() == pytest.approx(8.0, abs=1e-6)
+    assert abs(out["A"].volume() - case.parts["A"].volume()) < 1e-3
+
+
+def test_part_of_slivers_only_is_dropped(case):
+    tiny = TriMesh.from_manifold(m3d.Manifold.cube([0.05, 0.05, 0.05]))
+    out, report = clean_parts({"A": case.parts["A"], "X": tiny}, CleanParams(sliver_mm3=1e-3))
+    assert list(out) == ["A"]
+    assert report == ["part X: dropped a sliver of 0.000125 mm3 at (0.0, 0.0, 0.0)", "part X: only slivers, part dropped"]
+
+
+def test_open_part_is_a_geometry_error(case):
+    mesh = case.parts["A"]
+    with pytest.raises(GeometryError, match="part A: not a valid solid"):
+        clean_parts({"A": TriMesh(mesh.vertices, mesh.faces[:-1])})
