@@ -1,0 +1,275 @@
+"""Pull direction of a mold part from its own cavity facets (ARCHITECTURE.md, "Reading the
+paper precisely" and "Pitfalls").
+
+The paper gives pull directions only for A and B (+/- the main-plane normal). A part comes
+off the cast along d if no facet of its cavity surface moves into the silicone by more than
+the silicone can give. With n_i the facet's outward normal (pointing from the part into the
+cavity), the facet advances into the cast when n_i . d > 0.
+
+Slack from Eq. 1. Eq. 1 bounds how far a part may wrap a tube of inner radius r, wall w and
+allowed compression c (0.8 mm of the 2 mm wall): the A-side opening theta must exceed
+theta_min = 180 - 2 alpha with cos(alpha) = (r + c) / (r + w). Read on the facets: a part
+that wraps the tube's outer circle (radius R = r + w) by delta beyond its equator has its
+last cavity facet (the lip) at n . d = sin(delta), and the lip slides past the axis at
+distance R cos(delta); the wall stays >= c while R cos(delta) >= r + c, i.e. delta <= alpha.
+So every cavity facet may face the motion by up to alpha:
+
+    n_i . d <= slack_i = sin(alpha(r_i)) = sin((180 - theta_min(r_i)) / 2)
+
+with r_i the radius of the branch nearest to the facet (r = 4 mm: theta_min = 106.26 deg,
+alpha = 36.87 deg, slack = 0.6). The cone is a model of a circular tube; bifurcations and
+the carina are not circles, so `moldtools.core.checks.check_demolding` (moving the part) is
+the truth and this cone is the way to find a direction worth checking.
+
+Facet normals of a marching-cubes surface scatter by tens of degrees around the surface's
+normal; the silicone does not see that texture, so normals are averaged over about
+`smoothing_mm` of the cavity surface first (face -> vertex -> face rounds).
+
+The LP: maximise t subject to (n_i / s_i) . d + t <= 1 for all facets, c . d = 1 (d on the
+plane tangent to the unit sphere at c, so |d| >= 1 and a feasible d is feasible once
+normalised), |d_k| <= 2, with rows added as they are violated (constraint generation). c starts at the nominal direction (+/- main-plane normal for
+A/B) and at the direction away from the mean cavity normal, and is re-centred on the
+solution until it stops moving. An empty cone (t < 0 at the best direction) means the part
+needs another cut: the result says so and carries no direction.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linprog
+from scipy.spatial import cKDTree
+
+from moldtools.core.criticality import theta_min_deg
+from moldtools.core.distance import MeshDistance
+from moldtools.core.errors import InputError
+from moldtools.core.mesh import TriMesh
+from moldtools.core.tree import CenterlineTree
+
+
+@dataclass
+class PullParams:
+    """wall_mm, compression_mm: Eq. 1's wall and allowed compression; radius_mm: None = the
+    radius of the branch nearest to each facet, a number = one radius for all (4 mm gives the
+    paper's general 106 deg); facet_tol_mm: a part face is a cavity facet if its centroid lies
+    this close to the cavity surface; smoothing_mm: normal averaging length."""
+
+    wall_mm: float = 2.0
+    compression_mm: float = 0.8
+    radius_mm: float | None = None
+    facet_tol_mm: float = 0.01
+    smoothing_mm: float = 1.0
+
+
+@dataclass
+class PullResult:
+    """direction: unit pull direction, None when the cone is empty (the part needs another
+    cut); margin: min_i (slack_i - n_i . d) at the best direction found (< 0: infeasible);
+    worst_point: centroid of the facet that limits the direction (mm)."""
+
+    direction: np.ndarray | None
+    margin: float
+    feasible: bool
+    n_facets: int
+    n_constraints: int
+    best_direction: np.ndarray
+    worst_point: np.ndarray | None
+    worst_angle_deg: float
+    allowed_angle_deg: float
+    lp_solves: int
+    time_s: float
+    message: str = ""
+
+    def to_dict(self) -> dict:
+        return {
+            "direction": None if self.direction is None else [round(float(x), 6) for x in self.direction],
+            "feasible": self.feasible,
+            "margin": round(self.margin, 6),
+            "n_facets": self.n_facets,
+            "n_constraints": self.n_constraints,
+            "worst_point_mm": None if self.worst_point is None else [round(float(x), 3) for x in self.worst_point],
+            "worst_angle_deg": round(self.worst_angle_deg, 3),
+            "allowed_angle_deg": round(self.allowed_angle_deg, 3),
+            "lp_solves": self.lp_solves,
+            "time_s": round(self.time_s, 4),
+            "message": self.message,
+        }
+
+
+def facet_slack(radius_mm: float, wall_mm: float = 2.0, compression_mm: float = 0.8) -> float:
+    """sin(alpha) with alpha = (180 - theta_min) / 2 from Eq. 1 (see the module docstring)."""
+    alpha = math.radians(0.5 * (180.0 - theta_min_deg(radius_mm, wall_mm, compression_mm)))
+    return math.sin(alpha)
+
+
+class CavitySurface:
+    """The cavity surface (TBT gross shape) for facet look-ups: exact distance, and a KD-tree
+    over its vertices that rules out faces far from it cheaply."""
+
+    def __init__(self, cavity: TriMesh):
+        self.mesh = cavity
+        self.distance = MeshDistance(cavity)
+        self.vertex_tree = cKDTree(cavity.vertices)
+        tri = cavity.triangles
+        self.max_edge_mm = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max())
+
+
+def cavity_facets(part: TriMesh, cavity: CavitySurface, tol_mm: float = 0.01) -> np.ndarray:
+    """Indices of the part's faces that lie on the cavity surface: centroid within `tol_mm`
+    of it and facing the other way (the part's outward normal points into the cavity)."""
+    centroids = part.triangles.mean(axis=1)
+    # a point on a cavity face lies within one edge length of one of its corners
+    reach = tol_mm + cavity.max_edge_mm
+    cand = np.flatnonzero(cavity.vertex_tree.query(centroids, distance_upper_bound=reach)[0] <= reach)
+    dist, _, face = cavity.distance.closest_points(centroids[cand])
+    near = cand[dist <= tol_mm]
+    face = face[dist <= tol_mm]
+    n_part = part.face_normals()[near]
+    n_cav = cavity.mesh.face_normals()[face]
+    return near[np.einsum("ij,ij->i", n_part, n_cav) < -0.5]
+
+
+def branch_radius_at(points: np.ndarray, tree: CenterlineTree, spacing_mm: float = 0.5) -> np.ndarray:
+    """Radius (mm) of the branch whose centerline passes nearest to each point."""
+    pts, radius = [], []
+    for b in tree.branches:
+        if not (np.isfinite(b.radius_mm) and b.radius_mm > 0):
+            raise InputError(f"branch {b.id} has no measured radius, needed for the pull-direction slack",
+                             fix="build the tree with the lumen (radius measured) or set a fixed radius")
+        seg = np.diff(b.points, axis=0)
+        for p, s in zip(b.points[:-1], seg):
+            n = max(1, int(np.ceil(np.linalg.norm(s) / spacing_mm)))
+            pts.append(p + np.linspace(0.0, 1.0, n, endpoint=False)[:, None] * s)
+            radius.append(np.full(n, b.radius_mm))
+        pts.append(b.points[-1:])
+        radius.append([b.radius_mm])
+    _, idx = cKDTree(np.vstack(pts)).query(np.asarray(points, float).reshape(-1, 3))
+    return np.concatenate(radius)[idx]
+
+
+def facet_slacks(part: TriMesh, facets: np.ndarray, tree: CenterlineTree | None,
+                 params: PullParams = PullParams()) -> np.ndarray:
+    """Slack per cavity facet: Eq. 1 with the nearest branch's radius (or params.radius_mm)."""
+    if params.radius_mm is not None:
+        return np.full(len(facets), facet_slack(params.radius_mm, params.wall_mm, params.compression_mm))
+    if tree is None:
+        raise InputError("per-branch slack needs the centerline tree", fix="pass the tree or set radius_mm")
+    radii = branch_radius_at(part.triangles[facets].mean(axis=1), tree)
+    table = {r: facet_slack(r, params.wall_mm, params.compression_mm) for r in np.unique(radii)}
+    return np.array([table[r] for r in radii])
+
+
+def smoothed_normals(part: TriMesh, facets: np.ndarray, smoothing_mm: float) -> np.ndarray:
+    """Unit normals of the given faces, area-weighted averages over ~smoothing_mm of their
+    own patch: face -> vertex -> face rounds, a random walk whose spread grows as sqrt(rounds)
+    edge lengths, so (smoothing / edge)^2 rounds."""
+    faces = part.faces[facets]
+    n = part.face_normals(normalize=False)[facets]  # |n| = 2 area: area weighting
+    if len(faces) and smoothing_mm > 0:
+        tri = part.vertices[faces]
+        edge = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).mean())
+        rounds = int(np.ceil((smoothing_mm / max(edge, 1e-9)) ** 2))
+        nv = len(part.vertices)
+        flat = faces.ravel()
+        for _ in range(rounds):
+            vn = np.stack([np.bincount(flat, weights=np.repeat(n[:, k], 3), minlength=nv) for k in range(3)], axis=1)
+            n = vn[faces].sum(axis=1)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return n / np.where(length > 0, length, 1.0)
+
+
+def _solve(q: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray | None, int]:
+    """max t s.t. q d + t <= 1, centre . d = 1, |d_k| <= 2: the normalised d (None if the LP
+    fails) and the rows used. Rows are added as they are violated (constraint generation):
+    the few facets that face the motion most bind, the thousands of others never do."""
+    order = np.argsort(-(q @ centre))
+    rows = order[:min(len(q), 64)]
+    while True:
+        a_ub = np.hstack([q[rows], np.ones((len(rows), 1))])
+        res = linprog(c=[0.0, 0.0, 0.0, -1.0], A_ub=a_ub, b_ub=np.ones(len(rows)),
+                      A_eq=[[*centre, 0.0]], b_eq=[1.0],
+                      bounds=[(-2.0, 2.0)] * 3 + [(None, 2.0)], method="highs")
+        if res.status != 0:
+            return None, len(rows)
+        d, t = res.x[:3], res.x[3]
+        viol = np.flatnonzero(q @ d + t > 1.0 + 1e-9)
+        if len(viol) == 0:
+            return d / np.linalg.norm(d), len(rows)
+        worst = viol[np.argsort(-(q[viol] @ d))[:64]]
+        rows = np.union1d(rows, worst)
+
+
+def pull_direction(part: TriMesh, facets: np.ndarray, nominal: np.ndarray,
+                   slack: float | np.ndarray, smoothing_mm: float = 1.0,
+                   name: str = "part") -> PullResult:
+    """The pull direction of `part` from its cavity faces `facets` (indices into part.faces),
+    starting from `nominal`; slack per facet or one number (see the module docstring)."""
+    t0 = time.perf_counter()
+    nominal = np.asarray(nominal, float).reshape(3)
+    nominal = nominal / np.linalg.norm(nominal)
+    facets = np.asarray(facets, dtype=np.int64)
+    s = np.broadcast_to(np.asarray(slack, float), (len(facets),)).copy()
+    if np.any(s <= 0):
+        raise InputError("pull-direction slack must be > 0", fix="check wall, compression and radius")
+    if len(facets) == 0:
+        return PullResult(nominal, float("inf"), True, 0, 0, nominal, None, -90.0, 90.0, 0,
+                          time.perf_counter() - t0, f"{name}: touches no cavity facet; nominal direction kept")
+    normals = smoothed_normals(part, facets, smoothing_mm)
+    q = normals / s[:, None]
+
+    def rel_margin(d: np.ndarray) -> float:
+        return float(1.0 - (q @ d).max())
+
+    mean_n = normals.mean(axis=0)
+    starts = [nominal]
+    if np.linalg.norm(mean_n) > 1e-6:
+        starts.append(-mean_n / np.linalg.norm(mean_n))
+    best, best_m, solves, n_rows = nominal, rel_margin(nominal), 0, 0
+    for centre in starts:
+        d, m = centre, rel_margin(centre)
+        for _ in range(8):
+            new, rows = _solve(q, d)
+            solves += 1
+            n_rows = max(n_rows, rows)
+            # re-centre while the true margin of the normalised direction improves
+            if new is None or rel_margin(new) <= m + 1e-9:
+                break
+            d, m = new, rel_margin(new)
+        if m > best_m:
+            best, best_m = d, m
+    proj = normals @ best
+    k = int(np.argmax(proj - s))
+    margin = float((s - proj).min())
+    worst = part.triangles[facets[k]].mean(axis=0)
+    worst_deg = math.degrees(math.asin(float(np.clip(proj[k], -1.0, 1.0))))
+    allowed_deg = math.degrees(math.asin(float(np.clip(s[k], 0.0, 1.0))))
+    feasible = margin >= 0.0
+    if feasible:
+        msg = f"{name}: pull along {np.round(best, 4).tolist()}, margin {margin:.3f}"
+    else:
+        msg = (f"{name}: no pull direction: the cavity facet at {np.round(worst, 1).tolist()} faces the best "
+               f"motion by {worst_deg:.1f} deg, {allowed_deg:.1f} deg allowed; the part needs another cut")
+    return PullResult(best if feasible else None, margin, feasible, len(facets), n_rows, best,
+                      worst, worst_deg, allowed_deg, solves, time.perf_counter() - t0, msg)
+
+
+_CAVITY: list = []  # [(gross TriMesh, CavitySurface)]: one design's parts share one cavity
+
+
+def _cavity_surface(gross: TriMesh) -> CavitySurface:
+    if not _CAVITY or _CAVITY[0][0] is not gross:
+        _CAVITY[:] = [(gross, CavitySurface(gross))]
+    return _CAVITY[0][1]
+
+
+def part_pull_direction(name: str, part: TriMesh, tbt, frame, tree: CenterlineTree | None,
+                        params: PullParams = PullParams()) -> PullResult:
+    """Pull direction of a named mold part: its cavity facets on `tbt.gross`, Eq. 1 slack,
+    starting from +normal for A parts and -normal for B parts (the paper's directions)."""
+    nominal = frame.normal if name.startswith("A") else -frame.normal
+    facets = cavity_facets(part, _cavity_surface(tbt.gross), params.facet_tol_mm)
+    slack = facet_slacks(part, facets, tree, params)
+    return pull_direction(part, facets, nominal, slack, params.smoothing_mm, name)
