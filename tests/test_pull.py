@@ -118,7 +118,7 @@ def test_slack_follows_the_nearest_branch_radius(mid):
     trunk = Branch(0, -1, 0, [[0, 0, 20], [0, 0, 0]], radius_mm=4.0, children=[1])
     side = Branch(1, 0, 1, [[0, 0, 0], [20, 0, -5]], radius_mm=2.0)
     tree = CenterlineTree([trunk, side], root_point=[0, 0, 20])
-    r = branch_radius_at(np.array([[1.0, 0, 15], [15.0, 0, -3], [0.5, 0, 0.2]]), tree)
+    r = branch_radius_at(np.array([[1.0, 0, 15], [15.0, 0, -3], [0.0, 0.5, 3.0]]), tree)
     assert r.tolist() == [4.0, 2.0, 4.0]
     case, cavity = mid
     part = case.parts["A"]
