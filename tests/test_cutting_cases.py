@@ -86,15 +86,15 @@ def lidc_tree(scale: float = 0.6) -> CenterlineTree:
 
 
 @lru_cache(maxsize=None)
-def sample_tree(seed: int = 0) -> CenterlineTree:
-    """The built-in paediatric sample's centerline tree (radii from its lumen), simplified."""
+def sample_case(seed: int = 0, triangles: int = 200_000):
+    """The built-in paediatric sample and its centerline tree (radii from its lumen), simplified."""
     from moldtools.core.centerline_tree import build_tree, simplify_tree
     from moldtools.core.io.centerline_io import RawCenterline
     from moldtools.core.sample import SampleParams, make_sample
 
-    sample = make_sample(SampleParams(seed=seed))
+    sample = make_sample(SampleParams(seed=seed, target_triangles=triangles))
     tree = build_tree(RawCenterline(sample.polylines, None, None, None, "sample"), sample.lumen)
-    return simplify_tree(tree, 0.5)[0]
+    return sample, simplify_tree(tree, 0.5)[0]
 
 
 def capsule_body(tree: CenterlineTree, frame: MainFrame, wall_mm: float = 2.0, margin_mm: float = 5.0) -> tuple[Body, TriMesh]:
@@ -130,9 +130,18 @@ def capsule_body(tree: CenterlineTree, frame: MainFrame, wall_mm: float = 2.0, m
 
 @lru_cache(maxsize=None)
 def real_setup(name: str) -> tuple[CenterlineTree, MainFrame, Body]:
-    """("lidc" | "sample") -> simplified tree, fitted main frame, capsule body (cached)."""
+    """Simplified tree, fitted main frame and main body (cached):
+    "lidc" / "sample": capsule body; "sample-tbt": the real TBT gross shape and main body
+    ([tbt]: build_tbt, build_main_body) of a 60k-triangle sample."""
     from moldtools.core.frame import fit_main_frame
 
-    tree = lidc_tree() if name == "lidc" else sample_tree()
+    if name == "sample-tbt":
+        from moldtools.core.body import build_main_body
+        from moldtools.core.tbt import build_tbt
+
+        sample, tree = sample_case(0, 60_000)
+        frame = fit_main_frame(tree)
+        return tree, frame, build_main_body(build_tbt(sample.lumen, tree, frame), frame)
+    tree = lidc_tree() if name == "lidc" else sample_case()[1]
     frame = fit_main_frame(tree)
     return tree, frame, capsule_body(tree, frame)[0]

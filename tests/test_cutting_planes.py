@@ -157,9 +157,10 @@ def test_names_count_per_side():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["sample", "lidc"])
+@pytest.mark.parametrize("name", ["sample", "lidc", "sample-tbt"])
 def test_whole_chain_on_real_trees(name):
-    """Sample and LIDC0066 x 0.6: split, theta, planned cuts; every part a solid, volume kept."""
+    """Sample and LIDC0066 x 0.6 (capsule bodies), and the sample with the real TBT body:
+    split, theta, planned cuts; every part a solid, volume kept."""
     from moldtools.core.criticality import find_critical_edges
     from moldtools.core.cutting_mesh import build_cutting_mesh, split_body
     from tests.test_cutting_cases import real_setup
