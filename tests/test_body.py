@@ -33,12 +33,12 @@ def _check_body(frame, tbt: TBTResult, params: BodyParams = BodyParams()) -> Non
     assert hi[2] == pytest.approx(h + params.plate_thickness_mm, abs=1e-9)
     assert (frame.to_local(tbt.part.vertices).min(axis=0) - lo).min() >= params.margin_mm - 1e-4
 
-    # the plate: the upper face inset on every side, extruded down to the disk top (1 um into it)
+    # the plate: the upper face inset on every side, extruded down to the disk top (+/- 1 um)
     p = frame.to_local(body.plate_gross.vertices)
     np.testing.assert_allclose(p.min(axis=0), [lo[0] + params.plate_inset_mm, lo[1] + params.plate_inset_mm,
                                                h - 1e-3], atol=1e-4)
-    np.testing.assert_allclose(p.max(axis=0), [hi[0] - params.plate_inset_mm, hi[1] - params.plate_inset_mm, hi[2]],
-                               atol=1e-4)
+    np.testing.assert_allclose(p.max(axis=0), [hi[0] - params.plate_inset_mm, hi[1] - params.plate_inset_mm,
+                                               hi[2] + 1e-3], atol=1e-4)
 
     # body = box − plate − gross, every solid closed, the body one shell: the cavity opens
     # into the plate pocket (no film of mold left over the disk top)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import manifold3d as m3d
 import numpy as np
 import pytest
-from test_tbt_shapes import lidc_case, synthetic_case, y_airway
+from test_tbt_shapes import FAST, lidc_case, synthetic_case, y_airway
 
 from moldtools.core.errors import InputError
 from moldtools.core.frame import fit_main_frame
@@ -118,7 +118,7 @@ def test_the_part_opens_through_the_disk():
 def test_oblique_cut_is_squared_below_its_lowest_point():
     airway = y_airway(top_tilt_deg=15)  # planar: the frame's +z is the trachea
     frame = fit_main_frame(airway.tree)
-    tbt = build_tbt(airway.lumen, airway.tree, frame)
+    tbt = build_tbt(airway.lumen, airway.tree, frame, FAST)
     # the lowest wall top is found per 10 deg sector: up to 0.02 mm high, within the clearance
     assert tbt.top_trim_mm == pytest.approx(2 * 5.0 * np.tan(np.radians(15)) + 0.1, abs=0.02)
     assert any("cut square" in w for w in tbt.warnings)
@@ -145,6 +145,8 @@ def test_disk_too_small_and_bad_parameters_are_refused():
         build_tbt(airway.lumen, airway.tree, frame, TBTParams(disk_diameter_mm=13.0))  # OD is 14
     with pytest.raises(InputError, match="wall_mm"):
         build_tbt(airway.lumen, airway.tree, frame, TBTParams(wall_mm=-1.0))
+    with pytest.raises(InputError, match="offset_voxel_mm"):
+        build_tbt(airway.lumen, airway.tree, frame, TBTParams(offset_voxel_mm=0.0))
 
 
 @pytest.mark.slow

@@ -25,7 +25,7 @@ from conftest import LIDC
 from moldtools.core.frame import MainFrame, fit_main_frame, rotation_between
 from moldtools.core.io.mesh_io import read_mesh
 from moldtools.core.mesh import TriMesh
-from moldtools.core.tbt import TBTResult, build_tbt
+from moldtools.core.tbt import TBTParams, TBTResult, build_tbt
 from moldtools.core.tree import Branch, CenterlineTree
 
 SEGMENTS = 96
@@ -176,6 +176,10 @@ def test_y_airway_tree_matches_the_tubes():
 
 
 # --- built once per test session, shared by test_tbt and test_body ------------------------
+# A 0.5 mm offset grid: 3x faster than the default, its chords still sag < 0.01 mm at r >= 5.
+FAST = TBTParams(offset_voxel_mm=0.5)
+
+
 @functools.lru_cache(maxsize=None)
 def synthetic_case(kind: str) -> tuple[Airway, MainFrame, TBTResult]:
     """"square": planar Y airway, trachea cut square; "oblique": the left bronchus 20 deg out
@@ -185,7 +189,7 @@ def synthetic_case(kind: str) -> tuple[Airway, MainFrame, TBTResult]:
     else:
         airway = y_airway(random_pose(5), left_lift_deg=20, top_tilt_deg=15)
     frame = fit_main_frame(airway.tree)
-    return airway, frame, build_tbt(airway.lumen, airway.tree, frame)
+    return airway, frame, build_tbt(airway.lumen, airway.tree, frame, FAST)
 
 
 @functools.lru_cache(maxsize=None)
@@ -195,4 +199,4 @@ def lidc_case() -> tuple[TriMesh, CenterlineTree, MainFrame, TBTResult]:
     lumen = TriMesh(mesh.vertices * 0.6, mesh.faces)
     tree = lidc_tree(LIDC / "LIDC0066_centerline_mm.csv", scale=0.6, max_generation=4)
     frame = fit_main_frame(tree)
-    return lumen, tree, frame, build_tbt(lumen, tree, frame)
+    return lumen, tree, frame, build_tbt(lumen, tree, frame, FAST)

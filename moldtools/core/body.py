@@ -7,9 +7,9 @@ the front, the back and the bottom.
 
 The top is set by the core instead: the core plate's gross shape is the body's upper face
 (local +z) inset by `plate_inset_mm`, extruded `plate_thickness_mm` down into the box, and
-its bottom face lies on the disk's top face (the TBT's flat top; 1 um into it, so that no
-faces of the pocket and the cavity coincide), so the box's top is the disk top +
-`plate_thickness_mm`. That way the plate forms the disk's top face, the pouring
+its bottom face lies on the disk's top face (the TBT's flat top), so the box's top is the
+disk top + `plate_thickness_mm`. (The plate reaches 1 um into the disk and stands 1 um
+proud of the box, so that its faces never coincide with the disk's or the loft's top.) That way the plate forms the disk's top face, the pouring
 basin cut later into the plate opens straight into the disk's cavity (paper 3.4, Fig. 9),
 and the complete lumen's loft, `loft_mm` above the disk top, reaches into the plate: the
 core (complete lumen ∪ plate) is one solid. Both are checked here.
@@ -30,10 +30,12 @@ from moldtools.core.frame import MainFrame
 from moldtools.core.mesh import TriMesh
 from moldtools.core.tbt import TBTResult
 
-# The plate (and its pocket) reaches this far into the disk's top face, so that the pocket's
-# floor and the cavity's top never coincide: coplanar faces of separate solids, a rounding
-# error apart, leave films and slivers in the boolean.
-_PLATE_INTO_DISK_MM = 1e-3
+# The plate reaches this far into the disk's top face and stands this far proud of the box,
+# so that none of its faces coincides with the cavity's top (body = box − plate − gross) or
+# with the loft's top (core = complete lumen ∪ plate, flush when loft_mm equals
+# plate_thickness_mm): coplanar faces of separate solids, a rounding error apart, leave films
+# and slivers in a boolean.
+_PLATE_OVERLAP_MM = 1e-3
 
 
 @dataclass
@@ -85,8 +87,8 @@ def build_main_body(tbt: TBTResult, frame: MainFrame, params: BodyParams = BodyP
 
     inset = params.plate_inset_mm
     plate_lo = np.array([local_min[0] + inset, local_min[1] + inset,
-                         local_max[2] - params.plate_thickness_mm - _PLATE_INTO_DISK_MM])
-    plate_hi = np.array([local_max[0] - inset, local_max[1] - inset, local_max[2]])
+                         local_max[2] - params.plate_thickness_mm - _PLATE_OVERLAP_MM])
+    plate_hi = np.array([local_max[0] - inset, local_max[1] - inset, local_max[2] + _PLATE_OVERLAP_MM])
     if np.any(plate_hi[:2] <= plate_lo[:2]):
         raise InputError(f"the core plate inset ({inset:g} mm) leaves no plate on a "
                          f"{local_max[0] - local_min[0]:.1f} x {local_max[1] - local_min[1]:.1f} mm body",

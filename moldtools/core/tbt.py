@@ -65,10 +65,14 @@ class TBTParams:
     disk_thickness_mm: float = 5.0
     disk_diameter_mm: float = 30.0
     loft_mm: float = 5.0
+    offset_voxel_mm: float | None = None  # grid of the wall offset; None: offset_surface's default
 
     def validate(self) -> None:
-        for name in ("wall_mm", "disk_thickness_mm", "disk_diameter_mm", "loft_mm"):
+        names = ("wall_mm", "disk_thickness_mm", "disk_diameter_mm", "loft_mm", "offset_voxel_mm")
+        for name in names:
             value = getattr(self, name)
+            if name == "offset_voxel_mm" and value is None:
+                continue
             if not (math.isfinite(value) and value > 0):
                 raise InputError(f"TBT parameter {name} = {value} must be a positive number of mm",
                                  fix=f"give a positive {name}")
@@ -207,7 +211,7 @@ def build_tbt(lumen: TriMesh, tree: CenterlineTree, frame: MainFrame,
 
     cut_mesh = TriMesh.from_manifold(cut_m)
     try:
-        offset_m = offset_surface(cut_mesh, params.wall_mm).to_manifold()
+        offset_m = offset_surface(cut_mesh, params.wall_mm, params.offset_voxel_mm).to_manifold()
     except ValueError as exc:
         raise GeometryError(f"TBT: the lumen's offset is not a closed manifold solid ({exc})") from exc
     gross_m = _checked((offset_m + tall_disk_m).trim_by_plane((0.0, 0.0, -1.0), -h_cut), "gross shape")
