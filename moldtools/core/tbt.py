@@ -112,11 +112,13 @@ def _checked(solid: m3d.Manifold, what: str) -> m3d.Manifold:
     return solid
 
 
-def _wall_top_height(lumen_local: TriMesh, centre_xy: np.ndarray, search_mm: float) -> float:
+def _wall_top_height(tri: np.ndarray, centre_xy: np.ndarray, search_mm: float) -> float:
     """Lowest, over angular sectors around the trachea, of the highest trachea-wall point:
-    below it every cross-section of the trachea is whole."""
-    tri = lumen_local.triangles
-    nz = lumen_local.face_normals()[:, 2]
+    below it every cross-section of the trachea is whole. `tri`: (m, 3, 3) local corners of
+    the faces near the top."""
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    n = np.cross(e1, e2)
+    nz = n[:, 2] / np.maximum(np.linalg.norm(n, axis=1), 1e-300)
     rel = tri.mean(axis=1)[:, :2] - centre_xy
     near = (np.abs(nz) < _WALL_NZ) & (np.hypot(rel[:, 0], rel[:, 1]) < search_mm)
     sector = ((np.arctan2(rel[near, 1], rel[near, 0]) + np.pi) / (2 * np.pi) * _SECTORS).astype(int)
@@ -124,7 +126,8 @@ def _wall_top_height(lumen_local: TriMesh, centre_xy: np.ndarray, search_mm: flo
     tops = np.full(_SECTORS, -np.inf)
     np.maximum.at(tops, sector, tri[near][:, :, 2].max(axis=1))
     if not np.isfinite(tops).all():
-        raise GeometryError("TBT: could not find the trachea wall all around the top of the lumen")
+        raise GeometryError("TBT: no trachea wall all around the lumen's top within half the "
+                            "trachea's length: the lumen's top is not a cut trachea")
     return float(tops.min())
 
 
@@ -160,14 +163,15 @@ def build_tbt(lumen: TriMesh, tree: CenterlineTree, frame: MainFrame,
               params: TBTParams = TBTParams()) -> TBTResult:
     """Gross shape, complete lumen and TBT part of a closed lumen (world coordinates, mm)."""
     params.validate()
-    to_local = frame.world_to_local()
-    lumen_local = lumen.transformed(to_local)
     try:
-        lumen_m = lumen_local.to_manifold()
+        lumen_m = lumen.to_manifold().transform(frame.world_to_local()[:3, :])
     except ValueError as exc:
         raise GeometryError(f"TBT: the lumen is not a closed manifold solid ({exc})") from exc
-    v = lumen_local.vertices
+    v = frame.to_local(lumen.vertices)
     h_top = float(v[:, 2].max())
+    # only faces within half the trachea's length of the top can be the trachea's top
+    high = v[:, 2] > h_top - 0.5 * tree.root_branch.length_mm
+    tri = v[lumen.faces[high[lumen.faces].any(axis=1)]]
 
     # The trachea's axis near the top, extended up to the lumen's top, is inside the cut's
     # section; a second pass centres the sectors on the section's centroid.
@@ -178,14 +182,9 @@ def build_tbt(lumen: TriMesh, tree: CenterlineTree, frame: MainFrame,
     centre_xy = (head_mean + head_dir * (h_top - head_mean[2]) / head_dir[2])[:2]
     band = v[v[:, 2] > h_top - 1.0, :2]
     search = 2.0 * float(np.linalg.norm(band - centre_xy, axis=1).max()) + 2.0
-    h_cut = _wall_top_height(lumen_local, centre_xy, search) - _CUT_CLEARANCE_MM
+    h_cut = _wall_top_height(tri, centre_xy, search) - _CUT_CLEARANCE_MM
     centre_xy, _ = _section_centre(lumen_m.slice(h_cut))
-    h_cut = _wall_top_height(lumen_local, centre_xy, search) - _CUT_CLEARANCE_MM
-    trachea_len = tree.root_branch.length_mm
-    if h_top - h_cut > 0.5 * trachea_len:
-        raise GeometryError(
-            f"TBT: squaring the trachea top would cut {h_top - h_cut:.1f} mm off a "
-            f"{trachea_len:.1f} mm trachea; the lumen's top is not a cut trachea")
+    h_cut = _wall_top_height(tri, centre_xy, search) - _CUT_CLEARANCE_MM
 
     cut_m = _checked(lumen_m.trim_by_plane((0.0, 0.0, -1.0), -h_cut), "cut lumen")
     section = cut_m.slice(h_cut - _LOFT_OVERLAP_MM)
