@@ -6,12 +6,13 @@ import itertools
 
 import numpy as np
 import pytest
-from test_tbt_shapes import lidc_case, synthetic_case
+from test_tbt_shapes import FAST, lidc_case, sample_tree, synthetic_case
 
 from moldtools.core.body import BodyParams, build_main_body
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.frame import fit_main_frame
-from moldtools.core.tbt import TBTResult
+from moldtools.core.sample import SampleParams, make_sample
+from moldtools.core.tbt import TBTResult, build_tbt
 
 
 def _check_body(frame, tbt: TBTResult, params: BodyParams = BodyParams()) -> None:
@@ -82,6 +83,23 @@ def test_a_tbt_from_another_frame_is_refused():
     moved = fit_main_frame(synthetic_case("square")[0].tree)  # posed differently: another +z
     with pytest.raises(GeometryError, match="another main frame"):
         build_main_body(tbt, moved, BodyParams())
+
+
+@pytest.mark.slow
+def test_sample_tbt_and_body():
+    # the built-in sample (reduced to 40k triangles): its square top cut, the part, the body
+    sample = make_sample(SampleParams(seed=0, target_triangles=40_000))
+    tree = sample_tree(sample.truth)
+    frame = fit_main_frame(tree)
+    tbt = build_tbt(sample.lumen, tree, frame, FAST)
+    assert tbt.top_trim_mm < 1.0  # cut square to the trachea, ~2 deg off the frame's +z
+    assert tbt.warnings == []
+    for name in ("lumen", "offset", "gross", "complete_lumen", "part"):
+        assert getattr(tbt, name).is_watertight(), name
+        assert len(tbt.solids[name].decompose()) == 1, name
+    assert tbt.solids["part"].genus() == 0
+    assert tbt.part.volume() == pytest.approx(tbt.gross.volume() - tbt.lumen.volume(), rel=1e-4)
+    _check_body(frame, tbt)
 
 
 @pytest.mark.slow

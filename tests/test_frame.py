@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import LIDC
-from test_tbt_shapes import lidc_tree, random_pose, y_airway
+from test_tbt_shapes import lidc_tree, random_pose, sample_tree, y_airway
 
 from moldtools.core.errors import InputError
 from moldtools.core.frame import MainFrame, fit_main_frame, rotation_between
+from moldtools.core.sample import SampleParams, make_sample
 from moldtools.core.tree import Branch, CenterlineTree
 
 
@@ -102,6 +103,16 @@ def test_lidc_frame_is_anterior_and_right_in_scanner_ras():
     assert f.axis(2) @ [0, 0, 1] > 0.9
     for r in (f.R1, f.R2):
         assert _is_rotation(r)
+
+
+@pytest.mark.parametrize("seed,malacia", [(0, False), (1, False), (2, False), (0, True)])
+def test_sample_frame_is_anterior_and_right(seed, malacia):
+    # the built-in sample is RAS-like (x right, y anterior, z superior)
+    sample = make_sample(SampleParams(seed=seed, malacia=malacia, target_triangles=20_000))
+    f = fit_main_frame(sample_tree(sample.truth))
+    assert f.normal @ [0, 1, 0] > 0.9
+    assert f.axis(0) @ [1, 0, 0] > 0.9
+    assert f.axis(2) @ [0, 0, 1] > 0.9
 
 
 def test_a_tree_without_bifurcation_is_refused():

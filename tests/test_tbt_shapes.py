@@ -151,6 +151,17 @@ def lidc_tree(csv_path: Path, scale: float = 1.0, max_generation: int | None = N
     return CenterlineTree(ordered, ordered[0].points[0])
 
 
+def sample_tree(truth: dict) -> CenterlineTree:
+    """The built-in sample's true tree (truth.json's branches, parents first)."""
+    branches = [Branch(b["id"], b["parent"], b["generation"], np.array(b["points"]), b["radius_mm"])
+                for b in truth["branches"]]
+    by_id = {b.id: b for b in branches}
+    for b in branches:
+        if b.parent in by_id:
+            by_id[b.parent].children.append(b.id)
+    return CenterlineTree(branches, branches[0].points[0])
+
+
 # --- the shapes are what they claim ------------------------------------------------------
 def test_y_airway_is_a_closed_solid_of_the_expected_volume():
     a = y_airway(random_pose(1))
