@@ -2,10 +2,11 @@
 
 - The trachea top is cut square: the plane P is perpendicular to the main frame's +z (the
   trachea axis of paper 4.2, the axis the mold body, the core plate and the casting are
-  aligned with) at the highest height where the lumen's cross-section is still whole. A lumen
-  cut square already (the sample) loses 0.1 mm; an oblique CT cut (LIDC0066: the top slice,
-  ~16 deg off the frame's +z) loses the wedge above its lowest point. The lumen above P is
-  dropped: it cannot be flush with a disk perpendicular to the trachea.
+  aligned with) at the highest height where the lumen's cross-section is still whole (the
+  lowest, over 10 deg sectors around the trachea, of the wall's top, less 0.1 mm). A lumen
+  cut square to +z loses the 0.1 mm; the sample, cut square to its trachea's tangent 2-3 deg
+  off +z, 0.5-0.9 mm; LIDC0066 x 0.6, whose CT top slice is ~16 deg off +z, 3.0 mm. The lumen
+  above P is dropped: it cannot be flush with a disk perpendicular to the trachea.
 - offset = the cut lumen offset outwards by the wall (`offset_surface`).
 - disk = the connection disk: a cylinder on the frame's +z axis, centred on the cut's
   cross-section, its top face in P, `disk_thickness_mm` thick, going down.
