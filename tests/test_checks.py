@@ -25,24 +25,25 @@ def test_volumes_of_a_clean_split_pass(mid):
     assert res.passed
     # float32 vertices of the TriMesh round trip leave ~1e-4 mm3 slivers between solids
     assert res.rel_error < 1e-8 and res.gap_mm3 < 1e-8 * res.envelope_mm3 and res.overlaps == []
-    assert max(res.cavity_intrusion_mm3.values()) < 1e-8 * res.envelope_mm3
+    assert max(res.overlap_mm3, res.outside_mm3) < 1e-8 * res.envelope_mm3
     assert res.cavity_mm3 == pytest.approx(case.gross.volume(), rel=1e-6)
     assert res.parts_mm3 + res.cavity_mm3 == pytest.approx(case.box.volume(), rel=1e-9)
 
 
-def test_volumes_catch_overlap_gap_and_intrusion(mid):
+def test_volumes_catch_overlap_gap_and_outside(mid):
     case, _ = mid
     slab = m3d.Manifold.cube([10.0, 2.0, 10.0]).translate([8.0, -1.0, 5.0])  # 1 mm into B
     grown = TriMesh.from_manifold(case.parts["A"].to_manifold() + slab)
     res = check_volumes({"A": grown, "B": case.parts["B"]}, case.box, case.gross_m)
     assert not res.passed
+    assert res.overlap_mm3 == pytest.approx(100.0, rel=1e-6)
     assert res.overlaps == [{"parts": ["A", "B"], "volume_mm3": pytest.approx(100.0, rel=1e-6)}]
     res = check_volumes({"A": case.parts["A"]}, case.box, case.gross_m)
     assert not res.passed and res.gap_mm3 == pytest.approx(case.parts["B"].volume(), rel=1e-6)
-    # a part that fills the cavity's wall region: the box minus the lumen only
-    thick = TriMesh.from_manifold(case.box - m3d.Manifold.cylinder(60.0, 5.0, 5.0, 64, center=True))
-    res = check_volumes({"T": thick}, case.box, case.gross_m)
-    assert not res.passed and res.cavity_intrusion_mm3["T"] > 100.0
+    # a part sticking out of the box
+    out = TriMesh.from_manifold(case.parts["A"].to_manifold() + m3d.Manifold.cube([5.0, 5.0, 5.0]).translate([17.0, 5.0, 0.0]))
+    res = check_volumes({"A": out, "B": case.parts["B"]}, case.box, case.gross_m)
+    assert not res.passed and res.outside_mm3 == pytest.approx(4 * 25.0, rel=1e-6)
 
 
 def test_walls_pass_at_the_wall_and_catch_a_thin_one(mid):
@@ -54,6 +55,10 @@ def test_walls_pass_at_the_wall_and_catch_a_thin_one(mid):
     thin = capsule_case(gross_radius=R_LUMEN + 1.5)
     res = check_walls("A", thin.parts["A"], lumen)
     assert not res.passed and res.min_distance_mm == pytest.approx(1.5, abs=2e-3)
+    # a part that intrudes into the cavity (bored to r = 5 only) is caught here too
+    bored = TriMesh.from_manifold(case.box - m3d.Manifold.cylinder(60.0, 5.0, 5.0, 128, center=True))
+    res = check_walls("T", bored, lumen)
+    assert not res.passed and res.min_distance_mm == pytest.approx(1.0, abs=2e-3)
 
 
 def test_mid_split_demolds_along_the_normal(mid):

@@ -9,19 +9,21 @@
     0.8 mm (the cast compressed to the paper's limit), within 0.05 mm.
 
 Distances are exact (`moldtools.core.distance.MeshDistance`, a compiled BVH: ~10 us a point
-at 2 mm from the lumen, measured; a KD-tree over 0.1 mm lumen samples was no faster at that
-distance and only approximate). Parts are sampled at the corners, edge midpoints (demolding)
-and centroids of their faces, refined to edges of about `sample_mm` (manifold3d
-`refine_to_length`, which leaves the surface unchanged).
+at 2 mm from the lumen on an idle core, measured; a KD-tree over 0.1 mm lumen samples was no
+faster at that distance and only approximate). Parts are sampled at the corners of their
+faces refined to edges of at most about 2 x `sample_mm` (manifold3d `refine_to_length`,
+which leaves the surface unchanged; marching-cubes faces are finer already). A face's
+interior can be closer to the smooth lumen than its corners by about h^2 / (8 R) (h its
+size, R the distance): < 0.02 mm on the cavity, ~0.06 mm on a 1 mm face at 0.75 mm.
 
 (c) as ray marching. A point x of the part, moved by s along d, meets the compressed cast iff
 the ray x + s d (s >= 0) passes within 0.8 mm of the lumen. Distance is 1-Lipschitz along
 the ray, so from clearance c the point can move c - limit without crossing the limit (sphere
 tracing); steps never go below `min_step_mm` near grazing, so a dip below the limit between
-two steps is missed by at most min_step_mm / 2. Rays start only from faces that pass beside
-the cast within the limit + `report_band_mm` (their distance across d to the lumen samples)
-and end once past the cast's far side along d; so the reported minimum is exact whenever it
-is below limit + report_band_mm (a larger figure is the least clearance of the traced rays). A failing ray stops at its first step below the
+two steps is missed by at most min_step_mm / 2. A ray is traced only while a lumen sample within
+limit + `report_band_mm` across d lies ahead of it along d (a grid of the cast's top across
+d); so the reported minimum is exact whenever it is below limit + report_band_mm (a larger
+figure is the least clearance of the traced rays; the part's start is the walls check's). A failing ray stops at its first step below the
 limit: for a failed part the reported clearance is that first failing one.
 """
 
@@ -31,6 +33,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.ndimage import maximum_filter
 from scipy.spatial import cKDTree
 
 from moldtools.core.distance import MeshDistance
@@ -69,12 +72,9 @@ def refined(mesh: TriMesh, spacing_mm: float) -> TriMesh:
     return TriMesh.from_manifold(mesh.to_manifold().refine_to_length(spacing_mm))
 
 
-def face_samples(tri: np.ndarray, midpoints: bool = True) -> np.ndarray:
-    """Corners, edge midpoints (optional) and centroids of triangles (k, 3, 3), deduplicated."""
-    parts = [tri.reshape(-1, 3), tri.mean(axis=1)]
-    if midpoints:
-        parts.append((0.5 * (tri + np.roll(tri, -1, axis=1))).reshape(-1, 3))
-    return np.unique(np.vstack(parts), axis=0) if len(tri) else np.zeros((0, 3))
+def corners(tri: np.ndarray) -> np.ndarray:
+    """The distinct corners of triangles (k, 3, 3)."""
+    return np.unique(tri.reshape(-1, 3), axis=0)
 
 
 class LumenDistance:
@@ -85,7 +85,7 @@ class LumenDistance:
     def __init__(self, lumen: TriMesh, spacing_mm: float = 0.5):
         self.distance = MeshDistance(lumen)
         tri = refined(lumen, spacing_mm).triangles
-        self.samples = face_samples(tri, midpoints=False)
+        self.samples = corners(tri)
         # a point of a triangle lies within (longest edge) / sqrt(3) of a corner
         self.sample_cover_mm = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max() / np.sqrt(3.0))
         self.sample_tree = cKDTree(self.samples)
@@ -106,23 +106,26 @@ class LumenDistance:
 # --- (a) volumes ---------------------------------------------------------------------
 @dataclass
 class VolumeCheck:
+    """Volumes in mm3; overlap and outside: what the parts share with each other and what lies
+    outside the envelope; gap: what of the envelope neither parts nor cavity fill (all ~0)."""
+
     passed: bool
     envelope_mm3: float
     cavity_mm3: float
     parts_mm3: float
     rel_error: float
     gap_mm3: float
+    overlap_mm3: float
     overlaps: list[dict]
-    cavity_intrusion_mm3: dict[str, float]
+    outside_mm3: float
     time_s: float
 
     def to_dict(self) -> dict:
         return {"passed": self.passed, "envelope_mm3": round(self.envelope_mm3, 3),
                 "cavity_mm3": round(self.cavity_mm3, 3), "parts_mm3": round(self.parts_mm3, 3),
                 "rel_error": float(f"{self.rel_error:.3g}"), "gap_mm3": float(f"{self.gap_mm3:.3g}"),
-                "overlaps": self.overlaps,
-                "cavity_intrusion_mm3": {k: float(f"{v:.3g}") for k, v in self.cavity_intrusion_mm3.items()},
-                "time_s": round(self.time_s, 4)}
+                "overlap_mm3": float(f"{self.overlap_mm3:.3g}"), "overlaps": self.overlaps,
+                "outside_mm3": float(f"{self.outside_mm3:.3g}"), "time_s": round(self.time_s, 4)}
 
 
 def _solid(mesh: TriMesh, what: str):
@@ -140,7 +143,14 @@ def _boxes_overlap(a, b) -> bool:
 def check_volumes(parts: dict[str, TriMesh], envelope, cavity, params: ChecksParams = ChecksParams()
                   ) -> VolumeCheck:
     """(a) for manifold3d solids `envelope` (what parts and cavity must fill: box minus the
-    plate pocket) and `cavity` (the TBT gross shape)."""
+    plate pocket) and `cavity` (the TBT gross shape).
+
+    With U the union of the parts: fill error |sum(parts) + vol(envelope ^ cavity) -
+    vol(envelope)| / vol(envelope); overlap sum(parts) - vol(U); outside vol(U - envelope);
+    gap vol(envelope) - vol(envelope ^ cavity) - (vol(U) - outside). Intrusion into the cavity
+    is the walls check's (a part inside the cavity is closer than the wall to the lumen):
+    U ^ cavity would intersect ~10^5 coinciding faces (measured 45 s on the sample, against
+    ~8 s for U). Only a failed overlap is traced to its pairs."""
     import manifold3d as m3d
 
     t0 = time.perf_counter()
@@ -149,21 +159,24 @@ def check_volumes(parts: dict[str, TriMesh], envelope, cavity, params: ChecksPar
     cav_v = (envelope ^ cavity).volume()
     parts_v = float(sum(s.volume() for s in solids.values()))
     rel = abs(parts_v + cav_v - env_v) / env_v
-    names = list(solids)
-    overlaps = []
-    for i, a in enumerate(names):
-        for b in names[i + 1:]:
-            if _boxes_overlap(solids[a], solids[b]):
-                v = (solids[a] ^ solids[b]).volume()
-                if v > 0.0:
-                    overlaps.append({"parts": [a, b], "volume_mm3": float(f"{v:.3g}")})
-    intrusion = {n: (s ^ cavity).volume() for n, s in solids.items()}
     union = m3d.Manifold.batch_boolean(list(solids.values()), m3d.OpType.Add) if solids else m3d.Manifold()
-    gap = (envelope - cavity - union).volume()
+    union_v = union.volume()
+    overlap_v = parts_v - union_v
+    outside = (union - envelope).volume()
+    gap = (env_v - cav_v) - (union_v - outside)
     tol_v = params.volume_rel_tol * env_v
-    passed = (rel <= params.volume_rel_tol and gap <= tol_v
-              and sum(o["volume_mm3"] for o in overlaps) <= tol_v and sum(intrusion.values()) <= tol_v)
-    return VolumeCheck(passed, env_v, cav_v, parts_v, rel, gap, overlaps, intrusion, time.perf_counter() - t0)
+    overlaps = []
+    if overlap_v > tol_v:
+        names = list(solids)
+        for i, a in enumerate(names):
+            for b in names[i + 1:]:
+                if _boxes_overlap(solids[a], solids[b]):
+                    v = (solids[a] ^ solids[b]).volume()
+                    if v > tol_v / len(names) ** 2:
+                        overlaps.append({"parts": [a, b], "volume_mm3": float(f"{v:.3g}")})
+    passed = rel <= params.volume_rel_tol and max(gap, overlap_v, outside) <= tol_v
+    return VolumeCheck(passed, env_v, cav_v, parts_v, rel, gap, overlap_v, overlaps, outside,
+                       time.perf_counter() - t0)
 
 
 # --- (b) walls -----------------------------------------------------------------------
@@ -185,12 +198,12 @@ class WallCheck:
 
 def check_walls(name: str, part: TriMesh, lumen: LumenDistance, params: ChecksParams = ChecksParams()
                 ) -> WallCheck:
-    """(b): exact distances of the corners and centroids of the part's faces near the lumen
-    (faces refined to sample_mm)."""
+    """(b): exact distances of the corners of the part's faces near the lumen (faces refined
+    to sample_mm)."""
     t0 = time.perf_counter()
     limit = params.wall_mm - params.wall_tol_mm
     tri = refined(part, params.sample_mm).triangles
-    pts = face_samples(tri[lumen.faces_near(tri, limit)], midpoints=False)
+    pts = corners(tri[lumen.faces_near(tri, limit)])
     d, q = lumen(pts)
     k = int(np.argmin(d))
     return WallCheck(name, bool(d[k] >= limit), float(d[k]), _r3(pts[k]), _r3(q[k]), len(pts),
@@ -207,7 +220,7 @@ class DemoldCheck:
     at_step_mm: float  # pull distance where the minimum occurs
     location: list[float]  # the part's point (at its start position) that comes closest
     lumen_point: list[float]
-    pull_length_mm: float
+    pull_length_mm: float  # longest traced ray
     n_samples: int
     n_rays: int
     iterations: int
@@ -232,6 +245,20 @@ def _across(points: np.ndarray, d: np.ndarray) -> np.ndarray:
     return np.stack([points @ u, points @ v], axis=1)
 
 
+def _cast_top(lumen_uv: np.ndarray, lumen_h: np.ndarray, uv: np.ndarray, reach_mm: float) -> np.ndarray:
+    """For points at uv (across d): the highest lumen sample along d within reach_mm across
+    d (-inf if none), on a grid of reach/2 cells dilated by two cells (never too low)."""
+    cell = reach_mm / 2.0
+    lo = np.minimum(lumen_uv.min(axis=0), uv.min(axis=0))
+    li = np.floor((lumen_uv - lo) / cell).astype(np.int64)
+    pi = np.floor((uv - lo) / cell).astype(np.int64)
+    shape = np.maximum(li.max(axis=0), pi.max(axis=0)) + 1
+    top = np.full(shape, -np.inf)
+    np.maximum.at(top, (li[:, 0], li[:, 1]), lumen_h)
+    top = maximum_filter(top, size=5, mode="constant", cval=-np.inf)
+    return top[pi[:, 0], pi[:, 1]]
+
+
 def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDistance,
                  params: ChecksParams = ChecksParams()) -> DemoldCheck:
     """(c): move the part along `direction` past the cast; the closest approach to the lumen."""
@@ -239,23 +266,19 @@ def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDi
     d = np.asarray(direction, float).reshape(3)
     d = d / np.linalg.norm(d)
     limit = params.compression_mm - params.demold_tol_mm
-    # rays from faces that pass beside the cast (across d) within the limit (the verdict) plus
-    # report_band_mm (so that near misses are reported exactly)
-    margin = limit + params.report_band_mm + lumen.sample_cover_mm
-    shadow = cKDTree(_across(lumen.samples, d))
-    tri = refined(part, params.sample_mm).triangles
-    radius = np.linalg.norm(tri - tri.mean(axis=1, keepdims=True), axis=2).max(axis=1)
-    lateral, _ = shadow.query(_across(tri.mean(axis=1), d), distance_upper_bound=margin + radius.max())
-    x = face_samples(tri[lateral - radius <= margin])
-    far_side = float((lumen.samples @ d).max()) + margin
-    length = far_side - float((part.vertices @ d).min())
-    s_end = far_side - x @ d  # past this the ray is beyond the cast
+    # rays from points that pass beside the cast (across d) within the limit (the verdict) plus
+    # report_band_mm (near misses reported exactly); a ray ends past the highest lumen point
+    # along d within that reach across d, so points above the cast in their column need none
+    reach = limit + params.report_band_mm + lumen.sample_cover_mm
+    x = corners(refined(part, params.sample_mm).triangles)
     n_samples = len(x)
-    keep = (s_end > 0) & (shadow.query(_across(x, d), distance_upper_bound=margin)[0] <= margin)
+    s_end = _cast_top(_across(lumen.samples, d), lumen.samples @ d, _across(x, d), reach) + reach - x @ d
+    keep = s_end > 0
     x, s_end = x[keep], s_end[keep]
+    length = float(s_end.max()) if len(x) else 0.0
     if len(x) == 0:
         return DemoldCheck(name, True, _r3(d), float("inf"), 0.0, [], [], length, n_samples, 0, 0, 0,
-                           time.perf_counter() - t0, "no part face passes beside the cast")
+                           time.perf_counter() - t0, "no point of the part passes beside the cast")
 
     s = np.zeros(len(x))
     best = np.full(len(x), np.inf)  # lowest clearance per ray
@@ -330,8 +353,8 @@ def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.nda
     t3 = time.perf_counter()
     if not volumes.passed:
         failures.append(f"volumes: parts + cavity vs body rel. error {volumes.rel_error:.2g}, gap "
-                        f"{volumes.gap_mm3:.3g} mm3, overlaps {volumes.overlaps}, cavity intrusion "
-                        f"{ {k: round(v, 4) for k, v in volumes.cavity_intrusion_mm3.items() if v > 0} }")
+                        f"{volumes.gap_mm3:.3g} mm3, overlap {volumes.overlap_mm3:.3g} mm3 {volumes.overlaps}, "
+                        f"outside {volumes.outside_mm3:.3g} mm3")
     for w in walls:
         if not w.passed:
             failures.append(f"walls: part {w.part} comes {w.min_distance_mm:.3f} mm from the lumen at "
