@@ -64,12 +64,13 @@ class TriMesh:
         if self.n_faces == 0:
             return False
         directed = self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-        # each directed edge must appear once, and its reverse once
-        key = directed[:, 0] * (len(self.vertices) + 1) + directed[:, 1]
-        rkey = directed[:, 1] * (len(self.vertices) + 1) + directed[:, 0]
-        if len(np.unique(key)) != len(key):
-            return False
-        return bool(np.isin(rkey, key).all())
+        n = len(self.vertices) + 1
+        key = np.sort(directed[:, 0] * n + directed[:, 1])
+        if np.any(key[1:] == key[:-1]):
+            return False  # a directed edge used twice: non-manifold or inconsistent winding
+        rkey = directed[:, 1] * n + directed[:, 0]
+        pos = np.minimum(np.searchsorted(key, rkey), len(key) - 1)
+        return bool(np.all(key[pos] == rkey))
 
     def transformed(self, matrix: np.ndarray) -> "TriMesh":
         """Apply a 4x4 (or 3x4) affine transform."""
@@ -80,12 +81,16 @@ class TriMesh:
 
     # --- manifold3d bridge -------------------------------------------------------------
     def to_manifold(self):
-        """A `manifold3d.Manifold`; raises ValueError if the mesh is not a valid manifold."""
+        """A `manifold3d.Manifold` in double precision; ValueError if not a valid manifold.
+
+        Double precision matters: float32 moves a vertex at 300 mm by ~3e-5 mm, enough for
+        faces that should coincide across solids to leave slivers in later booleans.
+        """
         import manifold3d as m3d
 
-        mesh = m3d.Mesh(
-            vert_properties=np.ascontiguousarray(self.vertices, dtype=np.float32),
-            tri_verts=np.ascontiguousarray(self.faces, dtype=np.uint32),
+        mesh = m3d.Mesh64(
+            vert_properties=np.ascontiguousarray(self.vertices, dtype=np.float64),
+            tri_verts=np.ascontiguousarray(self.faces, dtype=np.uint64),
         )
         solid = m3d.Manifold(mesh)
         if solid.status() != m3d.Error.NoError:
@@ -94,5 +99,5 @@ class TriMesh:
 
     @staticmethod
     def from_manifold(solid) -> "TriMesh":
-        mesh = solid.to_mesh()
-        return TriMesh(np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts))
+        mesh = solid.to_mesh64()
+        return TriMesh(np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts, dtype=np.int64))
