@@ -88,9 +88,10 @@ class TriMesh:
         """
         import manifold3d as m3d
 
+        # nanobind wants writable, C-ordered arrays of exactly these dtypes
         mesh = m3d.Mesh64(
-            vert_properties=np.ascontiguousarray(self.vertices, dtype=np.float64),
-            tri_verts=np.ascontiguousarray(self.faces, dtype=np.uint64),
+            vert_properties=np.require(self.vertices, np.float64, ["C", "W"]),
+            tri_verts=np.require(self.faces, np.uint64, ["C", "W"]),
         )
         solid = m3d.Manifold(mesh)
         if solid.status() != m3d.Error.NoError:
@@ -100,4 +101,4 @@ class TriMesh:
     @staticmethod
     def from_manifold(solid) -> "TriMesh":
         mesh = solid.to_mesh64()
-        return TriMesh(np.asarray(mesh.vert_properties)[:, :3], np.asarray(mesh.tri_verts, dtype=np.int64))
+        return TriMesh(np.array(mesh.vert_properties[:, :3]), np.array(mesh.tri_verts, dtype=np.int64))
