@@ -155,6 +155,33 @@ def _refine_creases(dist: MeshDistance, verts: np.ndarray, foot: np.ndarray, fac
     return verts, faces, rounds
 
 
+def _drop_sealed_voids(verts: np.ndarray, faces: np.ndarray, distance_mm: float) -> np.ndarray:
+    """Keep the outer shell; drop inner shells, i.e. voids sealed inside the wall.
+
+    The offset region {sd < D} of a connected lumen is connected (each point reaches its
+    closest lumen point within it), so extra shells can only bound pockets of {sd > D}: they
+    appear where two branches' walls all but touch, sealed in the wall. A pocket sealed in
+    the wall is filled by moulding anyway; its own surface is the only one removed."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    # shells are edge-connected face sets (two shells may pinch at one vertex)
+    m = len(faces)
+    half = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    _, edge_id = np.unique(half[:, 0] * len(verts) + half[:, 1], return_inverse=True)
+    rows = np.repeat(np.arange(m), 3)
+    graph = coo_matrix((np.ones(3 * m), (rows, edge_id.reshape(-1))), shape=(m, int(edge_id.max()) + 1)).tocsr()
+    n, label = connected_components(graph @ graph.T, directed=False)
+    if n == 1:
+        return faces
+    tri = verts[faces]
+    vol = np.bincount(label, np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) / 6.0, n)
+    outer = np.argmax(vol)
+    if np.any(np.delete(vol, outer) > 0):
+        raise GeometryError(f"offset by {distance_mm} mm split into separate solids; is the lumen one piece?")
+    return faces[label == outer]
+
+
 def offset_surface(mesh: TriMesh, distance_mm: float, voxel_mm: float | None = None) -> TriMesh:
     """Outer offset of a closed, outward mesh by `distance_mm` (> 0), as a closed mesh.
 
@@ -181,9 +208,13 @@ def offset_surface(mesh: TriMesh, distance_mm: float, voxel_mm: float | None = N
     # exact projection: step along (v - closest) to distance D, keeping the closest point
     verts, foot, _ = _project(dist, verts.astype(np.float64) + origin, distance_mm)
     verts, faces, _ = _refine_creases(dist, verts, foot, faces.astype(np.int64), distance_mm, h / 64)
-    out = TriMesh(verts, faces)
-    if out.volume() < 0:
-        out = TriMesh(out.vertices, out.faces[:, ::-1].copy())
+    if TriMesh(verts, faces).volume() < 0:
+        faces = faces[:, ::-1].copy()
+    faces = _drop_sealed_voids(verts, faces, distance_mm)
+    used = np.unique(faces)
+    remap = np.full(len(verts), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    out = TriMesh(verts[used], remap[faces])
     if not out.is_watertight():
         raise GeometryError(f"offset by {distance_mm} mm is not watertight (voxel {h} mm)")
     return out
