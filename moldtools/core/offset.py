@@ -7,10 +7,12 @@ coarse to fine at their centres, and since sd is 1-Lipschitz a block whose centr
 |f| > (half-diagonal + band) holds no band node and gets the sign of its centre as a
 constant. Marching cubes (scikit-image, Lewiner) then extracts f = 0, and every vertex is
 moved along the exact distance gradient (away from its closest lumen point) to distance
-exactly D, so only the facets' chords deviate from the true offset.
+exactly D, so only the facets' chords deviate from the true offset. Where the offset has a
+concave crease (between branches, at the carina, at CT slice steps) chords across it are
+split until they follow it (`_refine_creases`).
 
 Points deep inside a wide lumen have sd << -D and so f < 0: they are inside the offset,
-which is why the sign (not the unsigned distance) decides and no inner void can appear.
+which is why the sign (not the unsigned distance) decides, and no void opens in the lumen.
 """
 
 from __future__ import annotations
@@ -185,8 +187,9 @@ def _drop_sealed_voids(verts: np.ndarray, faces: np.ndarray, distance_mm: float)
 def offset_surface(mesh: TriMesh, distance_mm: float, voxel_mm: float | None = None) -> TriMesh:
     """Outer offset of a closed, outward mesh by `distance_mm` (> 0), as a closed mesh.
 
-    Vertices lie at distance_mm from `mesh` to rounding; facet interiors within the chord
-    error of the grid (see the module docstring; 0.25 mm voxels keep it below 0.05 mm).
+    Vertices lie at distance_mm from `mesh` to rounding, facet interiors within 0.05 mm at the
+    default 0.25 mm voxel (measured max 0.03-0.045 mm on airways). ValueError on a
+    non-positive distance or voxel; GeometryError if the result is not one closed solid.
     """
     from skimage.measure import marching_cubes
 
