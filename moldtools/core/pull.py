@@ -177,6 +177,7 @@ def smoothed_normals(part: TriMesh, facets: np.ndarray, smoothing_mm: float) -> 
         for _ in range(rounds):
             vn = np.stack([np.bincount(flat, weights=np.repeat(n[:, k], 3), minlength=nv) for k in range(3)], axis=1)
             n = vn[faces].sum(axis=1)
+            n /= max(float(np.abs(n).max()), 1e-300)  # rescale each round: sums grow ~6x per round
     length = np.linalg.norm(n, axis=1, keepdims=True)
     return n / np.where(length > 0, length, 1.0)
 
