@@ -75,7 +75,7 @@ def design_and_write(case, params, outdir: Path, picture: bool) -> int:
         print(f"warning: {w}", file=sys.stderr)
     print(f"wrote {len(files)} files to {outdir}")
     if not result.checks.passed:
-        for f in result.checks.failures():
+        for f in result.checks.failures:
             print(f"error: check failed: {f}", file=sys.stderr)
         return 3
     return 0

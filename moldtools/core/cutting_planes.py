@@ -192,8 +192,11 @@ def _split(solid, plane: CuttingPlane) -> tuple[list, list, int]:
     return groups[0], groups[1], given
 
 
-def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[dict[str, TriMesh], list[dict]]:
-    """Cut, in order, only the sub-part holding each plane's edge. Returns the new parts and one
+def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane],
+               holders: list[str] | None = None) -> tuple[dict[str, TriMesh], list[dict]]:
+    """Cut, in order, only the sub-part holding each plane's edge (found by a ray from the edge
+    into its side, or given per plane in `holders`: the design's extra cuts of a part that
+    failed its checks name the part). Returns the new parts and one
     record per plane: origin, normal, edge, covers, splits ({"from", "into"}; None if not
     applied, with the reason in "note"), pieces (connected pieces on each side after the
     strays far from the edge were given back, see `_split`), strays_given_back.
@@ -202,20 +205,23 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[d
 
     solids = {k: v.to_manifold() for k, v in parts.items()}
     records: list[dict] = []
-    for plane in planes:
+    for k, plane in enumerate(planes):
         side = plane.edge.cut
         rec = {"origin": plane.origin.tolist(), "normal": plane.normal.tolist(),
                "edge": {"branch": plane.edge.branch, "edge": plane.edge.edge, "cut": side},
                "covers": [list(c) for c in plane.covers], "splits": None}
         if plane.warning:
             rec["warning"] = plane.warning
-        names = sorted(k for k in solids if k.startswith(side))
-        hit = _first_hit([solids[k] for k in names], plane.origin, plane.into_part)
-        if hit is None:
-            rec["note"] = f"no part {side}* lies on the {side} side of the edge"
-            records.append(rec)
-            continue
-        holder = names[hit]
+        names = sorted(n for n in solids if n.startswith(side))
+        if holders is not None:
+            holder = holders[k]
+        else:
+            hit = _first_hit([solids[n] for n in names], plane.origin, plane.into_part)
+            if hit is None:
+                rec["note"] = f"no part {side}* lies on the {side} side of the edge"
+                records.append(rec)
+                continue
+            holder = names[hit]
         pos, neg, given = _split(solids[holder], plane)
         if not pos or not neg:
             rec["note"] = f"the plane misses part {holder}"
@@ -227,7 +233,7 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane]) -> tuple[d
         if holder == side:
             into = [f"{side}1", f"{side}2"]
         else:
-            used = [int(k[len(side):]) for k in solids if k.startswith(side) and k[len(side):].isdigit()]
+            used = [int(n[len(side):]) for n in solids if n.startswith(side) and n[len(side):].isdigit()]
             into = [holder, f"{side}{max(used) + 1}"]
         del solids[holder]
         solids[into[0]], solids[into[1]] = halves

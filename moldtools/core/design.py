@@ -18,10 +18,10 @@ import numpy as np
 from moldtools.core.body import BodyParams, BodyResult, build_main_body
 from moldtools.core.case import AirwayCase
 from moldtools.core.centerline_tree import simplify_tree
-from moldtools.core.checks import ChecksParams, ChecksReport, run_checks
-from moldtools.core.criticality import CriticalEdge, CriticalityParams, find_critical_edges
+from moldtools.core.checks import ChecksParams, ChecksReport, DemoldCheck, LumenDistance, check_demold, run_checks
+from moldtools.core.criticality import CriticalEdge, CriticalityParams, evaluate_theta
 from moldtools.core.cutting_mesh import CuttingMesh, CuttingMeshParams, build_cutting_mesh, split_body
-from moldtools.core.cutting_planes import apply_cuts, plan_cuts
+from moldtools.core.cutting_planes import CuttingPlane, apply_cuts, plan_cuts, plane_for_edge
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.frame import MainFrame, fit_main_frame
 from moldtools.core.io.mesh_io import write_stl
@@ -48,6 +48,10 @@ class DesignParams:
     clean: CleanParams = field(default_factory=CleanParams)
     pull: PullParams = field(default_factory=PullParams)
     checks: ChecksParams = field(default_factory=ChecksParams)
+    # theta is checked only at centerline edges: a part that still fails (no pull cone, or it
+    # comes too close to the cast when pulled) is cut again through the centerline edge
+    # nearest to where it fails, at most this many extra cuts in all
+    max_extra_cuts: int = 8
 
     def validate(self) -> None:
         if not (np.isfinite(self.simplify_tol_mm) and self.simplify_tol_mm >= 0):
@@ -161,7 +165,9 @@ def run_design(case: AirwayCase, params: DesignParams | None = None) -> DesignRe
     split = split_body(body.body, cut, frame)
     warnings += split.warnings
     clock.lap("split_ab")
-    critical = find_critical_edges(cut, tree, frame, params.criticality)
+    theta = evaluate_theta(cut, tree, frame, params.criticality)
+    critical = theta.critical
+    warnings += theta.warnings
     clock.lap("criticality")
     planes = plan_cuts(critical, frame)
     sub_parts, plane_records = apply_cuts({"A": split[0], "B": split[1]}, planes)
@@ -170,11 +176,11 @@ def run_design(case: AirwayCase, params: DesignParams | None = None) -> DesignRe
     cleaned, clean_notes = clean_parts(sub_parts, params.clean)
     warnings += clean_notes
     clock.lap("clean_parts")
-    parts = [
-        MoldPart(name, mesh, part_pull_direction(name, mesh, tbt, frame, tree, params.pull))
-        for name, mesh in cleaned.items()
-    ]
-    clock.lap("pull_directions")
+    refined = _refine_failing_parts(cleaned, tbt, frame, tree, LumenDistance(case.lumen), params)
+    plane_records += refined.records
+    warnings += refined.warnings
+    parts = [MoldPart(name, mesh, refined.pulls[name]) for name, mesh in refined.parts.items()]
+    clock.lap("pull_and_refine")
     checks = run_checks(body, tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in parts], params.checks)
     clock.lap("checks")
     clock.total()
@@ -207,6 +213,87 @@ def exploded_view(result: DesignResult, width_px: int = 1400, height_px: int = 1
     view = View(toward_viewer=rot.T @ np.array([0.9, 1.0, 0.45]), up=rot.T @ np.array([0.0, 0.0, 1.0]),
                 width_px=width_px, height_px=height_px)
     return render(items, view)
+
+
+@dataclass
+class _Refined:
+    parts: dict[str, TriMesh]
+    pulls: dict[str, PullResult]
+    records: list[dict]
+    warnings: list[str]
+
+
+def _failure_point(pull: PullResult, demold: DemoldCheck | None) -> np.ndarray | None:
+    """Where a part fails to come off (its limiting facet, or its closest approach), or None."""
+    if pull.direction is None:
+        return pull.worst_point
+    if demold is not None and not demold.passed:
+        return np.asarray(demold.location, float)
+    return None
+
+
+def _edge_plane_near(tree: CenterlineTree, frame: MainFrame, side: str, where: np.ndarray,
+                     used: set[tuple[int, int]]) -> CuttingPlane | None:
+    """The cutting plane of the centerline edge nearest to `where` not yet used on this part."""
+    candidates = []
+    for branch, k, p0, p1 in tree.edges():
+        e = p1 - p0
+        t = np.clip((where - p0) @ e / max(e @ e, 1e-12), 0.0, 1.0)
+        candidates.append((float(np.linalg.norm(p0 + t * e - where)), branch, k, p0, p1))
+    for _, branch, k, p0, p1 in sorted(candidates, key=lambda c: c[:3]):
+        if (branch, k) in used:
+            continue
+        edge = CriticalEdge(branch, k, float("nan"), float("nan"), side, p0, p1, tree.branch(branch).radius_mm)
+        try:
+            return plane_for_edge(edge, frame.normal)
+        except GeometryError:
+            continue  # edge along the main-plane normal: no plane through it contains the normal
+    return None
+
+
+def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tree: CenterlineTree,
+                          lumen: LumenDistance, params: DesignParams) -> _Refined:
+    """Pull directions of all parts; parts that still fail get extra cuts (see DesignParams)."""
+    pulls: dict[str, PullResult] = {}
+    demolds: dict[str, DemoldCheck] = {}
+    used: dict[str, set[tuple[int, int]]] = {name: set() for name in parts}
+    records: list[dict] = []
+    warnings: list[str] = []
+    extra = 0
+    while True:
+        for name, mesh in parts.items():
+            if name not in pulls:
+                pulls[name] = part_pull_direction(name, mesh, tbt, frame, tree, params.pull)
+                if pulls[name].direction is not None:
+                    demolds[name] = check_demold(name, mesh, pulls[name].direction, lumen, params.checks)
+        failing = {n: w for n in parts if (w := _failure_point(pulls[n], demolds.get(n))) is not None}
+        if not failing or extra >= params.max_extra_cuts:
+            break
+        planes, holders = [], []
+        for name, where in sorted(failing.items())[: params.max_extra_cuts - extra]:
+            plane = _edge_plane_near(tree, frame, name[0], where, used[name])
+            if plane is None:
+                warnings.append(f"part {name} fails at {np.round(where, 1).tolist()} and no centerline edge is left to cut it")
+                continue
+            planes.append(plane)
+            holders.append(name)
+        if not planes:
+            break
+        parts, recs = apply_cuts(parts, planes, holders)
+        for plane, name, rec in zip(planes, holders, recs):
+            extra += 1
+            rec["reason"] = f"part {name} failed demolding at {np.round(failing[name], 2).tolist()}"
+            records.append(rec)
+            cut_edge = {(plane.edge.branch, plane.edge.edge)}
+            for child in rec["splits"]["into"] if rec["splits"] else [name]:
+                used[child] = used.get(name, set()) | cut_edge
+                pulls.pop(child, None)
+                demolds.pop(child, None)
+        if any(rec.get("pieces", [1, 1]) != [1, 1] for rec in recs):
+            parts, notes = clean_parts(parts, params.clean)  # a cut left a part in pieces
+            warnings += notes
+            pulls, demolds = {}, {}
+    return _Refined(parts, pulls, records, warnings)
 
 
 def write_design(outdir: str | Path, result: DesignResult, picture: bool = True) -> dict[str, Path]:
