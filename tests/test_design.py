@@ -1,0 +1,119 @@
+"""`moldtools design` end to end, as a user runs it: real files in, real files out.
+
+One design of the built-in sample (a smaller lumen than the default, same anatomy) is run
+through the CLI in a subprocess and its outputs are checked as geometry: every part a
+watertight solid, parts + cavity filling the body, the report consistent with the files,
+and the exit status consistent with the self-checks. Bad input must give exit 2, one
+`error:` line and no output folder.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from moldtools.core.io.mesh_io import read_mesh
+from moldtools.core.sample import SampleParams, write_sample
+
+from conftest import SHARED
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _cli(*args: str | Path, timeout: int = 1500) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "moldtools.cli", *map(str, args)], cwd=REPO,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def designed(tmp_path_factory):
+    """The sample (seed 0, 60k-triangle lumen) designed through the CLI."""
+    root = tmp_path_factory.mktemp("design")
+    files = write_sample(root / "sample", SampleParams(seed=0, target_triangles=60_000))
+    out = root / "mold"
+    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out)
+    return proc, out, files
+
+
+@pytest.mark.slow
+def test_design_writes_watertight_parts_that_fill_the_body(designed):
+    proc, out, _ = designed
+    assert proc.returncode in (0, 3), proc.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["version"] == 1
+    for key in ("params", "main_plane", "body", "cavity", "tbt_part", "parts", "critical_edges",
+                "cutting_planes", "checks", "timings_s"):
+        assert key in report
+    assert len(report["parts"]) >= 2
+    total = 0.0
+    for part in report["parts"]:
+        mesh = read_mesh(out / part["file"])
+        assert mesh.is_watertight(), part["name"]
+        assert part["watertight"] is True
+        assert np.isclose(mesh.volume(), part["volume_mm3"], rtol=1e-4), part["name"]
+        total += mesh.volume()
+    # the parts fill the main body (box minus core-plate pocket minus cavity) exactly
+    assert abs(total - report["body"]["volume_mm3"]) / report["body"]["volume_mm3"] < 1e-4
+    tbt = read_mesh(out / report["tbt_part"]["file"])
+    assert tbt.is_watertight() and tbt.volume() > 0
+    # the main plane's normal is a unit vector and the timings are all there
+    assert np.isclose(np.linalg.norm(report["main_plane"]["normal"]), 1.0)
+    assert report["timings_s"]["total"] > 0
+    assert (out / "exploded.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow
+def test_exit_status_and_messages_follow_the_checks(designed):
+    proc, out, _ = designed
+    report = json.loads((out / "report.json").read_text())
+    checks = report["checks"]
+    assert checks["walls"], "the wall check ran on every part"
+    for wall in checks["walls"]:
+        assert wall["min_distance_mm"] >= 2.0 - 0.05, wall
+    if checks["passed"]:
+        assert proc.returncode == 0
+        assert all(p["pull_direction"] is not None for p in report["parts"])
+    else:
+        # a failing mold is never silent: exit 3 and every failure on stderr, with where
+        assert proc.returncode == 3
+        for failure in checks["failures"]:
+            assert failure in proc.stderr
+            assert "[" in failure  # a location in mm
+    for part in report["parts"]:
+        d = part["pull_direction"]
+        if d is not None:
+            assert np.isclose(np.linalg.norm(d), 1.0, atol=1e-5)
+    planes = report["cutting_planes"]
+    assert sum(1 for p in planes if p["splits"]) == len(report["parts"]) - 2
+
+
+def test_open_centimetre_lumen_is_refused_and_nothing_written(tmp_path):
+    src = SHARED / "data" / "bad" / "trachea_patch_open_cm.stl.gz"
+    lumen = tmp_path / "trachea.stl"
+    lumen.write_bytes(gzip.decompress(src.read_bytes()))
+    csv = tmp_path / "c.csv"
+    csv.write_text("x,y,z\n0,0,0\n0,0,10\n")
+    out = tmp_path / "out"
+    proc = _cli("design", lumen, csv, "-o", out)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "trachea.stl" in lines[0]
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("option", [["--wall-mm", "-1"], ["--grid-mm", "0"], ["--theta-min-deg", "200"],
+                                    ["--compression-mm", "3"]])
+def test_nonsense_parameters_are_refused(tmp_path, option):
+    out = tmp_path / "out"
+    proc = _cli("design", SHARED / "data" / "lidc0066" / "LIDC0066_airway_gen0-4_mm.stl",
+                SHARED / "data" / "lidc0066" / "LIDC0066_centerline_mm.csv", "-o", out, *option)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith("error: ") and len(proc.stderr.strip().splitlines()) == 1
+    assert not out.exists()
