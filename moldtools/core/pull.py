@@ -188,7 +188,7 @@ def _solve(q: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray | None, int]:
     the few facets that face the motion most bind, the thousands of others never do."""
     order = np.argsort(-(q @ centre))
     rows = order[:min(len(q), 64)]
-    while True:
+    for _ in range(len(q) // 64 + 2):  # each round adds rows, so this bound is never hit
         a_ub = np.hstack([q[rows], np.ones((len(rows), 1))])
         res = linprog(c=[0.0, 0.0, 0.0, -1.0], A_ub=a_ub, b_ub=np.ones(len(rows)),
                       A_eq=[[*centre, 0.0]], b_eq=[1.0],
@@ -196,11 +196,13 @@ def _solve(q: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray | None, int]:
         if res.status != 0:
             return None, len(rows)
         d, t = res.x[:3], res.x[3]
-        viol = np.flatnonzero(q @ d + t > 1.0 + 1e-9)
+        # rows violated beyond the solver's own feasibility tolerance and not yet in the LP
+        viol = np.setdiff1d(np.flatnonzero(q @ d + t > 1.0 + 1e-7), rows)
         if len(viol) == 0:
             return d / np.linalg.norm(d), len(rows)
         worst = viol[np.argsort(-(q[viol] @ d))[:64]]
         rows = np.union1d(rows, worst)
+    return None, len(rows)
 
 
 def pull_direction(part: TriMesh, facets: np.ndarray, nominal: np.ndarray,
