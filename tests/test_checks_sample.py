@@ -1,0 +1,53 @@
+"""Parts, pull directions and self-checks on the built-in sample's real design (slow)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from moldtools.core.case import load_case
+from moldtools.core.design import run_design
+from moldtools.core.sample import SampleParams, write_sample
+
+
+@pytest.fixture(scope="module")
+def design(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sample")
+    files = write_sample(out, SampleParams(seed=0, target_triangles=50_000))
+    case = load_case(files["lumen.stl"], files["centerline.csv"])
+    return run_design(case)
+
+
+@pytest.mark.slow
+def test_sample_parts_are_single_solids_with_pulls(design):
+    assert len(design.parts) >= 2
+    for part in design.parts:
+        assert len(part.mesh.to_manifold().decompose()) == 1 and part.mesh.is_watertight()
+        pull = part.pull
+        assert pull.n_facets > 0  # every part holds some of the cavity
+        if pull.feasible:
+            assert abs(np.linalg.norm(pull.direction) - 1.0) < 1e-9 and pull.margin >= 0.0
+        else:
+            assert pull.direction is None and pull.margin < 0.0
+            assert any(f.startswith(f"part {part.name} has no pull direction") for f in design.checks.failures)
+
+
+@pytest.mark.slow
+def test_sample_checks_volumes_walls_and_demolding(design):
+    checks = design.checks
+    vol = checks.volumes
+    assert vol.passed and vol.rel_error <= 1e-4
+    assert vol.overlap_mm3 <= 1e-4 * vol.envelope_mm3 and vol.gap_mm3 <= 1e-4 * vol.envelope_mm3
+    assert vol.parts_mm3 == pytest.approx(sum(p.mesh.volume() for p in design.parts), rel=1e-9)
+    assert len(checks.walls) == len(design.parts)
+    for w in checks.walls:
+        assert w.passed and 1.95 <= w.min_distance_mm <= 2.05  # the cavity is the 2 mm offset
+    with_pull = [p.name for p in design.parts if p.pull.direction is not None]
+    assert [c.part for c in checks.demolding] == with_pull
+    for c in checks.demolding:
+        assert c.min_clearance_mm <= 2.05  # the part starts at the wall
+        if not c.passed:
+            assert c.min_clearance_mm < 0.75 and c.message in checks.failures and len(c.location) == 3
+    assert checks.passed == (not checks.failures)
+    report = checks.to_dict()
+    assert set(report) >= {"passed", "failures", "volumes", "walls", "demolding", "timings_s"}
