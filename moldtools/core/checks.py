@@ -39,6 +39,7 @@ from scipy.spatial import cKDTree
 from moldtools.core.distance import MeshDistance
 from moldtools.core.errors import GeometryError
 from moldtools.core.mesh import TriMesh
+from moldtools.core.parts import boxes_touch
 
 
 @dataclass
@@ -135,11 +136,6 @@ def _solid(mesh: TriMesh, what: str):
         raise GeometryError(f"checks: {what} is not a valid solid ({exc})") from exc
 
 
-def _boxes_overlap(a, b) -> bool:
-    ba, bb = np.asarray(a.bounding_box()), np.asarray(b.bounding_box())
-    return bool(np.all(ba[:3] <= bb[3:]) and np.all(bb[:3] <= ba[3:]))
-
-
 def check_volumes(parts: dict[str, TriMesh], envelope, cavity, params: ChecksParams = ChecksParams()
                   ) -> VolumeCheck:
     """(a) for manifold3d solids `envelope` (what parts and cavity must fill: box minus the
@@ -170,7 +166,7 @@ def check_volumes(parts: dict[str, TriMesh], envelope, cavity, params: ChecksPar
         names = list(solids)
         for i, a in enumerate(names):
             for b in names[i + 1:]:
-                if _boxes_overlap(solids[a], solids[b]):
+                if boxes_touch(solids[a], solids[b]):
                     v = (solids[a] ^ solids[b]).volume()
                     if v > tol_v / len(names) ** 2:
                         overlaps.append({"parts": [a, b], "volume_mm3": float(f"{v:.3g}")})

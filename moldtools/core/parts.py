@@ -52,7 +52,8 @@ def _bounds(solid) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(box[:3], dtype=float), np.asarray(box[3:], dtype=float)
 
 
-def _boxes_touch(a, b, tol_mm: float = 1e-3) -> bool:
+def boxes_touch(a, b, tol_mm: float = 1e-3) -> bool:
+    """The bounding boxes of two manifold3d solids overlap or touch (within tol_mm)."""
     alo, ahi = _bounds(a)
     blo, bhi = _bounds(b)
     return bool(np.all(alo <= bhi + tol_mm) and np.all(blo <= ahi + tol_mm))
@@ -61,7 +62,7 @@ def _boxes_touch(a, b, tol_mm: float = 1e-3) -> bool:
 def face_contact_mm2(a, b) -> tuple[float, object | None]:
     """Shared face area of two manifold3d solids and their union if they form one solid
     (else 0 and None). Solids touching only along an edge or at a point stay two."""
-    if not _boxes_touch(a, b):
+    if not boxes_touch(a, b):
         return 0.0, None
     union = a + b
     if len(union.decompose()) != 1:
