@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -51,7 +51,7 @@ class DesignParams:
     # theta is checked only at centerline edges: a part that still fails (no pull cone, or it
     # comes too close to the cast when pulled) is cut again through the centerline edge
     # nearest to where it fails, at most this many extra cuts in all
-    max_extra_cuts: int = 8
+    max_extra_cuts: int = 6
 
     def validate(self) -> None:
         if not (np.isfinite(self.simplify_tol_mm) and self.simplify_tol_mm >= 0):
@@ -175,6 +175,8 @@ def run_design(case: AirwayCase, params: DesignParams | None = None) -> DesignRe
     clock.lap("cutting_planes")
     cleaned, clean_notes = clean_parts(sub_parts, params.clean)
     warnings += clean_notes
+    cleaned, tbt, fill_notes = _fill_enclosed_islands(cleaned, tbt, body, frame)
+    warnings += fill_notes
     clock.lap("clean_parts")
     refined = _refine_failing_parts(cleaned, tbt, frame, tree, LumenDistance(case.lumen), params)
     plane_records += refined.records
@@ -215,6 +217,33 @@ def exploded_view(result: DesignResult, width_px: int = 1400, height_px: int = 1
     return render(items, view)
 
 
+def _fill_enclosed_islands(parts: dict[str, TriMesh], tbt: TBTResult, body: BodyResult,
+                           frame: MainFrame) -> tuple[dict[str, TriMesh], TBTResult, list[str]]:
+    """Mold islands that touch no other part and not the box are enclosed by the cast (the
+    offset walls of neighbouring branches meet around them): no pull frees them, so they
+    are given to the silicone: cavity and TBT part grow by the island, the cast gets a thin
+    web there. `clean_parts` names such pieces "<part>_island<k>"."""
+    import manifold3d as m3d
+
+    enclosed = {}
+    for name, mesh in parts.items():
+        local = frame.to_local(mesh.vertices)
+        inside = np.all(local.min(axis=0) > body.local_min + 1e-3) and np.all(local.max(axis=0) < body.local_max - 1e-3)
+        if "_island" in name and inside:
+            enclosed[name] = mesh
+    if not enclosed:
+        return parts, tbt, []
+    fill = m3d.Manifold.batch_boolean([m.to_manifold() for m in enclosed.values()], m3d.OpType.Add)
+    gross = tbt.solids.get("gross", tbt.gross.to_manifold()) + fill
+    part = tbt.solids.get("part", tbt.part.to_manifold()) + fill
+    tbt = replace(tbt, gross=TriMesh.from_manifold(gross), part=TriMesh.from_manifold(part),
+                  solids={**tbt.solids, "gross": gross, "part": part})
+    notes = [f"mold island {name} ({m.volume():.2f} mm3 at {np.round(m.vertices.mean(axis=0), 1).tolist()}) is "
+             "enclosed by the cast and cannot be pulled: filled with silicone (a web between the branches there)"
+             for name, m in enclosed.items()]
+    return {n: m for n, m in parts.items() if n not in enclosed}, tbt, notes
+
+
 @dataclass
 class _Refined:
     parts: dict[str, TriMesh]
@@ -251,6 +280,31 @@ def _edge_plane_near(tree: CenterlineTree, frame: MainFrame, side: str, where: n
     return None
 
 
+# tilts (deg) tried, in order, when a part's LP pull direction fails the demolding check
+_TILTS_DEG = (3.0, 6.0, 10.0)
+
+
+def _tilt_pull(name: str, part: TriMesh, pull: PullResult, demold: DemoldCheck, lumen: LumenDistance,
+               params: DesignParams) -> tuple[PullResult, DemoldCheck]:
+    """The cone's direction is a circular-tube model; where a part grazes the cast (at a
+    bifurcation, a blind end), tilting the pull a few degrees away from the closest approach
+    often clears it. The demolding check decides; the first tilt that passes is kept."""
+    d = np.asarray(pull.direction, float)
+    away = np.asarray(demold.location, float) - np.asarray(demold.lumen_point, float)
+    away -= (away @ d) * d
+    if np.linalg.norm(away) < 1e-9:
+        return pull, demold
+    away /= np.linalg.norm(away)
+    for deg in _TILTS_DEG:
+        a = np.radians(deg)
+        tilted = np.cos(a) * d + np.sin(a) * away
+        check = check_demold(name, part, tilted, lumen, params.checks)
+        if check.passed:
+            note = f"{pull.message}; tilted {deg:g} deg away from the cast at {np.round(demold.location, 1).tolist()} to clear it"
+            return replace(pull, direction=tilted, message=note), check
+    return pull, demold
+
+
 def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tree: CenterlineTree,
                           lumen: LumenDistance, params: DesignParams) -> _Refined:
     """Pull directions of all parts; parts that still fail get extra cuts (see DesignParams)."""
@@ -266,6 +320,8 @@ def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: Main
                 pulls[name] = part_pull_direction(name, mesh, tbt, frame, tree, params.pull)
                 if pulls[name].direction is not None:
                     demolds[name] = check_demold(name, mesh, pulls[name].direction, lumen, params.checks)
+                    if not demolds[name].passed:
+                        pulls[name], demolds[name] = _tilt_pull(name, mesh, pulls[name], demolds[name], lumen, params)
         failing = {n: w for n in parts if (w := _failure_point(pulls[n], demolds.get(n))) is not None}
         if not failing or extra >= params.max_extra_cuts:
             break
