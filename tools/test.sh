@@ -3,4 +3,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export QTWEBENGINE_DISABLE_SANDBOX=1
-exec .venv/bin/python -m pytest -q -rs "$@"
+# two workers (the CI machines have 2 cores); a file's tests stay on one worker so its
+# module fixtures (a design, a FreeCAD session) are built once
+exec .venv/bin/python -m pytest -q -rs -n 2 --dist loadfile "$@"
