@@ -89,8 +89,10 @@ def test_exit_status_and_messages_follow_the_checks(designed):
         d = part["pull_direction"]
         if d is not None:
             assert np.isclose(np.linalg.norm(d), 1.0, atol=1e-5)
-    planes = report["cutting_planes"]
-    assert sum(1 for p in planes if p["splits"]) == len(report["parts"]) - 2
+    # every part comes from the A/B split or a recorded cut (or is an island of one)
+    made = {"A", "B"} | {n for p in report["cutting_planes"] if p["splits"] for n in p["splits"]["into"]}
+    for part in report["parts"]:
+        assert part["name"].split("_island")[0] in made, part["name"]
 
 
 def test_open_centimetre_lumen_is_refused_and_nothing_written(tmp_path):

@@ -24,7 +24,7 @@ from moldtools.core.cutting_mesh import CuttingMesh, CuttingMeshParams, build_cu
 from moldtools.core.cutting_planes import CuttingPlane, apply_cuts, plan_cuts, plane_for_edge
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.frame import MainFrame, fit_main_frame
-from moldtools.core.io.mesh_io import write_stl
+from moldtools.core.io.mesh_io import weld_vertices, write_stl
 from moldtools.core.io.staging import staged_output
 from moldtools.core.mesh import TriMesh
 from moldtools.core.parts import CleanParams, clean_parts
@@ -181,7 +181,9 @@ def run_design(case: AirwayCase, params: DesignParams | None = None) -> DesignRe
     refined = _refine_failing_parts(cleaned, tbt, frame, tree, LumenDistance(case.lumen), params)
     plane_records += refined.records
     warnings += refined.warnings
-    parts = [MoldPart(name, mesh, refined.pulls[name]) for name, mesh in refined.parts.items()]
+    # checked as they will be written (see _printable)
+    parts = [MoldPart(name, _printable(name, mesh), refined.pulls[name]) for name, mesh in refined.parts.items()]
+    tbt = replace(tbt, part=_printable("tbt_part", tbt.part))
     clock.lap("pull_and_refine")
     checks = run_checks(body, tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in parts], params.checks)
     clock.lap("checks")
@@ -327,7 +329,7 @@ def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: Main
             break
         planes, holders = [], []
         for name, where in sorted(failing.items())[: params.max_extra_cuts - extra]:
-            plane = _edge_plane_near(tree, frame, name[0], where, used[name])
+            plane = _edge_plane_near(tree, frame, name[0], where, used.get(name, set()))
             if plane is None:
                 warnings.append(f"part {name} fails at {np.round(where, 1).tolist()} and no centerline edge is left to cut it")
                 continue
@@ -345,11 +347,51 @@ def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: Main
                 used[child] = used.get(name, set()) | cut_edge
                 pulls.pop(child, None)
                 demolds.pop(child, None)
-        if any(rec.get("pieces", [1, 1]) != [1, 1] for rec in recs):
-            parts, notes = clean_parts(parts, params.clean)  # a cut left a part in pieces
-            warnings += notes
-            pulls, demolds = {}, {}
+        for rec in recs:
+            if rec["splits"]:  # the two halves as single solids: slivers dropped, strays merged
+                halves = {c: parts.pop(c) for c in rec["splits"]["into"]}
+                halves, notes = clean_parts(halves, params.clean)
+                parts.update(halves)
+                warnings += notes
     return _Refined(parts, pulls, records, warnings)
+
+
+# Booleans can leave a part touching itself at a point, or vertices closer than float32
+# resolution (~1e-5 mm at 100 mm): in an STL these fuse and the solid read back is no longer
+# watertight. They are separated by moving the fused corners this far into their own faces.
+_STL_SEPARATE_MM = 1e-4
+
+
+def _as_written(mesh: TriMesh) -> TriMesh:
+    """The mesh as a reader of its binary STL gets it: float32 corners, equal ones welded."""
+    return weld_vertices(TriMesh(mesh.vertices.astype(np.float32).astype(np.float64), mesh.faces))
+
+
+def _separate_fused_corners(mesh: TriMesh) -> TriMesh:
+    """Move vertices that share a float32 position towards their own neighbours' centroid."""
+    _, inv, count = np.unique(mesh.vertices.astype(np.float32), axis=0, return_inverse=True, return_counts=True)
+    fused = np.flatnonzero(count[inv.ravel()] > 1)
+    v = mesh.vertices.copy()
+    edges = mesh.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    for i in fused:
+        nbrs = np.unique(edges[edges[:, 0] == i, 1])
+        step = v[nbrs].mean(axis=0) - v[i]
+        v[i] += _STL_SEPARATE_MM * step / max(float(np.linalg.norm(step)), 1e-12)
+    return TriMesh(v, mesh.faces)
+
+
+def _printable(name: str, mesh: TriMesh) -> TriMesh:
+    """`mesh`, with tiny edges collapsed and fused corners separated if needed so that its STL
+    reads back watertight (moves the surface by <= _STL_SEPARATE_MM); GeometryError if not."""
+    if _as_written(mesh).is_watertight():
+        return mesh
+    # edges shorter than float32 resolution collapse (manifold3d simplify moves no surface
+    # by more than the tolerance); corners of a self-touching point are pulled apart
+    collapsed = TriMesh.from_manifold(mesh.to_manifold().simplify(_STL_SEPARATE_MM))
+    fixed = _separate_fused_corners(collapsed)
+    if not _as_written(fixed).is_watertight():
+        raise GeometryError(f"{name} is not watertight once written as STL (float32); nothing written")
+    return fixed
 
 
 def write_design(outdir: str | Path, result: DesignResult, picture: bool = True) -> dict[str, Path]:
@@ -361,8 +403,8 @@ def write_design(outdir: str | Path, result: DesignResult, picture: bool = True)
     """
     solids = {p.name: p.mesh for p in result.parts} | {"tbt_part": result.tbt.part}
     for name, mesh in solids.items():
-        if not mesh.is_watertight():
-            raise GeometryError(f"{name} is not watertight; nothing written")
+        if not _as_written(mesh).is_watertight():
+            raise GeometryError(f"{name} is not watertight once written as STL; nothing written")
     written: dict[str, Path] = {}
     with staged_output(outdir) as tmp:
         files = {}
