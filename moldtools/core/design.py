@@ -367,8 +367,8 @@ def _as_written(mesh: TriMesh) -> TriMesh:
     return weld_vertices(TriMesh(mesh.vertices.astype(np.float32).astype(np.float64), mesh.faces))
 
 
-def _separate_fused_corners(mesh: TriMesh) -> TriMesh:
-    """Move vertices that share a float32 position towards their own neighbours' centroid."""
+def _separate_fused_corners(mesh: TriMesh, step_mm: float) -> TriMesh:
+    """Move vertices that share a float32 position `step_mm` towards their own neighbours' centroid."""
     _, inv, count = np.unique(mesh.vertices.astype(np.float32), axis=0, return_inverse=True, return_counts=True)
     fused = np.flatnonzero(count[inv.ravel()] > 1)
     v = mesh.vertices.copy()
@@ -376,22 +376,23 @@ def _separate_fused_corners(mesh: TriMesh) -> TriMesh:
     for i in fused:
         nbrs = np.unique(edges[edges[:, 0] == i, 1])
         step = v[nbrs].mean(axis=0) - v[i]
-        v[i] += _STL_SEPARATE_MM * step / max(float(np.linalg.norm(step)), 1e-12)
+        v[i] += step_mm * step / max(float(np.linalg.norm(step)), 1e-12)
     return TriMesh(v, mesh.faces)
 
 
 def _printable(name: str, mesh: TriMesh) -> TriMesh:
     """`mesh`, with tiny edges collapsed and fused corners separated if needed so that its STL
-    reads back watertight (moves the surface by <= _STL_SEPARATE_MM); GeometryError if not."""
+    reads back watertight (moves the surface by < 0.01 mm); GeometryError if not."""
     if _as_written(mesh).is_watertight():
         return mesh
     # edges shorter than float32 resolution collapse (manifold3d simplify moves no surface
     # by more than the tolerance); corners of a self-touching point are pulled apart
-    collapsed = TriMesh.from_manifold(mesh.to_manifold().simplify(_STL_SEPARATE_MM))
-    fixed = _separate_fused_corners(collapsed)
-    if not _as_written(fixed).is_watertight():
-        raise GeometryError(f"{name} is not watertight once written as STL (float32); nothing written")
-    return fixed
+    fixed = TriMesh.from_manifold(mesh.to_manifold().simplify(_STL_SEPARATE_MM))
+    for k in range(4):  # a corner pulled towards a centroid it shares may need a longer step
+        fixed = _separate_fused_corners(fixed, _STL_SEPARATE_MM * 4**k)
+        if _as_written(fixed).is_watertight():
+            return fixed
+    raise GeometryError(f"{name} is not watertight once written as STL (float32); nothing written")
 
 
 def write_design(outdir: str | Path, result: DesignResult, picture: bool = True) -> dict[str, Path]:
