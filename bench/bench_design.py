@@ -142,7 +142,10 @@ def main() -> int:
     sizes = []
     for n in (int(s) for s in args.sizes.split(",")):
         out = subprocess.run([sys.executable, __file__, "--child", str(n), "--runs", str(args.runs)],
-                             capture_output=True, text=True, check=True)
+                             capture_output=True, text=True)
+        if out.returncode != 0:
+            print(out.stderr, file=sys.stderr)
+            return out.returncode
         sizes.append(json.loads(out.stdout.strip().splitlines()[-1]))
         print(f"{n}: total {sizes[-1]['median_s']['total']:.3f} s", flush=True)
     (HERE / "results.json").write_text(json.dumps({"baseline": baseline, "sizes": sizes}, indent=1))
