@@ -327,16 +327,19 @@ class ChecksReport:
 
 
 def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.ndarray | None]],
-               params: ChecksParams = ChecksParams()) -> ChecksReport:
+               params: ChecksParams = ChecksParams(), lumen_distance: LumenDistance | None = None,
+               demolded: dict[str, DemoldCheck] | None = None) -> ChecksReport:
     """(a)-(c) for the parts of a design; `body` a BodyResult, `tbt` a TBTResult, parts as
-    (name, mesh, pull direction or None: a part without a direction fails (c))."""
+    (name, mesh, pull direction or None: a part without a direction fails (c)).
+    `lumen_distance`: the lumen's distance structure if the caller has one; `demolded`: (c)
+    already run by the caller on exactly these meshes and directions, by part name."""
     t0 = time.perf_counter()
     box = body.solids.get("box") or _solid(body.box, "the main body's box")
     plate = body.solids.get("plate_gross") or _solid(body.plate_gross, "the core plate")
     cavity = tbt.solids.get("gross") or _solid(tbt.gross, "the TBT gross shape")
     volumes = check_volumes({n: m for n, m, _ in parts}, box - plate, cavity, params)
     t1 = time.perf_counter()
-    dist = LumenDistance(lumen)
+    dist = lumen_distance or LumenDistance(lumen)
     walls = [check_walls(n, m, dist, params) for n, m, _ in parts]
     t2 = time.perf_counter()
     demold = []
@@ -345,7 +348,8 @@ def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.nda
         if direction is None:
             failures.append(f"part {n} has no pull direction (empty cone): it needs another cut")
             continue
-        demold.append(check_demold(n, m, direction, dist, params))
+        done = (demolded or {}).get(n)
+        demold.append(done if done is not None else check_demold(n, m, direction, dist, params))
     t3 = time.perf_counter()
     if not volumes.passed:
         failures.append(f"volumes: parts + cavity vs body rel. error {volumes.rel_error:.2g}, gap "

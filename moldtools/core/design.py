@@ -178,14 +178,20 @@ def run_design(case: AirwayCase, params: DesignParams | None = None) -> DesignRe
     cleaned, tbt, fill_notes = _fill_enclosed_islands(cleaned, tbt, body, frame)
     warnings += fill_notes
     clock.lap("clean_parts")
-    refined = _refine_failing_parts(cleaned, tbt, frame, tree, LumenDistance(case.lumen), params)
+    lumen_distance = LumenDistance(case.lumen)
+    refined = _refine_failing_parts(cleaned, tbt, frame, tree, lumen_distance, params)
     plane_records += refined.records
     warnings += refined.warnings
     # checked as they will be written (see _printable)
     parts = [MoldPart(name, _printable(name, mesh), refined.pulls[name]) for name, mesh in refined.parts.items()]
     tbt = replace(tbt, part=_printable("tbt_part", tbt.part))
     clock.lap("pull_and_refine")
-    checks = run_checks(body, tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in parts], params.checks)
+    # the refinement already moved every final part along its pull: reuse that unless
+    # _printable changed the mesh
+    demolded = {p.name: refined.demolds[p.name] for p in parts
+                if p.mesh is refined.parts[p.name] and p.name in refined.demolds}
+    checks = run_checks(body, tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in parts], params.checks,
+                        lumen_distance, demolded)
     clock.lap("checks")
     clock.total()
     return DesignResult(params, tree, simplify_report, frame, tbt, body, cut, critical, plane_records,
@@ -250,6 +256,7 @@ def _fill_enclosed_islands(parts: dict[str, TriMesh], tbt: TBTResult, body: Body
 class _Refined:
     parts: dict[str, TriMesh]
     pulls: dict[str, PullResult]
+    demolds: dict[str, DemoldCheck]  # of the final parts with a pull direction
     records: list[dict]
     warnings: list[str]
 
@@ -353,7 +360,7 @@ def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: Main
                 halves, notes = clean_parts(halves, params.clean)
                 parts.update(halves)
                 warnings += notes
-    return _Refined(parts, pulls, records, warnings)
+    return _Refined(parts, pulls, demolds, records, warnings)
 
 
 # Booleans can leave a part touching itself at a point, or vertices closer than float32
