@@ -73,9 +73,11 @@ def refined(mesh: TriMesh, spacing_mm: float) -> TriMesh:
     return TriMesh.from_manifold(mesh.to_manifold().refine_to_length(spacing_mm))
 
 
-def corners(tri: np.ndarray) -> np.ndarray:
-    """The distinct corners of triangles (k, 3, 3)."""
-    return np.unique(tri.reshape(-1, 3), axis=0)
+def corners(mesh: TriMesh, faces: np.ndarray | None = None) -> np.ndarray:
+    """The distinct corners of the given faces (all if None), by vertex index: a unique over
+    coordinate rows sorts structured records and took 24 s of the sample's 91 s design."""
+    used = np.unique(mesh.faces if faces is None else mesh.faces[faces])
+    return mesh.vertices[used]
 
 
 class LumenDistance:
@@ -85,8 +87,9 @@ class LumenDistance:
 
     def __init__(self, lumen: TriMesh, spacing_mm: float = 0.5):
         self.distance = MeshDistance(lumen)
-        tri = refined(lumen, spacing_mm).triangles
-        self.samples = corners(tri)
+        fine = refined(lumen, spacing_mm)
+        tri = fine.triangles
+        self.samples = corners(fine)
         # a point of a triangle lies within (longest edge) / sqrt(3) of a corner
         self.sample_cover_mm = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max() / np.sqrt(3.0))
         self.sample_tree = cKDTree(self.samples)
@@ -198,8 +201,8 @@ def check_walls(name: str, part: TriMesh, lumen: LumenDistance, params: ChecksPa
     to sample_mm)."""
     t0 = time.perf_counter()
     limit = params.wall_mm - params.wall_tol_mm
-    tri = refined(part, params.sample_mm).triangles
-    pts = corners(tri[lumen.faces_near(tri, limit)])
+    fine = refined(part, params.sample_mm)
+    pts = corners(fine, lumen.faces_near(fine.triangles, limit))
     d, q = lumen(pts)
     k = int(np.argmin(d))
     return WallCheck(name, bool(d[k] >= limit), float(d[k]), _r3(pts[k]), _r3(q[k]), len(pts),
@@ -266,7 +269,7 @@ def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDi
     # report_band_mm (near misses reported exactly); a ray ends past the highest lumen point
     # along d within that reach across d, so points above the cast in their column need none
     reach = limit + params.report_band_mm + lumen.sample_cover_mm
-    x = corners(refined(part, params.sample_mm).triangles)
+    x = corners(refined(part, params.sample_mm))
     n_samples = len(x)
     s_end = _cast_top(_across(lumen.samples, d), lumen.samples @ d, _across(x, d), reach) + reach - x @ d
     keep = s_end > 0

@@ -24,7 +24,7 @@ from moldtools.core.cutting_mesh import CuttingMesh, CuttingMeshParams, build_cu
 from moldtools.core.cutting_planes import CuttingPlane, apply_cuts, plan_cuts, plane_for_edge
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.frame import MainFrame, fit_main_frame
-from moldtools.core.io.mesh_io import weld_vertices, write_stl
+from moldtools.core.io.mesh_io import equal_point_groups, weld_vertices, write_stl
 from moldtools.core.io.staging import staged_output
 from moldtools.core.mesh import TriMesh
 from moldtools.core.parts import CleanParams, clean_parts
@@ -376,8 +376,8 @@ def _as_written(mesh: TriMesh) -> TriMesh:
 
 def _separate_fused_corners(mesh: TriMesh, step_mm: float) -> TriMesh:
     """Move vertices that share a float32 position `step_mm` towards their own neighbours' centroid."""
-    _, inv, count = np.unique(mesh.vertices.astype(np.float32), axis=0, return_inverse=True, return_counts=True)
-    fused = np.flatnonzero(count[inv.ravel()] > 1)
+    group, _ = equal_point_groups(mesh.vertices.astype(np.float32))
+    fused = np.flatnonzero(np.bincount(group)[group] > 1)
     v = mesh.vertices.copy()
     edges = mesh.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     for i in fused:

@@ -92,23 +92,19 @@ def mesh_format(path: Path) -> str:
     return fmt
 
 
-def weld_vertices(mesh: TriMesh) -> TriMesh:
-    """Merge vertices with exactly equal coordinates (-0.0 equals 0.0); faces are re-indexed.
-
-    Exact equality is the safe merge: it never joins two distinct points, and STL corners
-    of one vertex are written identically by every exporter.
-    """
-    v = mesh.vertices + 0.0  # turns -0.0 into 0.0
-    if len(v) == 0:
-        return TriMesh(v, mesh.faces)
-    # sort by a 64-bit hash of the coordinate bits (5x faster than a 3-key lexsort), then
-    # verify that equal hashes really are equal points; fall back to lexsort if not
-    bits = np.ascontiguousarray(v).view(np.uint64)
+def equal_point_groups(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Groups of exactly equal points (-0.0 equals 0.0): (group index per point, index of one
+    point per group)."""
+    v = np.ascontiguousarray(points, dtype=np.float64) + 0.0  # turns -0.0 into 0.0
+    # sort by a 64-bit hash of the coordinate bits (5x faster than a 3-key lexsort, and a
+    # unique over rows is slower still), then verify that equal hashes really are equal
+    # points; fall back to lexsort if not
+    bits = v.view(np.uint64)
     key = (bits[:, 0] * _H1) ^ (bits[:, 1] * _H2) ^ (bits[:, 2] * _H3)
     order = np.argsort(key, kind="stable")
     sorted_key = key[order]
     first = np.empty(len(v), dtype=bool)
-    first[0] = True
+    first[:1] = True
     np.not_equal(sorted_key[1:], sorted_key[:-1], out=first[1:])
     group = np.cumsum(first) - 1
     if not (v[order[first][group]] == v[order]).all():
@@ -116,9 +112,21 @@ def weld_vertices(mesh: TriMesh) -> TriMesh:
         sv = v[order]
         first[1:] = np.any(sv[1:] != sv[:-1], axis=1)
         group = np.cumsum(first) - 1
-    new_index = np.empty(len(v), dtype=np.int64)
-    new_index[order] = group
-    return TriMesh(v[order[first]], new_index[mesh.faces])
+    index = np.empty(len(v), dtype=np.int64)
+    index[order] = group
+    return index, order[first]
+
+
+def weld_vertices(mesh: TriMesh) -> TriMesh:
+    """Merge vertices with exactly equal coordinates (-0.0 equals 0.0); faces are re-indexed.
+
+    Exact equality is the safe merge: it never joins two distinct points, and STL corners
+    of one vertex are written identically by every exporter.
+    """
+    if len(mesh.vertices) == 0:
+        return TriMesh(mesh.vertices, mesh.faces)
+    index, keep = equal_point_groups(mesh.vertices)
+    return TriMesh(mesh.vertices[keep] + 0.0, index[mesh.faces])
 
 
 _H1, _H2, _H3 = np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F), np.uint64(0x165667B19E3779F9)
