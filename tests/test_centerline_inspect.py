@@ -10,6 +10,7 @@ import pytest
 from conftest import LIDC
 from moldtools.cli import main
 from moldtools.core.case import load_case
+from moldtools.core.errors import InputError
 from moldtools.core.io.centerline_io import read_centerline
 
 MESH = LIDC / "LIDC0066_airway_gen0-4_mm.stl"
@@ -71,6 +72,26 @@ def test_units_cm_scale_lumen_and_centerline(tmp_path):
     assert len(case.tree.branches) == len(ref.tree.branches)
     assert np.allclose(case.tree.root_point, ref.tree.root_point, atol=1e-3)
     assert case.tree.branches[0].radius_mm == pytest.approx(ref.tree.branches[0].radius_mm, rel=1e-3)
+
+
+def test_scale_makes_the_adult_airway_child_sized():
+    ref = load_case(MESH, CSV)
+    child = load_case(MESH, CSV, scale=0.6)
+    assert child.lumen.volume() == pytest.approx(0.6**3 * ref.lumen.volume(), rel=1e-9)
+    assert child.lumen_report.volume_mm3 == pytest.approx(0.6**3 * ref.lumen_report.volume_mm3, rel=1e-9)
+    assert np.allclose(child.tree.root_point, 0.6 * ref.tree.root_point, atol=1e-6)
+    # the tree is built against the scaled lumen: same branches, radii measured at 0.6x
+    assert len(child.tree.branches) == len(ref.tree.branches)
+    r_ref = np.array([b.radius_mm for b in ref.tree.branches])
+    r_child = np.array([b.radius_mm for b in child.tree.branches])
+    assert np.allclose(r_child, 0.6 * r_ref, rtol=0.05)
+
+
+@pytest.mark.parametrize("scale", [0.0, -1.0, float("nan"), 50.0])
+def test_nonsense_scale_is_refused_naming_the_fix(scale):
+    with pytest.raises(InputError, match="scale factor") as err:
+        load_case(MESH, CSV, scale=scale)
+    assert "--scale 0.6" in str(err.value)
 
 
 @pytest.mark.parametrize("name,text,words", [

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from moldtools.core.errors import InputError
-from moldtools.core.pull import (CavitySurface, cavity_facets, facet_slack, pull_direction,
+from moldtools.core.pull import (ApproachLimit, CavitySurface, cavity_facets, facet_slack, pull_direction,
                                  smoothed_normals)
 from test_parts_geometry import HALF_LENGTH, R_LUMEN, WALL, capsule_case, wrap_split
 
@@ -85,6 +85,26 @@ def test_wrap_beyond_eq1_has_an_empty_cone():
     res_b = pull_direction(low, cavity_facets(low, CavitySurface(case.gross)), np.array([0.0, -1.0, 0.0]),
                            facet_slack(4.0), name="B")
     assert res_b.feasible and res_b.direction[1] < -0.999
+
+
+def test_an_approach_limit_turns_the_pull_away(mid):
+    """A move that came too close towards `toward` is a row like a facet's: the new pull faces
+    it by at most the limit's slack, and the cavity facets still allow it."""
+    case, cavity = mid
+    part = case.parts["A"]
+    facets = cavity_facets(part, cavity)
+    toward = np.array([0.0, 0.6, 0.8])
+    free = pull_direction(part, facets, np.array([0.0, 1.0, 0.0]), facet_slack(4.0), name="A")
+    assert free.direction @ toward > 0.59  # +y faces it by 0.6
+    limit = ApproachLimit(np.array([0.0, 9.0, 3.0]), toward, 0.45)
+    res = pull_direction(part, facets, np.array([0.0, 1.0, 0.0]), facet_slack(4.0), name="A", limits=[limit])
+    assert res.feasible and res.direction @ toward <= 0.45 + 1e-6
+    assert res.direction[1] > 0.9 and res.direction[2] < -0.1  # turned away, about the axis
+    assert res.n_facets == len(facets)
+    # a limit no direction can meet together with the facets empties the cone
+    blocked = ApproachLimit(np.array([0.0, 9.0, 0.0]), np.array([0.0, 1.0, 0.0]), 0.02)
+    res = pull_direction(part, facets, np.array([0.0, 1.0, 0.0]), facet_slack(4.0), name="A", limits=[blocked])
+    assert not res.feasible and res.direction is None
 
 
 def test_smoothing_removes_facet_texture_only(mid):

@@ -88,6 +88,8 @@ def add_parser(sub) -> None:
     p.add_argument("centerline", type=Path, help="centerline (IGES, VTK/VTP, Slicer .mrk.json, CSV)")
     p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
     p.add_argument("--units", choices=["mm", "cm", "m"], default=None, help="units of the input files (default mm)")
+    p.add_argument("--scale", type=float, default=1.0,
+                   help="size both inputs by this factor about the origin after reading (e.g. 0.6: adult CT to child size)")
     p.add_argument("--root", default=None, help="override the root (upper trachea end) as X,Y,Z in mm")
     add_design_options(p)
     p.set_defaults(run=run)
@@ -110,7 +112,8 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     params = params_from_args(args)
-    case = load_case(args.lumen, args.centerline, units=args.units, root_mm=parse_root(args.root))
+    case = load_case(args.lumen, args.centerline, units=args.units, root_mm=parse_root(args.root),
+                     scale=args.scale)
     status = design_and_write(case, params, args.output, picture=not args.no_picture)
     print(f"total {time.perf_counter() - t0:.2f} s")
     return status

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from moldtools.core.centerline_tree import TreeParams, build_tree
+from moldtools.core.errors import InputError
 from moldtools.core.io.centerline_io import RawCenterline, read_centerline
 from moldtools.core.lumen import LumenReport, load_lumen
 from moldtools.core.mesh import TriMesh
@@ -28,22 +29,33 @@ class AirwayCase:
 
 def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | None = None,
               root_mm: tuple[float, float, float] | None = None,
-              params: TreeParams | None = None) -> AirwayCase:
+              params: TreeParams | None = None, scale: float = 1.0) -> AirwayCase:
     """Load and check both files; the centerline is trimmed to the lumen and its branch radii
     measured from it. `units` is the lumen file's unit; a CSV/VTK centerline (no unit of its
-    own) is scaled with it, IGES and Slicer files carry their units."""
+    own) is scaled with it, IGES and Slicer files carry their units. `scale` then sizes both
+    about the origin (an adult CT made child-sized: about 0.6 for a child of ~110 cm)."""
+    if not (np.isfinite(scale) and 0.1 <= scale <= 10.0):
+        raise InputError(f"scale factor {scale} is outside 0.1-10", path=lumen_path,
+                         fix="give --scale 0.6 to make an adult airway child-sized, or leave it out (1)")
     lumen, report = load_lumen(lumen_path, units)
     raw = read_centerline(centerline_path)
     if report.scale != 1.0 and Path(centerline_path).name.lower().endswith(_UNITLESS):
-        raw = RawCenterline([p * report.scale for p in raw.polylines], raw.branch_ids,
-                            raw.parent_ids,
-                            None if raw.radii is None else [r * report.scale for r in raw.radii],
-                            raw.source)
+        raw = _scaled(raw, report.scale)
+    if scale != 1.0:
+        lumen = TriMesh(lumen.vertices * scale, lumen.faces)
+        report = replace(report, volume_mm3=report.volume_mm3 * scale**3,
+                         bbox_mm=tuple(np.asarray(b) * scale for b in report.bbox_mm))
+        raw = _scaled(raw, scale)
     base = params if params is not None else TreeParams()
     tree_params = TreeParams(base.gap_mm, root_mm if root_mm is not None else base.root_mm,
                              base.overlap_factor, base.piece_fraction)
     tree = build_tree(raw, lumen, tree_params)
     return AirwayCase(lumen, report, tree)
+
+
+def _scaled(raw: RawCenterline, factor: float) -> RawCenterline:
+    return RawCenterline([p * factor for p in raw.polylines], raw.branch_ids, raw.parent_ids,
+                         None if raw.radii is None else [r * factor for r in raw.radii], raw.source)
 
 
 def case_summary(case: AirwayCase) -> dict:

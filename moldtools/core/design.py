@@ -29,7 +29,7 @@ from moldtools.core.io.staging import staged_output
 from moldtools.core.mesh import TriMesh
 from moldtools.core.parts import CleanParams, clean_parts
 from moldtools.core.render import View, render, write_png
-from moldtools.core.pull import PullParams, PullResult, part_pull_direction
+from moldtools.core.pull import ApproachLimit, CavitySurface, PullParams, PullResult, part_pull_direction
 from moldtools.core.tbt import TBTParams, TBTResult, build_tbt
 from moldtools.core.tree import CenterlineTree
 
@@ -49,9 +49,12 @@ class DesignParams:
     pull: PullParams = field(default_factory=PullParams)
     checks: ChecksParams = field(default_factory=ChecksParams)
     # theta is checked only at centerline edges: a part that still fails (no pull cone, or it
-    # comes too close to the cast when pulled) is cut again through the centerline edge
-    # nearest to where it fails, at most this many extra cuts in all
-    max_extra_cuts: int = 6
+    # comes too close to the cast when pulled) is cut again through where it fails
+    # (`_fix_planes`), at most this many extra cuts in all
+    max_extra_cuts: int = 10
+    # an extra cut must not leave a crumb: both halves at least this big (a piece of a few mm3
+    # is hard to print, to find and to place)
+    min_extra_part_mm3: float = 100.0
 
     def validate(self) -> None:
         if not (np.isfinite(self.simplify_tol_mm) and self.simplify_tol_mm >= 0):
@@ -270,96 +273,212 @@ def _failure_point(pull: PullResult, demold: DemoldCheck | None) -> np.ndarray |
     return None
 
 
-def _edge_plane_near(tree: CenterlineTree, frame: MainFrame, side: str, where: np.ndarray,
-                     used: set[tuple[int, int]]) -> CuttingPlane | None:
-    """The cutting plane of the centerline edge nearest to `where` not yet used on this part."""
-    candidates = []
+def _clearance(pull: PullResult, demold: DemoldCheck | None) -> float:
+    """How well a part comes off, to compare cuts: its least clearance to the lumen when
+    pulled (mm); a part without a pull direction scores below any clearance."""
+    if pull.direction is None or demold is None:
+        return -1.0 + pull.margin
+    return demold.min_clearance_mm
+
+
+def _nearest_centerline(tree: CenterlineTree, where: np.ndarray) -> tuple[float, int, int, np.ndarray, np.ndarray, np.ndarray]:
+    """(distance, branch, edge, closest point, edge start, edge end) of the centerline edge nearest to `where`."""
+    best = None
     for branch, k, p0, p1 in tree.edges():
         e = p1 - p0
         t = np.clip((where - p0) @ e / max(e @ e, 1e-12), 0.0, 1.0)
-        candidates.append((float(np.linalg.norm(p0 + t * e - where)), branch, k, p0, p1))
-    for _, branch, k, p0, p1 in sorted(candidates, key=lambda c: c[:3]):
-        if (branch, k) in used:
+        c = p0 + t * e
+        dist = float(np.linalg.norm(c - where))
+        if best is None or dist < best[0]:
+            best = (dist, branch, k, c, p0, p1)
+    return best
+
+
+def _fix_planes(tree: CenterlineTree, frame: MainFrame, side: str, where: np.ndarray,
+                pull: PullResult, others: list[np.ndarray]) -> list[CuttingPlane]:
+    """Candidate extra cuts for a part failing at `where`. theta is only checked at centerline
+    edges, in one plane each; where a part still wraps the cast (a crotch, a blind end, a
+    short branch) the fix must be local to the failure:
+    - first, planes between `where` and each of `others` (the places that limited the pull
+      direction: the limiting facet, earlier failed approaches), nearest first: apart, each
+      piece can be pulled its own way;
+    - then planes containing the line from the nearest centerline point c to `where`, turned
+      about it to contain the branch's direction (a lengthwise split), the main-plane normal
+      (the paper's kind of plane) or the pull direction, or lying across the branch;
+    - last, the paper's plane of the centerline edge nearest to `where`.
+    Near-duplicates are dropped."""
+    planes: list[CuttingPlane] = []
+
+    def add(plane: CuttingPlane) -> None:
+        if not any(abs(plane.normal @ q.normal) > 0.98 for q in planes):
+            planes.append(plane)
+
+    for other in sorted(others, key=lambda p: float(np.linalg.norm(p - where))):
+        if np.linalg.norm(other - where) < 1.0:
             continue
-        edge = CriticalEdge(branch, k, float("nan"), float("nan"), side, p0, p1, tree.branch(branch).radius_mm)
-        try:
-            return plane_for_edge(edge, frame.normal)
-        except GeometryError:
-            continue  # edge along the main-plane normal: no plane through it contains the normal
-    return None
+        mid = 0.5 * (where + other)
+        _, branch, k, c, p0, p1 = _nearest_centerline(tree, mid)
+        radial = mid - c
+        if np.linalg.norm(radial) < 1e-6:
+            continue
+        radial /= np.linalg.norm(radial)
+        apart = (other - where) - ((other - where) @ radial) * radial
+        if np.linalg.norm(apart) > 1e-6:
+            edge = CriticalEdge(branch, k, float("nan"), float("nan"), side, p0, p1, tree.branch(branch).radius_mm)
+            add(CuttingPlane(c.copy(), apart / np.linalg.norm(apart), edge, radial, [(branch, k)]))
+    _, branch, k, c, p0, p1 = _nearest_centerline(tree, where)
+    edge = CriticalEdge(branch, k, float("nan"), float("nan"), side, p0, p1, tree.branch(branch).radius_mm)
+    radial = where - c
+    if np.linalg.norm(radial) > 1e-6:
+        radial /= np.linalg.norm(radial)
+        axis = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-12)
+        normals = [np.cross(radial, u) for u in (axis, frame.normal, pull.best_direction)]
+        normals.append(axis - (axis @ radial) * radial)
+        for n in normals:
+            if np.linalg.norm(n) > 0.2:  # else the turn direction is nearly the radial line itself
+                add(CuttingPlane(c.copy(), n / np.linalg.norm(n), edge, radial, [(branch, k)]))
+    try:
+        add(plane_for_edge(edge, frame.normal))
+    except GeometryError:
+        pass  # edge along the main-plane normal: no plane through it contains the normal
+    return planes
 
 
-# tilts (deg) tried, in order, when a part's LP pull direction fails the demolding check
-_TILTS_DEG = (3.0, 6.0, 10.0)
+# rounds of learning from the demolding check before a part is given up to a cut, and how
+# much further (a cosine) the pull must turn from an approach that came too close
+_LEARN_ROUNDS = 4
+_TURN_AWAY = 0.15
 
 
-def _tilt_pull(name: str, part: TriMesh, pull: PullResult, demold: DemoldCheck, lumen: LumenDistance,
-               params: DesignParams) -> tuple[PullResult, DemoldCheck]:
-    """The cone's direction is a circular-tube model; where a part grazes the cast (at a
-    bifurcation, a blind end), tilting the pull a few degrees away from the closest approach
-    often clears it. The demolding check decides; the first tilt that passes is kept."""
-    d = np.asarray(pull.direction, float)
-    away = np.asarray(demold.location, float) - np.asarray(demold.lumen_point, float)
-    away -= (away @ d) * d
-    if np.linalg.norm(away) < 1e-9:
-        return pull, demold
-    away /= np.linalg.norm(away)
-    for deg in _TILTS_DEG:
-        a = np.radians(deg)
-        tilted = np.cos(a) * d + np.sin(a) * away
-        check = check_demold(name, part, tilted, lumen, params.checks)
-        if check.passed:
-            note = f"{pull.message}; tilted {deg:g} deg away from the cast at {np.round(demold.location, 1).tolist()} to clear it"
-            return replace(pull, direction=tilted, message=note), check
-    return pull, demold
+def _approach_limit(direction: np.ndarray, demold: DemoldCheck) -> ApproachLimit:
+    """The cone is a circular-tube model of Eq. 1; where the part still grazes the cast (a
+    bifurcation, a blind end, a non-circular section) the failed move says which way not to
+    go: from the failing point, where it was when it came too close, towards its lumen point."""
+    d = np.asarray(direction, float)
+    moved = np.asarray(demold.location, float) + demold.at_step_mm * d
+    toward = np.asarray(demold.lumen_point, float) - moved
+    toward /= max(float(np.linalg.norm(toward)), 1e-12)
+    return ApproachLimit(np.asarray(demold.location, float), toward, max(float(toward @ d) - _TURN_AWAY, 0.02))
+
+
+@dataclass
+class _Assessed:
+    """A part's pull direction and, if it has one, its demolding check."""
+
+    pull: PullResult
+    demold: DemoldCheck | None
+    limits: list[ApproachLimit] = field(default_factory=list)  # learnt while finding the pull
+
+    @property
+    def others(self) -> list[np.ndarray]:
+        """Where the pull direction was limited: its limiting facet and the failed approaches."""
+        worst = [self.pull.worst_point] if self.pull.worst_point is not None else []
+        return worst + [lim.point for lim in self.limits]
+
+    @property
+    def failure(self) -> np.ndarray | None:
+        return _failure_point(self.pull, self.demold)
+
+    @property
+    def clearance(self) -> float:
+        return _clearance(self.pull, self.demold)
+
+
+def _assess(name: str, part: TriMesh, cavity: CavitySurface, frame: MainFrame, tree: CenterlineTree,
+            lumen: LumenDistance, params: DesignParams) -> _Assessed:
+    """Pull direction from the cone, checked by moving the part; a failed move adds its
+    approach to the cone (`_approach_limit`) and the cone is solved again, up to
+    _LEARN_ROUNDS times. The best direction found is kept (a failure is cut later)."""
+    limits: list[ApproachLimit] = []
+    best = None
+    for _ in range(_LEARN_ROUNDS + 1):
+        pull = part_pull_direction(name, part, cavity, frame, tree, params.pull, limits)
+        if pull.direction is None:
+            return best or _Assessed(pull, None, list(limits))
+        demold = check_demold(name, part, pull.direction, lumen, params.checks)
+        found = _Assessed(pull, demold, list(limits))
+        if best is None or found.clearance > best.clearance:
+            best = found
+        if demold.passed:
+            return found
+        limits.append(_approach_limit(pull.direction, demold))
+    return best
+
+
+def _next_name(side: str, names) -> str:
+    used = [int(n[len(side):]) for n in names if n.startswith(side) and n[len(side):].isdigit()]
+    return f"{side}{max(used, default=0) + 1}"
+
+
+def _cut_part(name: str, part: TriMesh, plane: CuttingPlane, names: set[str],
+              params: DesignParams) -> tuple[dict[str, TriMesh], dict, list[str]] | None:
+    """`part` cut by `plane` into two cleaned solids named `name` and the next free name of
+    its side, with the plane's record; None if the plane misses the part."""
+    side = name[0]
+    halves, recs = apply_cuts({name: part}, [plane], [name])
+    rec = recs[0]
+    if not rec["splits"]:
+        return None
+    new = _next_name(side, names | {name}) if name != side else None
+    renamed = {}
+    for child, mesh in halves.items():
+        renamed[new if new is not None and child != name else child] = mesh
+    rec["splits"]["into"] = list(renamed)
+    cleaned, notes = clean_parts(renamed, params.clean)
+    if len(cleaned) < 2 or min(m.volume() for m in cleaned.values()) < params.min_extra_part_mm3:
+        return None  # one side was only slivers, or a crumb
+    return cleaned, rec, notes
 
 
 def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tree: CenterlineTree,
                           lumen: LumenDistance, params: DesignParams) -> _Refined:
-    """Pull directions of all parts; parts that still fail get extra cuts (see DesignParams)."""
-    pulls: dict[str, PullResult] = {}
-    demolds: dict[str, DemoldCheck] = {}
-    used: dict[str, set[tuple[int, int]]] = {name: set() for name in parts}
+    """Pull directions of all parts; a part that still fails is cut through its failure point
+    (`_fix_planes`): the first candidate whose halves both come off is taken, else the one
+    whose worse half comes off best if it improves on the uncut part; at most
+    params.max_extra_cuts extra cuts in all."""
+    parts = dict(parts)
+    cavity = CavitySurface(tbt.gross)
+    state = {name: _assess(name, mesh, cavity, frame, tree, lumen, params) for name, mesh in parts.items()}
     records: list[dict] = []
     warnings: list[str] = []
+    stuck: set[str] = set()
     extra = 0
-    while True:
-        for name, mesh in parts.items():
-            if name not in pulls:
-                pulls[name] = part_pull_direction(name, mesh, tbt, frame, tree, params.pull)
-                if pulls[name].direction is not None:
-                    demolds[name] = check_demold(name, mesh, pulls[name].direction, lumen, params.checks)
-                    if not demolds[name].passed:
-                        pulls[name], demolds[name] = _tilt_pull(name, mesh, pulls[name], demolds[name], lumen, params)
-        failing = {n: w for n in parts if (w := _failure_point(pulls[n], demolds.get(n))) is not None}
-        if not failing or extra >= params.max_extra_cuts:
+    while extra < params.max_extra_cuts:
+        failing = sorted(n for n in parts if n not in stuck and state[n].failure is not None)
+        if not failing:
             break
-        planes, holders = [], []
-        for name, where in sorted(failing.items())[: params.max_extra_cuts - extra]:
-            plane = _edge_plane_near(tree, frame, name[0], where, used.get(name, set()))
-            if plane is None:
-                warnings.append(f"part {name} fails at {np.round(where, 1).tolist()} and no centerline edge is left to cut it")
+        for name in failing:
+            if extra >= params.max_extra_cuts:
+                break
+            where = state[name].failure
+            best = None
+            for plane in _fix_planes(tree, frame, name[0], where, state[name].pull, state[name].others):
+                cut = _cut_part(name, parts[name], plane, set(parts), params)
+                if cut is None:
+                    continue
+                halves, rec, notes = cut
+                scored = {h: _assess(h, m, cavity, frame, tree, lumen, params) for h, m in halves.items()}
+                ok = all(a.failure is None for a in scored.values())
+                value = min(a.clearance for a in scored.values())
+                if best is None or (ok, value) > (best[0], best[1]):
+                    best = (ok, value, halves, scored, rec, notes)
+                if ok:
+                    break
+            if best is None or (not best[0] and best[1] <= state[name].clearance):
+                warnings.append(f"part {name} fails at {np.round(where, 1).tolist()} and no cut through "
+                                "that point lets both halves come off better")
+                stuck.add(name)
                 continue
-            planes.append(plane)
-            holders.append(name)
-        if not planes:
-            break
-        parts, recs = apply_cuts(parts, planes, holders)
-        for plane, name, rec in zip(planes, holders, recs):
+            _, _, halves, scored, rec, notes = best
             extra += 1
-            rec["reason"] = f"part {name} failed demolding at {np.round(failing[name], 2).tolist()}"
+            rec["reason"] = f"part {name} failed demolding at {np.round(where, 2).tolist()}"
             records.append(rec)
-            cut_edge = {(plane.edge.branch, plane.edge.edge)}
-            for child in rec["splits"]["into"] if rec["splits"] else [name]:
-                used[child] = used.get(name, set()) | cut_edge
-                pulls.pop(child, None)
-                demolds.pop(child, None)
-        for rec in recs:
-            if rec["splits"]:  # the two halves as single solids: slivers dropped, strays merged
-                halves = {c: parts.pop(c) for c in rec["splits"]["into"]}
-                halves, notes = clean_parts(halves, params.clean)
-                parts.update(halves)
-                warnings += notes
+            warnings += notes
+            del parts[name], state[name]
+            parts.update(halves)
+            state.update(scored)
+    pulls = {n: state[n].pull for n in parts}
+    demolds = {n: state[n].demold for n in parts if state[n].demold is not None}
     return _Refined(parts, pulls, demolds, records, warnings)
 
 

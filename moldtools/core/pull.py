@@ -205,11 +205,23 @@ def _solve(q: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray | None, int]:
     return None, len(rows)
 
 
+@dataclass
+class ApproachLimit:
+    """A constraint learnt from moving the part (the demolding check): the part's point `point`
+    came too close to the lumen moving towards `toward` (unit); the pull may face `toward` by
+    at most `slack` (a cosine), like a facet's normal."""
+
+    point: np.ndarray
+    toward: np.ndarray
+    slack: float
+
+
 def pull_direction(part: TriMesh, facets: np.ndarray, nominal: np.ndarray,
                    slack: float | np.ndarray, smoothing_mm: float = 1.0,
-                   name: str = "part") -> PullResult:
+                   name: str = "part", limits: list[ApproachLimit] = ()) -> PullResult:
     """The pull direction of `part` from its cavity faces `facets` (indices into part.faces),
-    starting from `nominal`; slack per facet or one number (see the module docstring)."""
+    starting from `nominal`; slack per facet or one number (see the module docstring);
+    `limits` are further rows of the same kind (see `ApproachLimit`)."""
     t0 = time.perf_counter()
     nominal = np.asarray(nominal, float).reshape(3)
     nominal = nominal / np.linalg.norm(nominal)
@@ -221,12 +233,17 @@ def pull_direction(part: TriMesh, facets: np.ndarray, nominal: np.ndarray,
         return PullResult(nominal, float("inf"), True, 0, 0, nominal, None, -90.0, 90.0, 0,
                           time.perf_counter() - t0, f"{name}: touches no cavity facet; nominal direction kept")
     normals = smoothed_normals(part, facets, smoothing_mm)
+    points = part.triangles[facets].mean(axis=1)
+    if limits:
+        normals = np.vstack([normals, [lim.toward for lim in limits]])
+        s = np.concatenate([s, [lim.slack for lim in limits]])
+        points = np.vstack([points, [lim.point for lim in limits]])
     q = normals / s[:, None]
 
     def rel_margin(d: np.ndarray) -> float:
         return float(1.0 - (q @ d).max())
 
-    mean_n = normals.mean(axis=0)
+    mean_n = normals[:len(facets)].mean(axis=0)
     starts = [nominal]
     if np.linalg.norm(mean_n) > 1e-6:
         starts.append(-mean_n / np.linalg.norm(mean_n))
@@ -246,7 +263,7 @@ def pull_direction(part: TriMesh, facets: np.ndarray, nominal: np.ndarray,
     proj = normals @ best
     k = int(np.argmax(proj - s))
     margin = float((s - proj).min())
-    worst = part.triangles[facets[k]].mean(axis=0)
+    worst = points[k]
     worst_deg = math.degrees(math.asin(float(np.clip(proj[k], -1.0, 1.0))))
     allowed_deg = math.degrees(math.asin(float(np.clip(s[k], 0.0, 1.0))))
     feasible = margin >= 0.0
@@ -259,20 +276,12 @@ def pull_direction(part: TriMesh, facets: np.ndarray, nominal: np.ndarray,
                       worst, worst_deg, allowed_deg, solves, time.perf_counter() - t0, msg)
 
 
-_CAVITY: list = []  # [(gross TriMesh, CavitySurface)]: one design's parts share one cavity
-
-
-def _cavity_surface(gross: TriMesh) -> CavitySurface:
-    if not _CAVITY or _CAVITY[0][0] is not gross:
-        _CAVITY[:] = [(gross, CavitySurface(gross))]
-    return _CAVITY[0][1]
-
-
-def part_pull_direction(name: str, part: TriMesh, tbt, frame, tree: CenterlineTree | None,
-                        params: PullParams = PullParams()) -> PullResult:
-    """Pull direction of a named mold part: its cavity facets on `tbt.gross`, Eq. 1 slack,
-    starting from +normal for A parts and -normal for B parts (the paper's directions)."""
+def part_pull_direction(name: str, part: TriMesh, cavity: CavitySurface, frame, tree: CenterlineTree | None,
+                        params: PullParams = PullParams(), limits: list[ApproachLimit] = ()) -> PullResult:
+    """Pull direction of a named mold part: its cavity facets on `cavity` (the TBT gross
+    shape, built once per design and shared by its parts), Eq. 1 slack, starting from +normal
+    for A parts and -normal for B parts (the paper's directions); `limits`: see ApproachLimit."""
     nominal = frame.normal if name.startswith("A") else -frame.normal
-    facets = cavity_facets(part, _cavity_surface(tbt.gross), params.facet_tol_mm)
+    facets = cavity_facets(part, cavity, params.facet_tol_mm)
     slack = facet_slacks(part, facets, tree, params)
-    return pull_direction(part, facets, nominal, slack, params.smoothing_mm, name)
+    return pull_direction(part, facets, nominal, slack, params.smoothing_mm, name, limits)
