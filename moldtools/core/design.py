@@ -27,7 +27,7 @@ from moldtools.core.frame import MainFrame, fit_main_frame
 from moldtools.core.io.mesh_io import equal_point_groups, weld_vertices, write_stl
 from moldtools.core.io.staging import staged_output
 from moldtools.core.mesh import TriMesh
-from moldtools.core.parts import CleanParams, clean_parts
+from moldtools.core.parts import CleanParams, clean_parts, merge_islands
 from moldtools.core.render import View, render, write_png
 from moldtools.core.pull import ApproachLimit, CavitySurface, PullParams, PullResult, part_pull_direction
 from moldtools.core.tbt import TBTParams, TBTResult, build_tbt
@@ -185,6 +185,9 @@ def run_design(case: AirwayCase, params: DesignParams | None = None) -> DesignRe
     refined = _refine_failing_parts(cleaned, tbt, frame, tree, lumen_distance, params)
     plane_records += refined.records
     warnings += refined.warnings
+    # an extra cut can leave an enclosed island too (it touches no part: no pull is affected)
+    refined.parts, tbt, fill_notes = _fill_enclosed_islands(refined.parts, tbt, body, frame)
+    warnings += fill_notes
     # checked as they will be written (see _printable)
     parts = [MoldPart(name, _printable(name, mesh), refined.pulls[name]) for name, mesh in refined.parts.items()]
     tbt = replace(tbt, part=_printable("tbt_part", tbt.part))
@@ -410,10 +413,11 @@ def _next_name(side: str, names) -> str:
     return f"{side}{max(used, default=0) + 1}"
 
 
-def _cut_part(name: str, part: TriMesh, plane: CuttingPlane, names: set[str],
-              params: DesignParams) -> tuple[dict[str, TriMesh], dict, list[str]] | None:
+def _cut_part(name: str, part: TriMesh, plane: CuttingPlane, names: set[str], params: DesignParams
+              ) -> tuple[dict[str, TriMesh], dict[str, TriMesh], dict, list[str]] | None:
     """`part` cut by `plane` into two cleaned solids named `name` and the next free name of
-    its side, with the plane's record; None if the plane misses the part."""
+    its side, pieces touching neither half apart ("<name>_island<k>"), and the plane's record;
+    None if the plane misses the part or leaves a half below params.min_extra_part_mm3."""
     side = name[0]
     halves, recs = apply_cuts({name: part}, [plane], [name])
     rec = recs[0]
@@ -425,9 +429,35 @@ def _cut_part(name: str, part: TriMesh, plane: CuttingPlane, names: set[str],
         renamed[new if new is not None and child != name else child] = mesh
     rec["splits"]["into"] = list(renamed)
     cleaned, notes = clean_parts(renamed, params.clean)
-    if len(cleaned) < 2 or min(m.volume() for m in cleaned.values()) < params.min_extra_part_mm3:
+    halves = {n: m for n, m in cleaned.items() if n in renamed}
+    if len(halves) < 2 or min(m.volume() for m in halves.values()) < params.min_extra_part_mm3:
         return None  # one side was only slivers, or a crumb
-    return cleaned, rec, notes
+    return halves, {n: m for n, m in cleaned.items() if n not in renamed}, rec, notes
+
+
+def _merge_into_neighbours(parts: dict[str, TriMesh], islands: dict[str, TriMesh],
+                           params: DesignParams) -> tuple[list[str], list[str]]:
+    """Merge pieces a cut left touching neither half into the part they touch most (in place
+    in `parts`; one touching none stays a part of its own). Returns the names of the parts that
+    changed or were added, and the report lines."""
+    notes: list[str] = []
+    changed: list[str] = []
+    for island, mesh in islands.items():
+        solid = mesh.to_manifold()
+        lo, hi = mesh.bbox()
+        near = [n for n, m in parts.items()
+                if np.all(m.vertices.min(axis=0) <= hi + 1e-3) and np.all(lo <= m.vertices.max(axis=0) + 1e-3)]
+        mains = {n: parts[n].to_manifold() for n in near}
+        before = set(mains)
+        merge_islands(mains, [(island.split("_island")[0], solid, solid.volume())], params.clean, notes)
+        for n, m in mains.items():
+            if n not in before:  # touched nothing: kept under the name merge_islands gave it
+                parts[island] = mesh
+                changed.append(island)
+            elif m.volume() != parts[n].volume():
+                parts[n] = TriMesh.from_manifold(m)
+                changed.append(n)
+    return changed, notes
 
 
 def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tree: CenterlineTree,
@@ -456,12 +486,12 @@ def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: Main
                 cut = _cut_part(name, parts[name], plane, set(parts), params)
                 if cut is None:
                     continue
-                halves, rec, notes = cut
+                halves, islands, rec, notes = cut
                 scored = {h: _assess(h, m, cavity, frame, tree, lumen, params) for h, m in halves.items()}
                 ok = all(a.failure is None for a in scored.values())
                 value = min(a.clearance for a in scored.values())
                 if best is None or (ok, value) > (best[0], best[1]):
-                    best = (ok, value, halves, scored, rec, notes)
+                    best = (ok, value, halves, islands, scored, rec, notes)
                 if ok:
                     break
             if best is None or (not best[0] and best[1] <= state[name].clearance):
@@ -469,7 +499,7 @@ def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: Main
                                 "that point lets both halves come off better")
                 stuck.add(name)
                 continue
-            _, _, halves, scored, rec, notes = best
+            _, _, halves, islands, scored, rec, notes = best
             extra += 1
             rec["reason"] = f"part {name} failed demolding at {np.round(where, 2).tolist()}"
             records.append(rec)
@@ -477,6 +507,9 @@ def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: Main
             del parts[name], state[name]
             parts.update(halves)
             state.update(scored)
+            changed, notes = _merge_into_neighbours(parts, islands, params)
+            warnings += notes
+            state.update({n: _assess(n, parts[n], cavity, frame, tree, lumen, params) for n in changed})
     pulls = {n: state[n].pull for n in parts}
     demolds = {n: state[n].demold for n in parts if state[n].demold is not None}
     return _Refined(parts, pulls, demolds, records, warnings)

@@ -100,6 +100,38 @@ def connected_solids(solid) -> list:
     return pieces
 
 
+def merge_islands(mains: dict[str, object], islands: list[tuple[str, object, float]],
+                  params: CleanParams, report: list[str]) -> None:
+    """Merge each island (origin part name, manifold3d solid, volume) into the solid of
+    `mains` it shares the most face area with (in place); one touching none becomes its own
+    part "<origin>_island<k>". Each action is reported."""
+    # biggest islands first; repeat while merging lets a deferred island touch a grown part
+    islands.sort(key=lambda item: -item[2])
+    pending = islands
+    while pending:
+        deferred = []
+        for origin, comp, vol in pending:
+            best_name, best_contact, best_union = None, params.min_contact_mm2, None
+            for name, main in mains.items():
+                contact, union = face_contact_mm2(main, comp)
+                if contact > best_contact:
+                    best_name, best_contact, best_union = name, contact, union
+            if best_name is None:
+                deferred.append((origin, comp, vol))
+                continue
+            mains[best_name] = best_union
+            report.append(f"part {origin}: island of {vol:.3f} mm3 at {_fmt_point(_centre(comp))} "
+                          f"merged into part {best_name} (contact {best_contact:.2f} mm2)")
+        if len(deferred) == len(pending):
+            for k, (origin, comp, vol) in enumerate(deferred, start=1):
+                name = f"{origin}_island{k}"
+                mains[name] = comp
+                report.append(f"part {origin}: island of {vol:.3f} mm3 at {_fmt_point(_centre(comp))} "
+                              f"touches no other part; kept as part {name}")
+            break
+        pending = deferred
+
+
 def clean_parts(parts: dict[str, TriMesh], params: CleanParams = CleanParams()
                 ) -> tuple[dict[str, TriMesh], list[str]]:
     """Each part as one connected, watertight solid, and a report line for every action.
@@ -130,32 +162,7 @@ def clean_parts(parts: dict[str, TriMesh], params: CleanParams = CleanParams()
         mains[name] = kept[0][0]
         islands.extend((name, comp, vol) for comp, vol in kept[1:])
 
-    # biggest islands first; repeat while merging lets a deferred island touch a grown part
-    islands.sort(key=lambda item: -item[2])
-    pending = islands
-    while pending:
-        deferred = []
-        for origin, comp, vol in pending:
-            best_name, best_contact, best_union = None, params.min_contact_mm2, None
-            for name, main in mains.items():
-                contact, union = face_contact_mm2(main, comp)
-                if contact > best_contact:
-                    best_name, best_contact, best_union = name, contact, union
-            if best_name is None:
-                deferred.append((origin, comp, vol))
-                continue
-            mains[best_name] = best_union
-            report.append(f"part {origin}: island of {vol:.3f} mm3 at {_fmt_point(_centre(comp))} "
-                          f"merged into part {best_name} (contact {best_contact:.2f} mm2)")
-        if len(deferred) == len(pending):
-            for k, (origin, comp, vol) in enumerate(deferred, start=1):
-                name = f"{origin}_island{k}"
-                mains[name] = comp
-                report.append(f"part {origin}: island of {vol:.3f} mm3 at {_fmt_point(_centre(comp))} "
-                              f"touches no other part; kept as part {name}")
-            break
-        pending = deferred
-
+    merge_islands(mains, islands, params, report)
     out: dict[str, TriMesh] = {}
     for name, solid in mains.items():
         mesh = TriMesh.from_manifold(solid)
