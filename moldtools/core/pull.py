@@ -172,8 +172,11 @@ def smoothed_normals(part: TriMesh, facets: np.ndarray, smoothing_mm: float) -> 
         tri = part.vertices[faces]
         edge = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).mean())
         rounds = int(np.ceil((smoothing_mm / max(edge, 1e-9)) ** 2))
-        nv = len(part.vertices)
-        flat = faces.ravel()
+        # the facets' own vertices, numbered compactly: the sums run over the cavity patch only
+        _, flat = np.unique(faces.ravel(), return_inverse=True)
+        flat = flat.ravel()
+        faces = flat.reshape(-1, 3)
+        nv = int(flat.max()) + 1
         for _ in range(rounds):
             vn = np.stack([np.bincount(flat, weights=np.repeat(n[:, k], 3), minlength=nv) for k in range(3)], axis=1)
             n = vn[faces].sum(axis=1)
