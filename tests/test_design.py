@@ -111,7 +111,7 @@ def test_open_centimetre_lumen_is_refused_and_nothing_written(tmp_path):
 
 
 @pytest.mark.parametrize("option", [["--wall-mm", "-1"], ["--grid-mm", "0"], ["--theta-min-deg", "200"],
-                                    ["--compression-mm", "3"]])
+                                    ["--compression-mm", "3"], ["--scale", "0"], ["--scale", "nan"]])
 def test_nonsense_parameters_are_refused(tmp_path, option):
     out = tmp_path / "out"
     proc = _cli("design", SHARED / "data" / "lidc0066" / "LIDC0066_airway_gen0-4_mm.stl",
