@@ -1,0 +1,40 @@
+"""The issue's hard cases designed end to end (slow): sample seed 2 (its segmental crotches made
+the centerline-edge cuts fail before the refinement through the failure point) and LIDC0066
+gen0-4 scaled to child size (x0.6: out-of-plane branches whose projections cross, 34
+critical edges). Every part must come off, and the parts must fill the body."""
+
+from __future__ import annotations
+
+import pytest
+
+from conftest import LIDC
+from moldtools.core.case import load_case
+from moldtools.core.design import DesignParams, run_design
+from moldtools.core.sample import SampleParams, write_sample
+
+
+def _case(name: str, tmp_path):
+    if name == "sample seed 2":
+        files = write_sample(tmp_path, SampleParams(seed=2))
+        return load_case(files["lumen.stl"], files["centerline.csv"])
+    return load_case(LIDC / "LIDC0066_airway_gen0-4_mm.stl", LIDC / "LIDC0066_centerline_mm.csv", scale=0.6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["sample seed 2", "LIDC0066 x0.6"])
+def test_every_part_comes_off_and_the_parts_fill_the_body(name, tmp_path):
+    result = run_design(_case(name, tmp_path))
+    checks = result.checks
+    assert checks.passed, checks.failures
+    assert checks.volumes.rel_error <= 1e-4
+    assert min(w.min_distance_mm for w in checks.walls) >= 2.0 - 0.05
+    assert {d.part for d in checks.demolding} == {p.name for p in result.parts}
+    assert min(d.min_clearance_mm for d in checks.demolding) >= 0.8 - 0.05
+    extra = [r for r in result.cutting_planes if r.get("reason")]
+    assert len(extra) <= DesignParams().max_extra_cuts
+    for part in result.parts:
+        assert part.mesh.is_watertight() and len(part.mesh.to_manifold().decompose()) == 1, part.name
+        assert part.pull.direction is not None, part.name
+    # extra cuts leave no crumbs
+    made = {c for r in extra for c in r["splits"]["into"]}
+    assert all(p.mesh.volume() >= DesignParams().min_extra_part_mm3 for p in result.parts if p.name in made)
