@@ -29,7 +29,7 @@ from moldtools.core.io.staging import staged_output
 from moldtools.core.mesh import TriMesh
 from moldtools.core.parts import CleanParams, clean_parts, merge_islands
 from moldtools.core.render import View, render, write_png
-from moldtools.core.pull import ApproachLimit, CavitySurface, PullParams, PullResult, part_pull_direction
+from moldtools.core.pull import ApproachLimit, CavitySurface, PullParams, PullResult, part_pull_cone
 from moldtools.core.tbt import TBTParams, TBTResult, build_tbt
 from moldtools.core.tree import CenterlineTree
 
@@ -392,10 +392,11 @@ def _assess(name: str, part: TriMesh, cavity: CavitySurface, frame: MainFrame, t
     """Pull direction from the cone, checked by moving the part; a failed move adds its
     approach to the cone (`_approach_limit`) and the cone is solved again, up to
     _LEARN_ROUNDS times. The best direction found is kept (a failure is cut later)."""
+    cone = part_pull_cone(name, part, cavity, frame, tree, params.pull)
     limits: list[ApproachLimit] = []
     best = None
     for _ in range(_LEARN_ROUNDS + 1):
-        pull = part_pull_direction(name, part, cavity, frame, tree, params.pull, limits)
+        pull = cone.solve(limits)
         if pull.direction is None:
             return best or _Assessed(pull, None, list(limits))
         demold = check_demold(name, part, pull.direction, lumen, params.checks)

@@ -219,24 +219,53 @@ class ApproachLimit:
     slack: float
 
 
-def pull_direction(part: TriMesh, facets: np.ndarray, nominal: np.ndarray,
-                   slack: float | np.ndarray, smoothing_mm: float = 1.0,
-                   name: str = "part", limits: list[ApproachLimit] = ()) -> PullResult:
-    """The pull direction of `part` from its cavity faces `facets` (indices into part.faces),
-    starting from `nominal`; slack per facet or one number (see the module docstring);
-    `limits` are further rows of the same kind (see `ApproachLimit`)."""
-    t0 = time.perf_counter()
-    nominal = np.asarray(nominal, float).reshape(3)
-    nominal = nominal / np.linalg.norm(nominal)
+@dataclass
+class PartCone:
+    """What the pull LP of one part needs, found once: its cavity facets' centroids (mm),
+    smoothed unit normals and slacks. `solve` may then run again with learnt limits."""
+
+    name: str
+    nominal: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    slack: np.ndarray
+
+    def solve(self, limits: list[ApproachLimit] = ()) -> PullResult:
+        return cone_direction(self.points, self.normals, self.slack, self.nominal, self.name, limits)
+
+
+def part_cone(part: TriMesh, facets: np.ndarray, nominal: np.ndarray, slack: float | np.ndarray,
+              smoothing_mm: float = 1.0, name: str = "part") -> PartCone:
+    """The cone data of `part` from its cavity faces `facets` (indices into part.faces);
+    slack per facet or one number (see the module docstring)."""
     facets = np.asarray(facets, dtype=np.int64)
     s = np.broadcast_to(np.asarray(slack, float), (len(facets),)).copy()
     if np.any(s <= 0):
         raise InputError("pull-direction slack must be > 0", fix="check wall, compression and radius")
-    if len(facets) == 0:
+    normals = smoothed_normals(part, facets, smoothing_mm)
+    return PartCone(name, np.asarray(nominal, float).reshape(3), part.triangles[facets].mean(axis=1), normals, s)
+
+
+def pull_direction(part: TriMesh, facets: np.ndarray, nominal: np.ndarray,
+                   slack: float | np.ndarray, smoothing_mm: float = 1.0,
+                   name: str = "part", limits: list[ApproachLimit] = ()) -> PullResult:
+    """The pull direction of `part` from its cavity faces `facets`, starting from `nominal`
+    (see `part_cone`); `limits` are further rows of the same kind (see `ApproachLimit`)."""
+    return part_cone(part, facets, nominal, slack, smoothing_mm, name).solve(limits)
+
+
+def cone_direction(points: np.ndarray, normals: np.ndarray, slack: np.ndarray, nominal: np.ndarray,
+                   name: str = "part", limits: list[ApproachLimit] = ()) -> PullResult:
+    """The best pull direction for cavity facets at `points` with unit `normals` and `slack`,
+    plus `limits`, starting from `nominal` (see the module docstring for the LP)."""
+    t0 = time.perf_counter()
+    nominal = np.asarray(nominal, float).reshape(3)
+    nominal = nominal / np.linalg.norm(nominal)
+    n_facets = len(points)
+    if n_facets == 0:
         return PullResult(nominal, float("inf"), True, 0, 0, nominal, None, -90.0, 90.0, 0,
                           time.perf_counter() - t0, f"{name}: touches no cavity facet; nominal direction kept")
-    normals = smoothed_normals(part, facets, smoothing_mm)
-    points = part.triangles[facets].mean(axis=1)
+    s = slack
     if limits:
         normals = np.vstack([normals, [lim.toward for lim in limits]])
         s = np.concatenate([s, [lim.slack for lim in limits]])
@@ -246,7 +275,7 @@ def pull_direction(part: TriMesh, facets: np.ndarray, nominal: np.ndarray,
     def rel_margin(d: np.ndarray) -> float:
         return float(1.0 - (q @ d).max())
 
-    mean_n = normals[:len(facets)].mean(axis=0)
+    mean_n = normals[:n_facets].mean(axis=0)
     starts = [nominal]
     if np.linalg.norm(mean_n) > 1e-6:
         starts.append(-mean_n / np.linalg.norm(mean_n))
@@ -275,16 +304,16 @@ def pull_direction(part: TriMesh, facets: np.ndarray, nominal: np.ndarray,
     else:
         msg = (f"{name}: no pull direction: the cavity facet at {np.round(worst, 1).tolist()} faces the best "
                f"motion by {worst_deg:.1f} deg, {allowed_deg:.1f} deg allowed; the part needs another cut")
-    return PullResult(best if feasible else None, margin, feasible, len(facets), n_rows, best,
+    return PullResult(best if feasible else None, margin, feasible, n_facets, n_rows, best,
                       worst, worst_deg, allowed_deg, solves, time.perf_counter() - t0, msg)
 
 
-def part_pull_direction(name: str, part: TriMesh, cavity: CavitySurface, frame, tree: CenterlineTree | None,
-                        params: PullParams = PullParams(), limits: list[ApproachLimit] = ()) -> PullResult:
-    """Pull direction of a named mold part: its cavity facets on `cavity` (the TBT gross
-    shape, built once per design and shared by its parts), Eq. 1 slack, starting from +normal
-    for A parts and -normal for B parts (the paper's directions); `limits`: see ApproachLimit."""
+def part_pull_cone(name: str, part: TriMesh, cavity: CavitySurface, frame, tree: CenterlineTree | None,
+                   params: PullParams = PullParams()) -> PartCone:
+    """The cone of a named mold part: its cavity facets on `cavity` (the TBT gross shape,
+    built once per design and shared by its parts), Eq. 1 slack, starting from +normal for A
+    parts and -normal for B parts (the paper's directions). `.solve()` gives the pull."""
     nominal = frame.normal if name.startswith("A") else -frame.normal
     facets = cavity_facets(part, cavity, params.facet_tol_mm)
     slack = facet_slacks(part, facets, tree, params)
-    return pull_direction(part, facets, nominal, slack, params.smoothing_mm, name, limits)
+    return part_cone(part, facets, nominal, slack, params.smoothing_mm, name)
