@@ -532,11 +532,12 @@ def _separate_fused_corners(mesh: TriMesh, step_mm: float) -> TriMesh:
     group, _ = equal_point_groups(mesh.vertices.astype(np.float32))
     fused = np.flatnonzero(np.bincount(group)[group] > 1)
     v = mesh.vertices.copy()
-    edges = mesh.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    for i in fused:
-        nbrs = np.unique(edges[edges[:, 0] == i, 1])
-        step = v[nbrs].mean(axis=0) - v[i]
-        v[i] += step_mm * step / max(float(np.linalg.norm(step)), 1e-12)
+    # each face's directed edges: a vertex's out-edges reach each of its neighbours once
+    src, dst = mesh.faces.ravel(), mesh.faces[:, [1, 2, 0]].ravel()
+    count = np.bincount(src, minlength=len(v))[fused]
+    centroid = np.stack([np.bincount(src, weights=v[dst, k], minlength=len(v))[fused] for k in range(3)], axis=1)
+    step = centroid / np.maximum(count, 1)[:, None] - v[fused]
+    v[fused] += step_mm * step / np.maximum(np.linalg.norm(step, axis=1), 1e-12)[:, None]
     return TriMesh(v, mesh.faces)
 
 
