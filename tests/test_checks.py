@@ -8,7 +8,11 @@ import manifold3d as m3d
 import numpy as np
 import pytest
 
-from moldtools.core.checks import ChecksParams, LumenDistance, check_demold, check_volumes, check_walls
+from scipy.spatial import cKDTree
+
+from moldtools.core.checks import (ChecksParams, LumenDistance, _ray_ends, check_demold, check_volumes, check_walls,
+                                   surface_samples)
+from moldtools.core.distance import across_frame
 from moldtools.core.mesh import TriMesh
 from test_parts_geometry import R_LUMEN, WALL, capsule_case, wrap_split
 
@@ -104,3 +108,86 @@ def test_sideways_pull_of_a_blind_tube_fails():
     lumen = LumenDistance(case.lumen)
     res = check_demold("A", case.parts["A"], np.array([0.0, 0.0, 1.0]), lumen)
     assert not res.passed and res.location[2] < 0  # the far cap's wall hits the near cap
+
+
+def test_strip_samples_cover_every_face_within_spacing():
+    """Every point of a face lies within spacing / sqrt(3) of a sample (the corners and the
+    strip points): the strip triangles have edges <= spacing. Fat, sliver and needle faces."""
+    rng = np.random.default_rng(11)
+    spacing = 0.5
+    tri = [rng.uniform(-10, 10, (3, 3)) for _ in range(30)]
+    tri += [np.array([[0, 0, 0], [30.0, 0, 0], [30.0, 0.1, 0]]), np.array([[0, 0, 0], [30.0, 0.05, 0], [0.0, 0.1, 0]]),
+            np.array([[0, 0, 0], [8.0, 0, 0], [4.0, 0.4, 3.0]])]
+    for t in tri:
+        mesh = TriMesh(t, [[0, 1, 2]])
+        corners, inner = surface_samples(mesh, spacing)
+        samples = np.vstack([corners, inner])
+        u = rng.uniform(size=(4000, 2))
+        u = np.where(u.sum(axis=1, keepdims=True) > 1, 1 - u, u)
+        pts = t[0] + u[:, :1] * (t[1] - t[0]) + u[:, 1:] * (t[2] - t[0])
+        gap = cKDTree(samples).query(pts)[0].max()
+        assert gap <= spacing / math.sqrt(3.0) + 1e-9
+        # the samples lie on the face
+        n = np.cross(t[1] - t[0], t[2] - t[0])
+        assert np.abs((samples - t[0]) @ n).max() <= 1e-9 * np.linalg.norm(n) * 30
+
+
+def _slab_over_ball(gap: float):
+    """A ball of radius 4 (the lumen) and a 60 x 60 x 4 mm slab `gap` above it: the slab's
+    bottom is two triangles whose corners are ~39 mm from the ball."""
+    ball = TriMesh.from_manifold(m3d.Manifold.sphere(4.0, 256))
+    slab = TriMesh.from_manifold(m3d.Manifold.cube([60.0, 60.0, 4.0], center=True).translate([0, 0, 4.0 + gap + 2.0]))
+    return LumenDistance(ball), slab
+
+
+def test_walls_catch_a_point_inside_a_long_face():
+    lumen, slab = _slab_over_ball(1.5)
+    assert lumen.distance.query(slab.vertices)[0].min() > 35.0  # corners alone would miss it
+    res = check_walls("S", slab, lumen)
+    assert not res.passed
+    # the ball's facets lie within r (1 - cos(pi / 256)) inside the sphere; the strip
+    # triangles (<= 0.5 mm) may miss the apex by about h^2 / (8 R)
+    assert 1.5 - 1e-3 <= res.min_distance_mm <= 1.5 + 0.5**2 / (8 * 1.5) + 1e-3
+    assert np.linalg.norm(np.subtract(res.location, [0.0, 0.0, 5.5])) < 0.5
+
+
+def test_demolding_catches_a_long_face_sliding_over_the_cast():
+    lumen, slab = _slab_over_ball(1.0)
+    # pulled sideways the bottom slides 1.0 mm over the ball: passes, exactly at 1.0
+    res = check_demold("S", slab, np.array([1.0, 0.0, 0.0]), lumen)
+    assert res.passed and res.min_clearance_mm == pytest.approx(1.0, abs=2e-3)
+    assert abs(res.location[1]) < 0.5 and res.location[2] == pytest.approx(5.0)
+    # 0.6 mm over it: the points above the ball are within the limit from the start
+    lumen, slab = _slab_over_ball(0.6)
+    res = check_demold("S", slab, np.array([1.0, 0.0, 0.0]), lumen)
+    assert not res.passed and res.at_step_mm == 0.0 and 0.6 - 1e-3 <= res.min_clearance_mm < 0.75
+    assert res.location[2] == pytest.approx(4.6) and np.hypot(res.location[0], res.location[1]) < 2.0
+
+
+def test_reported_failure_is_that_of_tracing_every_ray():
+    """The pruned search reports what sphere tracing every sampled point reports."""
+    case = capsule_case(wrap_split(45.0))
+    lumen = LumenDistance(case.lumen)
+    params = ChecksParams()
+    d = np.array([0.0, 1.0, 0.0])
+    res = check_demold("A", case.parts["A"], d, lumen, params)
+    limit = params.compression_mm - params.demold_tol_mm
+    x = np.vstack(surface_samples(case.parts["A"], params.sample_mm))
+    reach = limit + params.report_band_mm + lumen.sample_cover_mm
+    s_end = _ray_ends(lumen.samples, x, across_frame(d), reach)
+    x, s_end = x[s_end > 0], s_end[s_end > 0]
+    # every ray traced (as the check did before it pruned): its first step below the limit
+    s, first_s, first_c = np.zeros(len(x)), np.full(len(x), np.inf), np.full(len(x), np.inf)
+    active = np.arange(len(x))
+    while len(active):
+        c = lumen(x[active] + s[active, None] * d)[0]
+        below = c < limit
+        first_s[active[below]], first_c[active[below]] = s[active[below]], c[below]
+        s[active] += np.maximum(c - limit, params.min_step_mm)
+        active = active[~below & (s[active] <= s_end[active])]
+    s = first_s.min()
+    assert not res.passed and res.at_step_mm == pytest.approx(s, abs=1e-9)
+    # the capsule is symmetric: rays on either side fail after the same pull
+    earliest = np.flatnonzero(first_s == s)
+    assert any(res.min_clearance_mm == pytest.approx(first_c[i], abs=1e-9)
+               and np.allclose(res.location, x[i], atol=1e-3) for i in earliest)

@@ -162,3 +162,152 @@ def test_degenerate_faces_and_empty_mesh():
     assert dist[1] == pytest.approx(1.0)
     with pytest.raises(ValueError):
         MeshDistance(TriMesh(np.zeros((0, 3)), np.zeros((0, 3))))
+
+
+@pytest.fixture()
+def threads():
+    """Run a test body with a given number of numba threads, then restore the default."""
+    import numba
+
+    default = numba.get_num_threads()
+    yield numba.set_num_threads
+    numba.set_num_threads(default)
+
+
+def test_parallel_queries_equal_serial_ones_exactly(lidc_lumen, threads):
+    md = MeshDistance(lidc_lumen)
+    rng = np.random.default_rng(5)
+    lo, hi = lidc_lumen.bbox()
+    pts = rng.uniform(lo - 5, hi + 5, (20_000, 3))
+    d = rng.normal(size=3)
+    lengths = rng.uniform(0, 10, len(pts))
+    answers = []
+    for n in (1, 2):
+        threads(n)
+        answers.append((md.query(pts), md.segment_query(pts, d, lengths), md.first_within(pts, d, lengths, 0.8)))
+    for serial, parallel in zip(*answers):
+        for a, b in zip(serial, parallel):
+            assert np.array_equal(a, b, equal_nan=True)
+    # and a few queries (run on the calling thread) answer as the same ones among many
+    few = md.query(pts[:7])
+    assert all(np.array_equal(a, b[:7]) for a, b in zip(few, answers[0][0]))
+
+
+def test_upper_bound_and_least(lidc_lumen):
+    md = MeshDistance(lidc_lumen)
+    rng = np.random.default_rng(6)
+    lo, hi = lidc_lumen.bbox()
+    pts = rng.uniform(lo - 5, hi + 5, (5000, 3))
+    dist, closest, face, _ = md.query(pts)
+    bounded, bclosest, bface, _ = md.query(pts, upper_bound=1.5)
+    near = dist < 1.5
+    assert near.sum() > 100 and (~near).sum() > 100
+    assert np.array_equal(bounded[near], dist[near]) and np.array_equal(bface[near], face[near])
+    assert np.all(np.isinf(bounded[~near])) and np.all(bface[~near] == -1) and np.isnan(bclosest[~near]).all()
+    # one bound per point
+    per_point = rng.uniform(0, 4, len(pts))
+    b2 = md.query(pts, upper_bound=per_point)[0]
+    assert np.array_equal(b2[dist < per_point], dist[dist < per_point]) and np.isinf(b2[dist >= per_point]).all()
+    # least: the least distance exact, and every one below exact_below
+    least = md.query(pts, least=True, exact_below=1.0)[0]
+    assert least.min() == dist.min()
+    assert np.array_equal(least[dist < 1.0], dist[dist < 1.0])
+    assert np.all(least[np.isfinite(least)] == dist[np.isfinite(least)])
+    with pytest.raises(ValueError):
+        md.query(pts[:3], upper_bound=-1.0)
+
+
+def test_segment_distance_exact_on_a_box(box):
+    """Segments past a face, an edge and a corner of the box, and through it (analytic)."""
+    mesh, half = box
+    md = MeshDistance(mesh)
+    hx, hy, hz = half
+    starts = np.array([
+        [-10.0, 0.0, hz + 0.7],  # along x above the top face: 0.7 over [s = 10 - hx, 10 + hx]
+        [hx + 0.3, -10.0, hz + 0.4],  # along y beside the top-right edge: hypot(0.3, 0.4)
+        [hx + 1.0, hy + 2.0, -10.0],  # along z past the vertical edge: hypot(1, 2)
+        [-10.0, 0.0, 0.0],  # through the box: crosses its surface at s = 10 - hx
+        [hx + 2.0, hy + 2.0, hz + 2.0],  # toward the corner, stopping short: 2 sqrt(3) - 1
+    ])
+    dirs = [[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 0, 0]]
+    expect = [0.7, 0.5, np.hypot(1.0, 2.0), 0.0]
+    for p, d, e in zip(starts, dirs, expect):
+        dist, s, q, _ = md.segment_query(p[None], d, 20.0)
+        assert dist[0] == pytest.approx(e, abs=1e-12)
+        assert np.linalg.norm(p + s[0] * np.asarray(d, float) - q[0]) == pytest.approx(e, abs=1e-12)
+    dist, s, q, _ = md.segment_query(starts[3][None], [1, 0, 0], 20.0)
+    assert s[0] == pytest.approx(10.0 - hx, abs=1e-12)
+    corner_dir = -np.ones(3) / np.sqrt(3.0)
+    dist, s, q, _ = md.segment_query(starts[4][None], corner_dir, 1.0)
+    assert dist[0] == pytest.approx(2.0 * np.sqrt(3.0) - 1.0, abs=1e-12) and s[0] == pytest.approx(1.0)
+    assert q[0] == pytest.approx(half, abs=1e-12)
+
+
+def test_segment_distance_matches_dense_sampling(lidc_lumen):
+    md = MeshDistance(lidc_lumen)
+    rng = np.random.default_rng(7)
+    vi = rng.integers(0, len(lidc_lumen.vertices), 150)
+    starts = lidc_lumen.vertices[vi] + rng.normal(0, 1.5, (150, 3))
+    d = rng.normal(size=3)
+    d /= np.linalg.norm(d)
+    lengths = rng.uniform(0, 6, 150)
+    dist, s, q, face = md.segment_query(starts, d, lengths)
+    step = 2e-3
+    for i in range(len(starts)):
+        ss = np.linspace(0.0, lengths[i], int(lengths[i] / step) + 2)
+        sampled = md.query(starts[i] + ss[:, None] * d)[0]
+        # exact: never above the sampled minimum, and at most half a step (1-Lipschitz) below
+        assert sampled.min() - step / 2 - 1e-12 <= dist[i] <= sampled.min() + 1e-12
+    assert np.allclose(np.linalg.norm(starts + s[:, None] * d - q, axis=1), dist, atol=1e-12)
+    # the closest points lie on the reported faces
+    tri = lidc_lumen.triangles[face]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    assert np.abs(np.einsum("ij,ij->i", q - tri[:, 0], n)).max() < 1e-9
+
+
+def test_first_within_on_a_box_face_edge_and_corner(box):
+    mesh, half = box
+    md = MeshDistance(mesh)
+    hx, hy, hz = half
+    r = 0.8
+    cases = [
+        ([0.0, 0.0, hz + 5.0], [0, 0, -1], 5.0 - r),  # straight at the top face
+        ([hx + 3.0, hy + 4.0, 0.0], [-0.6, -0.8, 0.0], 5.0 - r),  # at a vertical edge, square on
+        ([hx + 2.0, hy + 2.0, hz + 2.0], -np.ones(3) / np.sqrt(3.0), 2.0 * np.sqrt(3.0) - r),  # at a corner
+        ([0.0, 0.0, hz + 0.5], [1, 0, 0], 0.0),  # starts within r
+        ([0.0, 0.0, hz + 5.0], [0, 0, 1], np.inf),  # moves away
+    ]
+    for p, d, e in cases:
+        s, face = md.first_within(np.array([p]), d, 20.0, r)
+        assert s[0] == pytest.approx(e, abs=1e-12)
+        assert (face[0] >= 0) == np.isfinite(e)
+    # too short to get there
+    assert np.isinf(md.first_within(np.array([[0.0, 0.0, hz + 5.0]]), [0, 0, -1], 4.0, r)[0][0])
+
+
+def test_first_within_matches_dense_sampling(lidc_lumen):
+    md = MeshDistance(lidc_lumen)
+    rng = np.random.default_rng(8)
+    vi = rng.integers(0, len(lidc_lumen.vertices), 300)
+    starts = lidc_lumen.vertices[vi] + rng.normal(0, 2.0, (300, 3))
+    d = rng.normal(size=3)
+    d /= np.linalg.norm(d)
+    lengths = rng.uniform(0, 6, 300)
+    r = 0.75
+    entry, _ = md.first_within(starts, d, lengths, r)
+    step = 1e-3
+    hits = 0
+    for i in range(len(starts)):
+        ss = np.arange(0.0, lengths[i] + step / 2, step)
+        sampled = md.query(starts[i] + ss[:, None] * d)[0]
+        inside = np.flatnonzero(sampled <= r)
+        if len(inside) == 0:
+            if np.isfinite(entry[i]):  # a dip between samples: the entry must be real
+                assert md.query(starts[i] + entry[i] * d)[0][0] <= r + 1e-9
+            continue
+        hits += 1
+        assert ss[inside[0]] - step - 1e-12 <= entry[i] <= ss[inside[0]] + 1e-12
+        if entry[i] > 0:
+            assert md.query(starts[i] + entry[i] * d)[0][0] == pytest.approx(r, abs=1e-9)
+    assert hits > 50

@@ -8,23 +8,35 @@
     direction until it is past the cast, never comes closer to the lumen than Eq. 1's
     0.8 mm (the cast compressed to the paper's limit), within 0.05 mm.
 
-Distances are exact (`moldtools.core.distance.MeshDistance`, a compiled BVH: ~10 us a point
-at 2 mm from the lumen on an idle core, measured; a KD-tree over 0.1 mm lumen samples was no
-faster at that distance and only approximate). Parts are sampled at the corners of their
-faces refined to edges of at most about 2 x `sample_mm` (manifold3d `refine_to_length`,
-which leaves the surface unchanged; marching-cubes faces are finer already). A face's
-interior can be closer to the smooth lumen than its corners by about h^2 / (8 R) (h its
-size, R the distance): < 0.02 mm on the cavity, ~0.06 mm on a 1 mm face at 0.75 mm.
+Distances are exact (`moldtools.core.distance.MeshDistance`, a compiled BVH: ~3.5 us a point
+at 0.8-2 mm from the 200k-face sample lumen on one core, measured; a KD-tree over 0.1 mm
+lumen samples was no faster at that distance and only approximate). Parts are sampled at the
+corners of their faces, and a face with an edge longer than `sample_mm` also at the points of
+a strip triangulation of it with edges of at most `sample_mm` (`_strip_points`: slivers get
+few points; no manifold refinement, which took 0.17 s a part for every check). A face's
+interior can be closer to the smooth lumen than its samples by about h^2 / (8 R) (h the edge,
+R the distance): < 0.02 mm on the cavity's marching-cubes faces and on 0.5 mm strip
+triangles at 2 mm, ~0.04 mm at 0.75 mm.
 
-(c) as ray marching. A point x of the part, moved by s along d, meets the compressed cast iff
-the ray x + s d (s >= 0) passes within 0.8 mm of the lumen. Distance is 1-Lipschitz along
-the ray, so from clearance c the point can move c - limit without crossing the limit (sphere
-tracing); steps never go below `min_step_mm` near grazing, so a dip below the limit between
-two steps is missed by at most min_step_mm / 2. A ray is traced only while a lumen sample within
-limit + `report_band_mm` across d lies ahead of it along d (a grid of the cast's top across
-d); so the reported minimum is exact whenever it is below limit + report_band_mm (a larger
-figure is the least clearance of the traced rays; the part's start is the walls check's). A failing ray stops at its first step below the
-limit: for a failed part the reported clearance is that first failing one.
+(b) is the least distance over the samples, exact: the corners first; a long face is sampled
+only if its centroid is closer than that least distance plus the face's radius (else no
+point of it can be closer).
+
+(c) A point x of the part, moved by s along d, meets the compressed cast iff the segment
+x + s d (0 <= s <= s_end) passes within the limit (0.8 - 0.05 mm) of the lumen; the exact
+segment-to-mesh distance gives its least clearance and where along the pull it occurs. A
+point is moved only if a lumen sample within limit + `report_band_mm` (+ the samples' cover)
+across d lies ahead of it along d, and only until it is that far above the highest such
+sample (a grid of the cast's top across d); any other point stays farther than limit +
+report_band_mm from the lumen. The least clearance over the moved points is exact, so are
+the verdict and, below limit + report_band_mm, the part's least clearance (to the sampling
+of the part). A failed part is reported where it first fails along the pull, as sphere
+tracing finds it: from clearance c a point moves c - limit (distance is 1-Lipschitz), at
+least `min_step_mm`, and the point whose first step below the limit comes after the shortest
+pull is reported with the clearance at that step. Tracing cannot step below the limit before
+the exact entry within it (`MeshDistance.first_within`), so the points are traced in the
+order of their entries until the next entry comes after the best failure found; if no trace
+steps below the limit (a dip between two steps), the least clearance is reported.
 """
 
 from __future__ import annotations
@@ -32,11 +44,10 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
-from scipy.ndimage import maximum_filter
-from scipy.spatial import cKDTree
 
-from moldtools.core.distance import MeshDistance
+from moldtools.core.distance import MeshDistance, across_frame
 from moldtools.core.errors import GeometryError
 from moldtools.core.mesh import TriMesh
 from moldtools.core.parts import boxes_touch
@@ -46,8 +57,9 @@ from moldtools.core.parts import boxes_touch
 class ChecksParams:
     """wall_mm/wall_tol_mm: (b); compression_mm: Eq. 1's 0.8 mm, the closest a pulled part
     may come to the lumen, demold_tol_mm its tolerance; volume_rel_tol: (a); sample_mm: part
-    face sampling; min_step_mm: smallest step of the pull; report_band_mm: approaches up to
-    this much above the limit are traced and reported exactly."""
+    face sampling; min_step_mm: smallest step of the sphere tracing that locates a failure;
+    report_band_mm: points passing within this much above the limit are moved (module
+    docstring, (c))."""
 
     wall_mm: float = 2.0
     wall_tol_mm: float = 0.05
@@ -63,48 +75,86 @@ def _r3(p) -> list[float]:
     return [round(float(x), 3) for x in np.asarray(p).reshape(-1)]
 
 
-# --- distance to the lumen ----------------------------------------------------------
-def refined(mesh: TriMesh, spacing_mm: float) -> TriMesh:
-    """The mesh with its edges split to about spacing_mm (manifold3d refine_to_length, flat:
-    the surface is unchanged), or the mesh itself if its edges are already that short."""
+# --- samples of a surface ------------------------------------------------------------
+@numba.njit(cache=True, nogil=True)
+def _strip_points(tri: np.ndarray, spacing: float) -> np.ndarray:
+    """Points of a strip triangulation of each triangle (k, 3, 3) with edges <= spacing, its
+    corners excluded: from the corner opposite the shortest edge (length b), n strips
+    parallel to that edge, the i-th line (i / n of the way) cut into m_i pieces, with
+    n = ceil(longest / step), m_i = ceil(i b / (n step)) and step = spacing - min(b, spacing / 2).
+    A triangle between two lines has a side along a line (<= min(step, b)) and sides across
+    (<= step + min(step, b) <= spacing): slivers get few points."""
+    k = len(tri)
+    apex = np.empty(k, dtype=np.int64)
+    levels = np.empty(k, dtype=np.int64)
+    base = np.empty(k)
+    step = np.empty(k)
+    total = 0
+    for f in range(k):
+        edge = np.empty(3)  # edge c is opposite corner c
+        for c in range(3):
+            a, b = tri[f, (c + 1) % 3], tri[f, (c + 2) % 3]
+            edge[c] = np.sqrt((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2)
+        apex[f] = np.argmin(edge)
+        base[f] = edge[apex[f]]
+        step[f] = spacing - min(base[f], spacing / 2.0)
+        levels[f] = max(1, int(np.ceil(edge.max() / step[f])))
+        n = levels[f]
+        for i in range(1, n + 1):
+            total += max(1, int(np.ceil(i * base[f] / (n * step[f])))) + 1
+        total -= 2  # the ends of the last line are corners (the apex, line 0, is never emitted)
+    out = np.empty((total, 3))
+    o = 0
+    for f in range(k):
+        a0 = tri[f, apex[f]]
+        p = tri[f, (apex[f] + 1) % 3] - a0
+        q = tri[f, (apex[f] + 2) % 3] - a0
+        n = levels[f]
+        for i in range(1, n + 1):
+            m = max(1, int(np.ceil(i * base[f] / (n * step[f]))))
+            for j in range(m + 1):
+                if i == n and (j == 0 or j == m):
+                    continue
+                t = j / m
+                for c in range(3):
+                    out[o, c] = a0[c] + (i / n) * ((1.0 - t) * p[c] + t * q[c])
+                o += 1
+    return out
+
+
+def _long_faces(mesh: TriMesh, spacing_mm: float) -> np.ndarray:
+    """Triangles (k, 3, 3) of the faces with an edge longer than spacing_mm."""
     tri = mesh.triangles
-    if np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max() <= 2.0 * spacing_mm:
-        return mesh
-    return TriMesh.from_manifold(mesh.to_manifold().refine_to_length(spacing_mm))
+    return tri[np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1) > spacing_mm]
 
 
-def corners(mesh: TriMesh, faces: np.ndarray | None = None) -> np.ndarray:
-    """The distinct corners of the given faces (all if None), by vertex index: a unique over
-    coordinate rows sorts structured records and took 24 s of the sample's 91 s design."""
-    used = np.unique(mesh.faces if faces is None else mesh.faces[faces])
-    return mesh.vertices[used]
+def surface_samples(mesh: TriMesh, spacing_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """(corners, points inside the long faces): the mesh's used vertices, and the strip
+    points of the faces with an edge longer than spacing_mm (module docstring)."""
+    corners = mesh.vertices[np.unique(mesh.faces)]
+    long = _long_faces(mesh, spacing_mm)
+    inner = _strip_points(long, spacing_mm) if len(long) else np.zeros((0, 3))
+    return corners, inner
 
 
 class LumenDistance:
     """Exact distance to one lumen (MeshDistance, built once and shared by all parts), and
-    samples of its surface (corners and centroids of its faces refined to spacing_mm, every
-    lumen point within sample_cover_mm of one) for cheap look-ups that rule faces out."""
+    samples of its surface (`surface_samples` at spacing_mm: every lumen point within
+    sample_cover_mm of one) for the cast-top grid of (c)."""
 
     def __init__(self, lumen: TriMesh, spacing_mm: float = 0.5):
         self.distance = MeshDistance(lumen)
-        fine = refined(lumen, spacing_mm)
-        tri = fine.triangles
-        self.samples = corners(fine)
-        # a point of a triangle lies within (longest edge) / sqrt(3) of a corner
-        self.sample_cover_mm = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max() / np.sqrt(3.0))
-        self.sample_tree = cKDTree(self.samples)
+        self.samples = np.vstack(surface_samples(lumen, spacing_mm))
+        # a point of a triangle lies within (longest edge) / sqrt(3) of a corner; the strip
+        # triangles of the long faces have edges <= spacing_mm
+        tri = lumen.triangles
+        longest = float(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max())
+        self.sample_cover_mm = min(longest, spacing_mm) / np.sqrt(3.0)
 
     def __call__(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(distance (n,), closest lumen point (n, 3))."""
         d, q, _ = self.distance.closest_points(np.asarray(points, float).reshape(-1, 3))
         return d, q
-
-    def faces_near(self, tri: np.ndarray, reach_mm: float) -> np.ndarray:
-        """Indices of triangles (k, 3, 3) that may have a point within reach_mm of the lumen."""
-        radius = np.linalg.norm(tri - tri.mean(axis=1, keepdims=True), axis=2).max(axis=1)
-        bound = reach_mm + self.sample_cover_mm
-        d, _ = self.sample_tree.query(tri.mean(axis=1), distance_upper_bound=bound + radius.max())
-        return np.flatnonzero(d - radius <= bound)
 
 
 # --- (a) volumes ---------------------------------------------------------------------
@@ -197,16 +247,27 @@ class WallCheck:
 
 def check_walls(name: str, part: TriMesh, lumen: LumenDistance, params: ChecksParams = ChecksParams()
                 ) -> WallCheck:
-    """(b): exact distances of the corners of the part's faces near the lumen (faces refined
-    to sample_mm)."""
+    """(b): the least exact distance from the part's samples to the lumen (module docstring)."""
     t0 = time.perf_counter()
     limit = params.wall_mm - params.wall_tol_mm
-    fine = refined(part, params.sample_mm)
-    pts = corners(fine, lumen.faces_near(fine.triangles, limit))
-    d, q = lumen(pts)
+    corners = part.vertices[np.unique(part.faces)]
+    d, q, _, _ = lumen.distance.query(corners, least=True)
     k = int(np.argmin(d))
-    return WallCheck(name, bool(d[k] >= limit), float(d[k]), _r3(pts[k]), _r3(q[k]), len(pts),
-                     time.perf_counter() - t0)
+    pt, dist, foot = corners[k], float(d[k]), q[k]
+    n_samples = len(corners)
+    long = _long_faces(part, params.sample_mm)
+    if len(long):
+        # a face farther than its radius beyond the least distance cannot come closer
+        centre = long.mean(axis=1)
+        radius = np.linalg.norm(long - centre[:, None], axis=2).max(axis=1)
+        near = np.isfinite(lumen.distance.query(centre, upper_bound=dist + radius)[0])
+        inner = _strip_points(long[near], params.sample_mm)
+        n_samples += len(inner)
+        d, q, _, _ = lumen.distance.query(inner, upper_bound=dist, least=True)
+        k = int(np.argmin(d)) if len(inner) else -1
+        if k >= 0 and d[k] < dist:
+            pt, dist, foot = inner[k], float(d[k]), q[k]
+    return WallCheck(name, bool(dist >= limit), dist, _r3(pt), _r3(foot), n_samples, time.perf_counter() - t0)
 
 
 # --- (c) demolding -------------------------------------------------------------------
@@ -215,15 +276,15 @@ class DemoldCheck:
     part: str
     passed: bool
     direction: list[float] | None
-    min_clearance_mm: float  # exact, over the whole pull (the start included)
-    at_step_mm: float  # pull distance where the minimum occurs
+    min_clearance_mm: float  # least over the whole pull (the start included); failed: where it first fails
+    at_step_mm: float  # pull distance where that occurs
     location: list[float]  # the part's point (at its start position) that comes closest
     lumen_point: list[float]
-    pull_length_mm: float  # longest traced ray
+    pull_length_mm: float  # longest pull of a point
     n_samples: int
-    n_rays: int
-    iterations: int
-    queries: int
+    n_rays: int  # points moved
+    iterations: int  # sphere-tracing steps locating a failure
+    queries: int  # segment, entry and point queries
     time_s: float
     message: str = ""
 
@@ -236,26 +297,94 @@ class DemoldCheck:
                 "time_s": round(self.time_s, 4), "message": self.message}
 
 
-def _across(points: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """2-D coordinates across d."""
-    u = np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 else [0.0, 1.0, 0.0])
-    u /= np.linalg.norm(u)
-    v = np.cross(d, u)
-    return np.stack([points @ u, points @ v], axis=1)
+@numba.njit(cache=True, nogil=True)
+def _ray_ends(samples: np.ndarray, points: np.ndarray, rot: np.ndarray, reach: float) -> np.ndarray:
+    """For each point: how far it moves along d (rot's last row; rot[:2] across d) until it
+    is reach above the highest lumen sample within reach of its column (-inf if none). The
+    highest samples are kept on a grid of reach/2 cells dilated by two cells (never too low)."""
+    cell = reach / 2.0
+    ns, n = len(samples), len(points)
+    s_uvh, p_uvh = np.empty((ns, 3)), np.empty((n, 3))
+    for pts, out in ((samples, s_uvh), (points, p_uvh)):
+        for i in range(len(pts)):
+            for k in range(3):
+                out[i, k] = rot[k, 0] * pts[i, 0] + rot[k, 1] * pts[i, 1] + rot[k, 2] * pts[i, 2]
+    lo_u, lo_v = min(s_uvh[:, 0].min(), p_uvh[:, 0].min()), min(s_uvh[:, 1].min(), p_uvh[:, 1].min())
+    nu = int((max(s_uvh[:, 0].max(), p_uvh[:, 0].max()) - lo_u) / cell) + 1
+    nv = int((max(s_uvh[:, 1].max(), p_uvh[:, 1].max()) - lo_v) / cell) + 1
+    top = np.full((nu, nv), -np.inf)
+    for i in range(ns):
+        iu, iv = int((s_uvh[i, 0] - lo_u) / cell), int((s_uvh[i, 1] - lo_v) / cell)
+        top[iu, iv] = max(top[iu, iv], s_uvh[i, 2])
+    wide = np.full((nu, nv), -np.inf)  # separable 5 x 5 maximum
+    for iu in range(nu):
+        for iv in range(nv):
+            for k in range(max(0, iu - 2), min(nu, iu + 3)):
+                wide[iu, iv] = max(wide[iu, iv], top[k, iv])
+    for iu in range(nu):
+        for iv in range(nv):
+            m = -np.inf
+            for k in range(max(0, iv - 2), min(nv, iv + 3)):
+                m = max(m, wide[iu, k])
+            top[iu, iv] = m
+    ends = np.empty(n)
+    for i in range(n):
+        ends[i] = top[int((p_uvh[i, 0] - lo_u) / cell), int((p_uvh[i, 1] - lo_v) / cell)] + reach - p_uvh[i, 2]
+    return ends
 
 
-def _cast_top(lumen_uv: np.ndarray, lumen_h: np.ndarray, uv: np.ndarray, reach_mm: float) -> np.ndarray:
-    """For points at uv (across d): the highest lumen sample along d within reach_mm across
-    d (-inf if none), on a grid of reach/2 cells dilated by two cells (never too low)."""
-    cell = reach_mm / 2.0
-    lo = np.minimum(lumen_uv.min(axis=0), uv.min(axis=0))
-    li = np.floor((lumen_uv - lo) / cell).astype(np.int64)
-    pi = np.floor((uv - lo) / cell).astype(np.int64)
-    shape = np.maximum(li.max(axis=0), pi.max(axis=0)) + 1
-    top = np.full(shape, -np.inf)
-    np.maximum.at(top, (li[:, 0], li[:, 1]), lumen_h)
-    top = maximum_filter(top, size=5, mode="constant", cval=-np.inf)
-    return top[pi[:, 0], pi[:, 1]]
+def _sphere_trace(x: np.ndarray, s_end: np.ndarray, d: np.ndarray, lumen: LumenDistance, limit: float,
+                  min_step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
+    """Rays x + s d traced to their first step below the limit (from clearance c a step of
+    c - limit, at least min_step; not beyond s_end): per ray (clearance there or inf, s,
+    lumen point), iterations, queries."""
+    s = np.zeros(len(x))
+    best = np.full(len(x), np.inf)
+    best_s = np.zeros(len(x))
+    best_q = np.full((len(x), 3), np.nan)
+    active = np.arange(len(x))
+    iterations = queries = 0
+    while len(active):
+        iterations += 1
+        queries += len(active)
+        c, q = lumen(x[active] + s[active, None] * d)
+        below = c < limit
+        idx = active[below]
+        best[idx], best_s[idx], best_q[idx] = c[below], s[idx], q[below]
+        s[active] += np.maximum(c - limit, min_step)
+        active = active[(s[active] <= s_end[active]) & ~below]
+    return best, best_s, best_q, iterations, queries
+
+
+_TRACE_BATCH = 16  # rays traced at a time, in the order of their entries
+
+
+def _first_failure(x: np.ndarray, s_end: np.ndarray, d: np.ndarray, deepest: tuple[int, float, float, np.ndarray],
+                   lumen: LumenDistance, limit: float, min_step: float
+                   ) -> tuple[int, float, float, np.ndarray, int, int]:
+    """Of the rays x + s d (0 <= s <= s_end) of a failing part, `deepest` = (ray, clearance,
+    s, lumen point) its least clearance: the ray whose sphere trace fails after the shortest
+    pull, as (ray, clearance, s, lumen point, iterations, queries). A trace cannot fail before
+    the ray's exact entry within the limit (`first_within`), so the rays are traced in the
+    order of their entries, each only up to the best failure found so far, until the next
+    entry comes after it; `deepest` stands if no trace steps below the limit."""
+    best = deepest
+    entry, _ = lumen.distance.first_within(x, d, np.minimum(s_end, best[2]), limit)
+    order = np.argsort(entry)
+    order = order[np.isfinite(entry[order])]
+    iterations, queries = 0, len(x)
+    for start in range(0, len(order), _TRACE_BATCH):
+        batch = order[start:start + _TRACE_BATCH]
+        batch = batch[entry[batch] <= best[2]]
+        if not len(batch):
+            break
+        c, at, q, it, n = _sphere_trace(x[batch], np.minimum(s_end[batch], best[2]), d, lumen, limit, min_step)
+        iterations, queries = iterations + it, queries + n
+        hit = np.flatnonzero(np.isfinite(c))  # traces end at best[2]: any failure is no later
+        if len(hit):
+            i = hit[np.argmin(at[hit])]
+            best = (int(batch[i]), float(c[i]), float(at[i]), q[i])
+    return (*best, iterations, queries)
 
 
 def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDistance,
@@ -265,13 +394,11 @@ def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDi
     d = np.asarray(direction, float).reshape(3)
     d = d / np.linalg.norm(d)
     limit = params.compression_mm - params.demold_tol_mm
-    # rays from points that pass beside the cast (across d) within the limit (the verdict) plus
-    # report_band_mm (near misses reported exactly); a ray ends past the highest lumen point
-    # along d within that reach across d, so points above the cast in their column need none
+    # points that pass beside the cast within limit + report band, moved until they are past it
     reach = limit + params.report_band_mm + lumen.sample_cover_mm
-    x = corners(refined(part, params.sample_mm))
+    x = np.vstack(surface_samples(part, params.sample_mm))
     n_samples = len(x)
-    s_end = _cast_top(_across(lumen.samples, d), lumen.samples @ d, _across(x, d), reach) + reach - x @ d
+    s_end = _ray_ends(lumen.samples, x, across_frame(d), reach)
     keep = s_end > 0
     x, s_end = x[keep], s_end[keep]
     length = float(s_end.max()) if len(x) else 0.0
@@ -279,34 +406,20 @@ def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDi
         return DemoldCheck(name, True, _r3(d), float("inf"), 0.0, [], [], length, n_samples, 0, 0, 0,
                            time.perf_counter() - t0, "no point of the part passes beside the cast")
 
-    s = np.zeros(len(x))
-    best = np.full(len(x), np.inf)  # lowest clearance per ray
-    best_s = np.zeros(len(x))
-    best_q = np.zeros((len(x), 3))
-    active = np.arange(len(x))
-    iterations = queries = 0
-    while len(active):
-        iterations += 1
-        queries += len(active)
-        c, q = lumen(x[active] + s[active, None] * d)
-        lower = c < best[active]
-        idx = active[lower]
-        best[idx], best_s[idx], best_q[idx] = c[lower], s[idx], q[lower]
-        s[active] += np.maximum(c - limit, params.min_step_mm)
-        # a ray that crossed the limit has failed: no need to follow it further
-        active = active[(s[active] <= s_end[active]) & (c >= limit)]
-
-    failed = np.flatnonzero(best < limit)
-    # a failed part: its first failure along the pull; else the closest approach
-    k = int(failed[np.argmin(best_s[failed])]) if len(failed) else int(np.argmin(best))
+    c, at, q, _ = lumen.distance.segment_query(x, d, s_end, least=True)
+    k = int(np.argmin(c))
+    clearance, step, foot = float(c[k]), float(at[k]), q[k]
+    iterations, queries = 0, len(x)
     msg = ""
-    if len(failed):
-        msg = (f"part {name} does not come off along {np.round(d, 3).tolist()}: after {best_s[k]:.2f} mm "
-               f"its point at {_r3(x[k])} is {best[k]:.3f} mm from the lumen at {_r3(best_q[k])} "
+    if clearance < limit:
+        k, clearance, step, foot, iterations, n = _first_failure(x, s_end, d, (k, clearance, step, foot), lumen,
+                                                                 limit, params.min_step_mm)
+        queries += n
+        msg = (f"part {name} does not come off along {np.round(d, 3).tolist()}: after {step:.2f} mm "
+               f"its point at {_r3(x[k])} is {clearance:.3f} mm from the lumen at {_r3(foot)} "
                f"(limit {params.compression_mm} mm)")
-    return DemoldCheck(name, not len(failed), _r3(d), float(best[k]), float(best_s[k]), _r3(x[k]),
-                       _r3(best_q[k]), length, n_samples, len(x), iterations, queries,
-                       time.perf_counter() - t0, msg)
+    return DemoldCheck(name, clearance >= limit, _r3(d), clearance, step, _r3(x[k]), _r3(foot), length,
+                       n_samples, len(x), iterations, queries, time.perf_counter() - t0, msg)
 
 
 # --- all checks ----------------------------------------------------------------------
