@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import manifold3d as m3d
 import numpy as np
+import pytest
 
 from moldtools.core.mesh import TriMesh
 
@@ -44,3 +45,16 @@ def test_transformed_mirror_keeps_outward_winding():
     box = _box()
     mirror = np.diag([-1.0, 1.0, 1.0, 1.0])
     assert np.isclose(box.transformed(mirror).volume(), 24.0)
+
+
+def test_the_solid_is_kept_with_the_mesh_only_while_its_arrays_are_unchanged():
+    import pickle
+
+    cube = TriMesh.from_manifold(m3d.Manifold.cube([1.0, 2.0, 3.0]))
+    assert cube.to_manifold() is cube.to_manifold()
+    moved = TriMesh(cube.vertices, cube.faces)
+    assert moved.to_manifold().volume() == pytest.approx(6.0)
+    cube.vertices = cube.vertices * 2.0  # new arrays: the old solid no longer stands for it
+    assert cube.to_manifold().volume() == pytest.approx(48.0)
+    back = pickle.loads(pickle.dumps(cube))
+    assert np.array_equal(back.vertices, cube.vertices) and back.to_manifold().volume() == pytest.approx(48.0)

@@ -85,7 +85,13 @@ class TriMesh:
 
         Double precision matters: float32 moves a vertex at 300 mm by ~3e-5 mm, enough for
         faces that should coincide across solids to leave slivers in later booleans.
+        The solid is kept with the mesh (manifold3d solids are immutable) while the mesh's
+        arrays are the ones it was made from: building it checks and merges every edge
+        (0.1 s at 300k faces), and a design converts each part back and forth many times.
         """
+        cached = self.__dict__.get("_solid")
+        if cached is not None and cached[0] is self.vertices and cached[1] is self.faces:
+            return cached[2]
         import manifold3d as m3d
 
         # nanobind wants writable, C-ordered arrays of exactly these dtypes
@@ -96,9 +102,15 @@ class TriMesh:
         solid = m3d.Manifold(mesh)
         if solid.status() != m3d.Error.NoError:
             raise ValueError(f"mesh is not a valid manifold: {solid.status()}")
+        self.__dict__["_solid"] = (self.vertices, self.faces, solid)
         return solid
 
     @staticmethod
     def from_manifold(solid) -> "TriMesh":
         mesh = solid.to_mesh64()
-        return TriMesh(np.array(mesh.vert_properties[:, :3]), np.array(mesh.tri_verts, dtype=np.int64))
+        out = TriMesh(np.array(mesh.vert_properties[:, :3]), np.array(mesh.tri_verts, dtype=np.int64))
+        out.__dict__["_solid"] = (out.vertices, out.faces, solid)
+        return out
+
+    def __getstate__(self) -> dict:
+        return {"vertices": self.vertices, "faces": self.faces}  # the solid is a cache, not state
