@@ -488,10 +488,19 @@ def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: Main
                 if cut is None:
                     continue
                 halves, islands, rec, notes = cut
-                scored = {h: _assess(h, m, cavity, frame, tree, lumen, params) for h, m in halves.items()}
+                # the half holding the failure first: if it fails no better than the best cut
+                # so far, the other half cannot make this cut the better one
+                order = sorted(halves, key=lambda h: float(np.min(np.linalg.norm(halves[h].vertices - where, axis=1))))
+                scored = {}
+                for h in order:
+                    scored[h] = _assess(h, halves[h], cavity, frame, tree, lumen, params)
+                    if best is not None and scored[h].failure is not None and (False, scored[h].clearance) <= best[:2]:
+                        break
+                if len(scored) < len(halves):
+                    continue
                 ok = all(a.failure is None for a in scored.values())
                 value = min(a.clearance for a in scored.values())
-                if best is None or (ok, value) > (best[0], best[1]):
+                if best is None or (ok, value) > best[:2]:
                     best = (ok, value, halves, islands, scored, rec, notes)
                 if ok:
                     break
