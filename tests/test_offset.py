@@ -8,6 +8,7 @@ import pytest
 
 from conftest import LIDC
 from moldtools.core.distance import MeshDistance
+from moldtools.core.errors import GeometryError
 from moldtools.core.io.mesh_io import read_mesh
 from moldtools.core.mesh import TriMesh
 from moldtools.core.offset import offset_surface
@@ -15,23 +16,24 @@ from moldtools.core.offset import offset_surface
 TOL_MM = 0.05
 
 
-def _surface_points(mesh: TriMesh, n: int, rng: np.random.Generator) -> np.ndarray:
-    """Uniform random points inside random faces (barycentric), plus every vertex."""
-    face = rng.integers(0, mesh.n_faces, n)
-    tri = mesh.triangles[face]
-    uv = rng.random((n, 2))
-    uv = np.where(uv.sum(axis=1, keepdims=True) > 1, 1 - uv, uv)
-    inner = tri[:, 0] + uv[:, :1] * (tri[:, 1] - tri[:, 0]) + uv[:, 1:] * (tri[:, 2] - tri[:, 0])
-    return np.vstack([mesh.vertices, inner])
+def facet_points(mesh: TriMesh, order: int = 4) -> np.ndarray:
+    """Every facet sampled on a barycentric lattice of the given order (its corners, points
+    along its edges and inside it: 15 per facet at order 4), so that a chord straying from
+    the offset anywhere, not only at vertices, is seen."""
+    uv = np.array([(i, j) for i in range(order + 1) for j in range(order + 1 - i)], dtype=np.float64) / order
+    tri = mesh.triangles
+    points = tri[:, None, 0] + uv[None, :, :1] * (tri[:, None, 1] - tri[:, None, 0]) \
+        + uv[None, :, 1:] * (tri[:, None, 2] - tri[:, None, 0])
+    return points.reshape(-1, 3)
 
 
-def _assert_true_offset(lumen: TriMesh, out: TriMesh, wall: float, n: int, seed: int) -> np.ndarray:
-    """Watertight, one genus-preserving component, outward, larger, every point at wall +/- tol."""
+def _assert_true_offset(lumen: TriMesh, out: TriMesh, wall: float) -> np.ndarray:
+    """Watertight, one genus-preserving component, outward, larger, every facet at wall +/- tol."""
     assert out.is_watertight()
     solid = out.to_manifold()  # raises unless a valid manifold
     assert len(solid.decompose()) == 1  # no inner void shell, no stray island
     assert out.volume() > lumen.volume() > 0
-    pts = _surface_points(out, n, np.random.default_rng(seed))
+    pts = facet_points(out)
     sd = MeshDistance(lumen).signed_distance(pts)
     err = np.abs(sd - wall)
     assert err.max() <= TOL_MM, f"offset error {err.max():.4f} mm at {pts[np.argmax(err)]}"
@@ -41,15 +43,19 @@ def _assert_true_offset(lumen: TriMesh, out: TriMesh, wall: float, n: int, seed:
 def test_sphere_offset_is_the_larger_sphere():
     lumen = TriMesh.from_manifold(m3d.Manifold.sphere(5.0, 128))
     out = offset_surface(lumen, 2.0)
-    sd = _assert_true_offset(lumen, out, 2.0, 20000, 0)
-    assert np.abs(sd - 2.0).mean() < 0.005
+    sd = _assert_true_offset(lumen, out, 2.0)
+    # facets are split until they are estimated within 0.02 mm: on average far closer
+    assert np.abs(sd - 2.0).max() < 0.025
+    assert np.abs(sd - 2.0).mean() < 0.01
     radius = np.linalg.norm(out.vertices, axis=1)
     assert np.abs(radius - 7.0).max() < 0.01  # the faceted input sits ~1e-3 inside r = 5
     assert out.to_manifold().genus() == 0
-    assert out.volume() == pytest.approx(4 / 3 * np.pi * 7.0**3, rel=2e-3)
+    # chords of a sphere lie inside it, by at most the split tolerance
+    assert 4 / 3 * np.pi * 6.98**3 < out.volume() < 4 / 3 * np.pi * 7.0**3
 
 
-def test_bent_tubes_with_a_crease_and_a_wide_lumen():
+@pytest.mark.parametrize("wall", [2.0, 1.0])  # a thinner wall gets a finer default grid
+def test_bent_tubes_with_a_crease_and_a_wide_lumen(wall):
     """Two capsules meeting at 70 deg: a concave crease between them (the carina case);
     the trachea-like one is wider (r = 5) than the wall, so its deep inside must stay filled."""
     def capsule(p0, p1, r):
@@ -61,32 +67,41 @@ def test_bent_tubes_with_a_crease_and_a_wide_lumen():
         capsule((0, 0, 0), (16 * np.sin(angle), 0, -16 * np.cos(angle)), 2.0) + \
         capsule((0, 0, 0), (-16 * np.sin(angle), 0, -16 * np.cos(angle)), 2.5)
     lumen = TriMesh.from_manifold(solid)
-    out = offset_surface(lumen, 2.0)
-    _assert_true_offset(lumen, out, 2.0, 60000, 1)
+    out = offset_surface(lumen, wall)
+    _assert_true_offset(lumen, out, wall)
     assert out.to_manifold().genus() == 0
     # the axis of the wide tube is 5 mm deep: inside the offset, not a void
     inside = MeshDistance(out).signed_distance([[0.0, 0.0, 10.0]])
-    assert inside[0] < -6.5
+    assert inside[0] < -(wall + 4.5)
+    # vertices are on the offset (moved there exactly, re-measured across creases)
+    assert np.abs(MeshDistance(lumen).signed_distance(out.vertices) - wall).max() <= 0.005
     # the crease between the two small branches, below the junction, is on the surface
-    crease = out.vertices[(np.abs(out.vertices[:, 0]) < 0.2) & (out.vertices[:, 2] < -3)]
-    assert len(crease) > 0
-    assert np.abs(MeshDistance(lumen).signed_distance(crease) - 2.0).max() <= TOL_MM
+    assert np.any((np.abs(out.vertices[:, 0]) < 0.2) & (out.vertices[:, 2] < -3))
 
 
-@pytest.mark.slow
 def test_child_sized_lidc_airway_offset():
     """The real LIDC0066 gen0-4 airway scaled to a child (x0.6): creases at every bifurcation,
     3 mm CT slice steps, capped branch ends, and a slit where two branches' walls meet."""
     lumen = read_mesh(LIDC / "LIDC0066_airway_gen0-4_mm.stl").transformed(np.diag([0.6, 0.6, 0.6, 1.0]))
     out = offset_surface(lumen, 2.0)
-    _assert_true_offset(lumen, out, 2.0, 200000, 2)
-    # facets at the creases (closest lumen points far apart across one facet) are within tolerance
-    _, foot, _ = MeshDistance(lumen).closest_points(out.vertices)
+    _assert_true_offset(lumen, out, 2.0)
+    # facets at the creases (closest lumen points far apart across one facet), where chords
+    # stray most, sampled finer still (45 points each)
+    dist = MeshDistance(lumen)
+    d, foot, _ = dist.closest_points(out.vertices)
+    assert np.abs(d - 2.0).max() <= 0.005
     span = np.linalg.norm(foot[out.faces] - np.roll(foot[out.faces], 1, axis=1), axis=2).max(axis=1)
     crease = np.flatnonzero(span > 1.0)
     assert len(crease) > 100
-    centroids = out.triangles[crease].mean(axis=1)
-    assert np.abs(MeshDistance(lumen).signed_distance(centroids) - 2.0).max() <= TOL_MM
+    pts = facet_points(TriMesh(out.vertices, out.faces[crease]), order=8)
+    assert np.abs(dist.signed_distance(pts) - 2.0).max() <= TOL_MM
+
+
+def test_separate_lumens_are_refused():
+    """Two spheres 10 mm apart: their offsets by 2 mm stay apart, two solids."""
+    solid = m3d.Manifold.sphere(3.0, 64) + m3d.Manifold.sphere(3.0, 64).translate((16.0, 0.0, 0.0))
+    with pytest.raises(GeometryError, match="separate solids"):
+        offset_surface(TriMesh.from_manifold(solid), 2.0)
 
 
 def test_rejects_bad_parameters():

@@ -5,6 +5,7 @@ from __future__ import annotations
 import manifold3d as m3d
 import numpy as np
 import pytest
+from test_offset import facet_points
 from test_tbt_shapes import FAST, lidc_case, synthetic_case, y_airway
 
 from moldtools.core.errors import InputError
@@ -131,10 +132,11 @@ def test_oblique_cut_is_squared_below_its_lowest_point():
 
 def test_offset_is_the_wall_away_from_the_lumen():
     airway, frame, tbt = synthetic_case("oblique")
-    v = tbt.offset.vertices
+    pts = facet_points(tbt.offset)  # every facet, not only the vertices: the chords are what strays
     h = frame.to_local(tbt.top_point)[2]
-    side = frame.to_local(v)[:, 2] < h - 3.0  # away from the offset's lid over the cut
-    d = _capsule_distance(v[side], airway.tubes)
+    side = frame.to_local(pts)[:, 2] < h - 3.0  # away from the offset's lid over the cut
+    assert side.sum() > 0.8 * len(pts)
+    d = _capsule_distance(pts[side], airway.tubes)
     # +/- 0.05 mm offset, + the 96-gon's deviation from the true circle (<= 0.003 mm)
     assert np.abs(d - tbt.params.wall_mm).max() < 0.055
 
@@ -149,7 +151,6 @@ def test_disk_too_small_and_bad_parameters_are_refused():
         build_tbt(airway.lumen, airway.tree, frame, TBTParams(offset_voxel_mm=0.0))
 
 
-@pytest.mark.slow
 def test_lidc_child_size():
     lumen, tree, frame, tbt = lidc_case()
     for name in SOLIDS:

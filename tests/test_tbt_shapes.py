@@ -187,8 +187,8 @@ def test_y_airway_tree_matches_the_tubes():
 
 
 # --- built once per test session, shared by test_tbt and test_body ------------------------
-# A 0.5 mm offset grid: 3x faster than the default, its chords still sag < 0.01 mm at r >= 5.
-FAST = TBTParams(offset_voxel_mm=0.5)
+# The default parameters: the default offset grid (0.6 mm) is the fast one.
+FAST = TBTParams()
 
 
 @functools.lru_cache(maxsize=None)

@@ -1,18 +1,30 @@
-"""True outer offset of a closed surface: narrow-band signed distance + marching cubes.
+"""True outer offset of a closed surface: surface-tracked distance field + marching cubes.
 
-The offset by D of a closed lumen is the level set {x : sd(x) = D} of its exact signed
-distance. We sample f = sd - D on a regular grid of spacing `voxel_mm`, but evaluate the
-exact distance only in a narrow band around the level set: blocks of the grid are tested
-coarse to fine at their centres, and since sd is 1-Lipschitz a block whose centre has
-|f| > (half-diagonal + band) holds no band node and gets the sign of its centre as a
-constant. Marching cubes (scikit-image, Lewiner) then extracts f = 0, and every vertex is
-moved along the exact distance gradient (away from its closest lumen point) to distance
-exactly D, so only the facets' chords deviate from the true offset. Where the offset has a
-concave crease (between branches, at the carina, at CT slice steps) chords across it are
-split until they follow it (`_refine_creases`).
+The offset by D of a closed lumen is the level set {x : d(x) = D} of the distance to it
+(outside the lumen). We sample f = d - D on a regular grid of spacing `voxel_mm` but evaluate
+the exact distance only at the corners of the cubes the level set crosses: starting from the
+cubes of seed points (the lumen's vertices moved D along their normals) the crossing cubes
+are followed from face to face across every face whose corners change sign, as in
+surface-tracking marching cubes. The nodes never evaluated get the sign most of the exact
+nodes around their connected region have; a cube this makes crossing is evaluated and
+followed in turn, so at the end every crossing cube has exact corners, and the surface is
+the one the whole grid would give, less any shell no seed reaches (a void sealed in the
+wall, dropped anyway). Only points off the lumen's wall by about D are ever asked about,
+so the unsigned distance is the signed one there: the lumen's inside, even deep in a wide
+trachea, is never evaluated and is filled as inside the offset (no void opens in it). (A
+seed that falls inside another branch could only add a shell around that branch's core,
+where the unsigned distance exceeds D again: it encloses no solid and is dropped as a void.)
 
-Points deep inside a wide lumen have sd << -D and so f < 0: they are inside the offset,
-which is why the sign (not the unsigned distance) decides, and no void opens in the lumen.
+Marching cubes (scikit-image, Lewiner) extracts f = 0, and every vertex is moved along the
+exact distance gradient (away from its closest lumen point) onto distance D (`_project`,
+`_settle`: within _EXACT_MM, in practice to rounding), so only the facets' chords deviate
+from the true offset. `_refine` then splits the facets whose chords stray more than
+_SPLIT_MM: on an estimate from the corners' normals where the offset is smooth, on
+measurements along the edges where it may crease (between branches, at the carina, at CT
+slice steps), with the new vertex put on the crease, so that a crease is followed in a few
+rounds. Measured (max |d - D| over 28 barycentric points of every facet, voxel 0.6 mm):
+0.025 mm on the 200k-triangle sample, 0.033 mm on LIDC0066 at child size (x 0.6),
+0.039 mm at adult size, about 0.02 mm on spheres, capsules and the test Y airway.
 """
 
 from __future__ import annotations
@@ -23,59 +35,169 @@ from moldtools.core.distance import MeshDistance
 from moldtools.core.errors import GeometryError
 from moldtools.core.mesh import TriMesh
 
-DEFAULT_VOXEL_MM = 0.25
-# coarse-to-fine block edges (in grid nodes); the last level evaluates single nodes
-_LEVELS = (64, 16, 4, 2, 1)
-# band half-width in voxels: a sign change between neighbours needs |f| <= 1 voxel at both
-# ends (sd is 1-Lipschitz), so any node beyond that (plus float32 slack) may hold a constant
-_BAND_VOXELS = 1.01
-# facets whose edge midpoint or centroid strays more than this from the offset are split
+# grid spacing: at most DEFAULT_VOXEL_MM, and at most _VOXEL_PER_DISTANCE times the offset
+# distance (so that a thinner wall gets a finer grid)
+DEFAULT_VOXEL_MM = 0.6
+_VOXEL_PER_DISTANCE = 0.3
+# value given to nodes off the surface that are not evaluated (only their sign matters)
+_OFF_SURFACE_VOXELS = 1.01
+# cube corners (a, b, c) in {0, 1}^3, corner index 4a + 2b + c, and per face (axis, side)
+# the four corners on it
+_CORNERS = np.array([(a, b, c) for a in (0, 1) for b in (0, 1) for c in (0, 1)])
+_FACES = [(axis, side, np.flatnonzero(_CORNERS[:, axis] == side)) for axis in range(3) for side in (0, 1)]
+# facets estimated or measured to stray more than this from the offset are split
 _SPLIT_MM = 0.02
-_MAX_SPLIT_ROUNDS = 8
-# closest-point stretch along an edge above which its chord is checked (see _refine_creases)
+# closest-point stretch along an edge above which the offset may crease there (see _refine)
 _STRETCH = 1.5
+_MAX_SPLIT_ROUNDS = 12
+# tangent planes closer to parallel than this do not locate a crease
+_CREASE_COS = np.cos(np.radians(20.0))
+# bisections of an edge towards its crease (see _measure_edges)
+_BISECTIONS = 3
+# a point moved away from the lumen by more than this is measured again (see _settle)
+_EXACT_MM = 0.005
+_REPROJECT = 4
+# edge key: first vertex * _KEY + second (vertex indices stay below 2^31)
+_KEY = np.int64(1) << 31
 
 
-def _band_field(dist: MeshDistance, origin: np.ndarray, shape: tuple[int, int, int],
-                h: float, level: float) -> np.ndarray:
-    """f = sd - level on the grid origin + h * index, exact within the band, +/- band outside."""
-    band = _BAND_VOXELS * h
-    field = np.full(shape, band, dtype=np.float32)
-    dims = np.array(shape)
-    s0 = _LEVELS[0]
-    nb = -(-dims // s0)
-    active = np.stack(np.meshgrid(*(np.arange(n) for n in nb), indexing="ij"), axis=-1).reshape(-1, 3)
-    for s, s_next in zip(_LEVELS, _LEVELS[1:] + (None,)):
-        lo = active * s
-        size = np.minimum(lo + s, dims) - lo  # blocks at the far faces may be cut short
-        centre = origin + h * (lo + (size - 1) / 2.0)
-        f = dist.signed_distance(centre) - level
-        if s_next is None:
-            field[lo[:, 0], lo[:, 1], lo[:, 2]] = f
-            break
-        reach = band + 0.5 * h * np.linalg.norm(size - 1, axis=1)
-        inside = f < -reach
-        for i, j, k in lo[inside]:
-            field[i:i + s, j:j + s, k:k + s] = -band
-        refine = active[np.abs(f) < reach]
-        r = s // s_next
-        sub = np.stack(np.meshgrid(np.arange(r), np.arange(r), np.arange(r), indexing="ij"), axis=-1).reshape(-1, 3)
-        children = (refine[:, None, :] * r + sub[None]).reshape(-1, 3)
-        active = children[np.all(children * s_next < dims, axis=1)]
-    return field
+def _seed_points(mesh: TriMesh, distance_mm: float) -> np.ndarray:
+    """The mesh's vertices moved distance_mm along their area-weighted normals: on the offset
+    where the vertex is the closest point, near it elsewhere."""
+    fn = mesh.face_normals(normalize=False)
+    corner = mesh.faces.reshape(-1)
+    vn = np.stack([np.bincount(corner, np.repeat(fn[:, k], 3), len(mesh.vertices)) for k in range(3)], axis=1)
+    length = np.linalg.norm(vn, axis=1, keepdims=True)
+    ok = length[:, 0] > 0
+    return mesh.vertices[ok] + vn[ok] / length[ok] * distance_mm
+
+
+def _fill_off_surface(field: np.ndarray, known: np.ndarray, value: float) -> None:
+    """Give each connected region of unknown nodes +value or -value: the sign most of the
+    known nodes next to it have."""
+    from scipy import ndimage
+
+    free = ~known
+    labels, n = ndimage.label(free)
+    votes = np.zeros(n + 1)
+    for axis in range(3):
+        head = [slice(None)] * 3
+        tail = [slice(None)] * 3
+        head[axis], tail[axis] = slice(None, -1), slice(1, None)
+        for a, b in ((tuple(head), tuple(tail)), (tuple(tail), tuple(head))):
+            edge = free[a] & ~free[b]
+            votes += np.bincount(labels[a][edge], np.where(field[b][edge] > 0, 1.0, -1.0), n + 1)
+    field[free] = np.where(votes[labels[free]] >= 0, value, -value)
+
+
+def _crossing_cubes(field: np.ndarray) -> np.ndarray:
+    """Cubes (grid shape - 1) whose corners do not all have one sign."""
+    outside = field > 0
+    n = tuple(s - 1 for s in field.shape)
+    any_out = np.zeros(n, dtype=bool)
+    all_out = np.ones(n, dtype=bool)
+    for a, b, c in _CORNERS:
+        corner = outside[a:a + n[0], b:b + n[1], c:c + n[2]]
+        any_out |= corner
+        all_out &= corner
+    return any_out & ~all_out
+
+
+def _tracked_field(dist: MeshDistance, origin: np.ndarray, shape: tuple[int, int, int],
+                   h: float, level: float, seeds: np.ndarray) -> np.ndarray:
+    """f = sd - level on the grid origin + h * index: exact at every corner of every crossing
+    cube reached from the seed points' cubes, +/- a voxel elsewhere."""
+    off_value = _OFF_SURFACE_VOXELS * h
+    field = np.full(shape, np.nan, dtype=np.float32)
+    known = np.zeros(shape, dtype=bool)
+    # the grid's outer faces lie >= level + 3 voxels from the mesh: outside, off the surface
+    for axis in range(3):
+        for end in (0, -1):
+            face = [slice(None)] * 3
+            face[axis] = end
+            field[tuple(face)] = off_value
+            known[tuple(face)] = True
+    flat, flat_known = field.reshape(-1), known.reshape(-1)
+    dims = np.array(shape) - 1  # cubes per axis
+    stride = np.array([shape[1] * shape[2], shape[2], 1])
+    corner_offset = _CORNERS @ stride
+    tracked = np.zeros(tuple(dims), dtype=bool)
+    cube = np.clip(np.floor((seeds - origin) / h).astype(np.int64), 0, dims - 1)
+    cube = np.stack(np.unravel_index(np.unique(np.ravel_multi_index(cube.T, dims)), dims), axis=1)
+    while True:
+        while len(cube):
+            tracked[tuple(cube.T)] = True
+            node = (cube @ stride)[:, None] + corner_offset[None, :]
+            new = np.unique(node[~flat_known[node]])
+            if len(new):
+                ijk = np.stack(np.unravel_index(new, shape), axis=1)
+                f = dist.closest_points(origin + h * ijk)[0] - level
+                # a node exactly on the level makes zero-length edges; nudge it off (far below tolerance)
+                flat[new] = np.where(f == 0, 1e-6 * h, f)
+                flat_known[new] = True
+            outside = flat[node] > 0
+            step = []
+            for axis, side, corners in _FACES:
+                face = outside[:, corners]
+                across = cube[face.any(axis=1) & ~face.all(axis=1)].copy()
+                across[:, axis] += 1 if side else -1
+                step.append(across)
+            nxt = np.concatenate(step)
+            nxt = nxt[np.all((nxt >= 0) & (nxt < dims), axis=1)]
+            nxt = nxt[~tracked[tuple(nxt.T)]]
+            cube = np.stack(np.unravel_index(np.unique(np.ravel_multi_index(nxt.T, dims)), dims), axis=1)
+        _fill_off_surface(field, known, off_value)
+        missed = _crossing_cubes(field) & ~tracked
+        if not missed.any():
+            return field
+        cube = np.argwhere(missed)
 
 
 def _project(dist: MeshDistance, points: np.ndarray, distance_mm: float
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Points moved along (p - closest lumen point) to exactly distance_mm; their closest
-    lumen points; and |sd - D| before the move."""
-    sd, closest, _ = dist.signed_query(points)
-    direction = points - closest
-    length = np.linalg.norm(direction, axis=1, keepdims=True)
-    ok = (sd > 0) & (length[:, 0] > 1e-9)
+    """Points moved along (p - closest lumen point) to distance D from that point; the
+    offset's unit normal there (zero where the direction is undefined); and the distance - D
+    before the move (see `_settle` for how exact the moved point is).
+
+    Unsigned: every point asked about lies a voxel or so off the offset, outside the lumen."""
+    d, closest, _ = dist.closest_points(points)
+    ok = d > 1e-9
+    normal = np.zeros_like(points)
+    normal[ok] = (points[ok] - closest[ok]) / d[ok, None]
     out = points.copy()
-    out[ok] = closest[ok] + direction[ok] / length[ok] * distance_mm
-    return out, closest, np.abs(sd - distance_mm)
+    out[ok] = closest[ok] + normal[ok] * distance_mm
+    return out, normal, d - distance_mm
+
+
+def _settle(dist: MeshDistance, points: np.ndarray, normal: np.ndarray, error: np.ndarray,
+            distance_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """Projected points (`_project`, with their error before the move) made exact to _EXACT_MM.
+
+    A point farther than D moved towards its closest point and lies exactly at D: no other
+    lumen point came nearer by more than the move. A point nearer than D moved away, by
+    -error, and may have come within D of another branch (across a crease), by at most the
+    move: one that moved more than _EXACT_MM is measured and moved again, up to _REPROJECT
+    times."""
+    points, normal = points.copy(), normal.copy()
+    todo = np.flatnonzero(error < -_EXACT_MM)
+    for _ in range(_REPROJECT):
+        if not len(todo):
+            break
+        points[todo], normal[todo], err = _project(dist, points[todo], distance_mm)
+        todo = todo[err < -_EXACT_MM]
+    return points, normal
+
+
+def _onto(dist: MeshDistance, points: np.ndarray, distance_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points moved onto the offset (within _EXACT_MM), and the offset's normal there."""
+    return _settle(dist, *_project(dist, points, distance_mm), distance_mm)
+
+
+def _edges(faces: np.ndarray, n_verts: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unique undirected edges (k, 2), and each face's edge ids (m, 3) of (v0v1, v1v2, v2v0)."""
+    half = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    keys, edge_id = np.unique(half[:, 0] * n_verts + half[:, 1], return_inverse=True)
+    return np.stack([keys // n_verts, keys % n_verts], axis=1), edge_id.reshape(-1, 3)
 
 
 def _split_marked(faces: np.ndarray, edge_id: np.ndarray, new_vertex: np.ndarray) -> np.ndarray:
@@ -106,54 +228,168 @@ def _split_marked(faces: np.ndarray, edge_id: np.ndarray, new_vertex: np.ndarray
     return np.concatenate(out)
 
 
-def _refine_creases(dist: MeshDistance, verts: np.ndarray, foot: np.ndarray, faces: np.ndarray,
-                    distance_mm: float, min_edge: float) -> tuple[np.ndarray, np.ndarray, int]:
-    """Split facets whose chord leaves the offset, projecting the new vertices, until every
-    checked edge midpoint and centroid is within _SPLIT_MM.
+def _planes_meet(pa: np.ndarray, na: np.ndarray, pb: np.ndarray, nb: np.ndarray, near: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Per row, the point nearest `near` on the line where the planes (pa, na) and (pb, nb)
+    meet, and whether the planes are far enough from parallel (and the normals known) for it
+    to mean anything; `near` itself where not."""
+    c = np.einsum("ij,ij->i", na, nb)
+    ok = (c < _CREASE_COS) & np.any(na != 0, axis=1) & np.any(nb != 0, axis=1)
+    det = np.where(ok, 1.0 - c * c, 1.0)
+    # min |x - near| subject to na.(x - pa) = 0 and nb.(x - pb) = 0
+    r0 = np.einsum("ij,ij->i", na, pa - near)
+    r1 = np.einsum("ij,ij->i", nb, pb - near)
+    x = near + ((r0 - c * r1) / det)[:, None] * na + ((r1 - c * r0) / det)[:, None] * nb
+    return np.where(ok[:, None], x, near), ok
 
-    Only edges whose ends' closest lumen points (`foot`) lie more than _STRETCH times
-    farther apart than the ends themselves are checked: elsewhere the offset is smooth with
-    a concave radius of at least distance/(_STRETCH - 1) and a convex one of at least
-    distance, so a chord of a voxel-sized facet strays well under _SPLIT_MM. Creases (the
-    closest point jumps from one branch to another) always trip the test. Only faces made
-    by the last split are re-checked. Returns vertices, faces and the number of split rounds.
+
+def _measure_edges(dist: MeshDistance, verts: np.ndarray, normal: np.ndarray, edges: np.ndarray,
+                   distance_mm: float) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """Measure edges that may cross a crease: the largest |sd - D| found along each, and
+    what `_split_measured` needs to place its new vertex.
+
+    Along the chord the closest lumen point jumps at a crease, and the chord strays most
+    there: the chord is bisected towards the jump (the half whose ends' closest points lie
+    farther apart), _BISECTIONS times, and measured at each step and where the ends' tangent
+    planes meet (the crease itself where both sides are flat). Returns the error (k,) and
+    (worst point as projected (k, 3), its normal, its sd - D, whether it lies in the last
+    bracket (k,), the bracket's ends as projected (k, 2, 3), their normals (k, 2, 3))."""
+    a, b = verts[edges[:, 0]], verts[edges[:, 1]]
+    na, nb = normal[edges[:, 0]], normal[edges[:, 1]]
+    span = b - a
+    meet, _ = _planes_meet(a, na, b, nb, 0.5 * (a + b))
+    pos, nrm, err = _project(dist, meet, distance_mm)
+    worst = np.abs(err)
+    worst_t = np.einsum("ij,ij->i", meet - a, span) / np.maximum(np.einsum("ij,ij->i", span, span), 1e-300)
+    lo_t, hi_t = np.zeros(len(edges)), np.ones(len(edges))
+    lo_pos, lo_nrm, hi_pos, hi_nrm = a.copy(), na.copy(), b.copy(), nb.copy()
+    for _ in range(_BISECTIONS):
+        t = 0.5 * (lo_t + hi_t)
+        p, n, e = _project(dist, a + t[:, None] * span, distance_mm)
+        new = np.abs(e) > worst
+        worst[new], err[new], worst_t[new], pos[new], nrm[new] = np.abs(e[new]), e[new], t[new], p[new], n[new]
+        # keep the half across which the closest point moves the more
+        foot = p - distance_mm * n
+        upper = np.linalg.norm(foot - (hi_pos - distance_mm * hi_nrm), axis=1) > \
+            np.linalg.norm(foot - (lo_pos - distance_mm * lo_nrm), axis=1)
+        lo_t[upper], lo_pos[upper], lo_nrm[upper] = t[upper], p[upper], n[upper]
+        hi_t[~upper], hi_pos[~upper], hi_nrm[~upper] = t[~upper], p[~upper], n[~upper]
+    in_bracket = (worst_t >= lo_t - 1e-9) & (worst_t <= hi_t + 1e-9)
+    return worst, (pos, nrm, err, in_bracket, np.stack([lo_pos, hi_pos], axis=1), np.stack([lo_nrm, hi_nrm], axis=1))
+
+
+def _split_measured(dist: MeshDistance, a: np.ndarray, b: np.ndarray, found: tuple[np.ndarray, ...],
+                    distance_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """New vertices (and normals) on measured edges a-b, `found` by `_measure_edges`.
+
+    Where the worst point lies in the last bracket, on the crease: where the tangent planes
+    at the bracket's ends (close to it on either side) meet, projected. Elsewhere (a smooth
+    hollow rather than a crease) the worst point as projected. A point whose projection does
+    not fall well inside the edge (a point in a crease's valley may slide to one end) is
+    passed over for the edge's midpoint."""
+    pos, nrm, err, in_bracket, bracket, bracket_normal = found
+    x, planar = _planes_meet(bracket[in_bracket, 0], bracket_normal[in_bracket, 0], bracket[in_bracket, 1],
+                             bracket_normal[in_bracket, 1], bracket[in_bracket].mean(axis=1))
+    at = np.flatnonzero(in_bracket)[planar]
+    worst = np.setdiff1d(np.arange(len(pos)), at)
+    pos[worst], nrm[worst] = _settle(dist, pos[worst], nrm[worst], err[worst], distance_mm)
+    pos[at], nrm[at] = _onto(dist, x[planar], distance_mm)
+    span = b - a
+    t = np.einsum("ij,ij->i", pos - a, span) / np.maximum(np.einsum("ij,ij->i", span, span), 1e-300)
+    bad = np.flatnonzero(~((t > 0.02) & (t < 0.98)))
+    pos[bad], nrm[bad] = _onto(dist, 0.5 * (a[bad] + b[bad]), distance_mm)
+    return pos, nrm
+
+
+def _refine(dist: MeshDistance, verts: np.ndarray, normal: np.ndarray, faces: np.ndarray,
+            distance_mm: float, min_edge: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """Split facets whose chord leaves the offset, projecting the new vertices, until every
+    facet is estimated, or measured, within _SPLIT_MM.
+
+    Where the offset is smooth a chord of length L between points whose normals are at angle
+    t strays L t / 8 from a circular arc (a facet's interior L t / 6): such facets are split
+    at edge midpoints on that estimate alone. Smooth means the ends' closest lumen points lie
+    at most _STRETCH times farther apart than the ends: the offset's concave radius is then at
+    least distance / (_STRETCH - 1), and its convex radius is at least the distance anyway.
+    Where they lie farther apart the offset may crease (the closest point jumps from one
+    branch to another): there the edges are measured (`_measure_edges`; not those whose V
+    bound from the normals is under half the tolerance), and so are the facets' centroids,
+    and an edge found off is split where `_split_measured` puts it (on the crease). Only the
+    faces made by the last split (and their neighbours) are looked at again, an edge measured
+    within tolerance is not measured again, and edges shorter than `min_edge` are never split
+    (where two branches' offsets all but touch, a slit thinner than the tolerance, splitting
+    would never end). Returns vertices, faces and the number of split rounds.
     """
     fresh = np.ones(len(faces), dtype=bool)
+    verified = np.zeros(0, dtype=np.int64)  # keys of edges measured within tolerance
     for rounds in range(_MAX_SPLIT_ROUNDS + 1):
-        half = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        keys, edge_id = np.unique(half[:, 0] * len(verts) + half[:, 1], return_inverse=True)
-        edges = np.stack([keys // len(verts), keys % len(verts)], axis=1)
-        edge_id = edge_id.reshape(-1, 3)
-        check = np.zeros(len(edges), dtype=bool)
-        check[edge_id[fresh].reshape(-1)] = True
-        cand = np.flatnonzero(check)
-        e0, e1 = edges[cand, 0], edges[cand, 1]
-        stretched = np.linalg.norm(foot[e0] - foot[e1], axis=1) > \
-            _STRETCH * np.linalg.norm(verts[e0] - verts[e1], axis=1) + 1e-9
-        # edges already far below a voxel are left alone: where two branches' offsets all
-        # but touch (a slit thinner than the tolerance) splitting would never end
-        long_enough = np.linalg.norm(verts[e0] - verts[e1], axis=1) > min_edge
-        cand = cand[stretched & long_enough]
-        mid_pos, mid_foot, err = _project(dist, verts[edges[cand]].mean(axis=1), distance_mm)
+        # the faces sharing a vertex with a fresh one hold every edge a split can touch
+        near = np.zeros(len(verts), dtype=bool)
+        near[faces[fresh]] = True
+        sub = np.flatnonzero(near[faces].any(axis=1))
+        sfaces = faces[sub]
+        edges, edge_id = _edges(sfaces, len(verts))
+        face = np.flatnonzero(fresh[sub])
+        cand = np.unique(edge_id[face])
+        v0, v1 = verts[edges[cand, 0]], verts[edges[cand, 1]]
+        n0, n1 = normal[edges[cand, 0]], normal[edges[cand, 1]]
+        length = np.linalg.norm(v1 - v0, axis=1)
+        angle = np.arccos(np.clip(np.einsum("ij,ij->i", n0, n1), -1.0, 1.0))
+        foot_gap = np.linalg.norm((v1 - distance_mm * n1) - (v0 - distance_mm * n0), axis=1)
+        unknown = ~(np.any(n0 != 0, axis=1) & np.any(n1 != 0, axis=1))
+        per_edge = np.zeros((3, len(edges)))  # length, angle, crease
+        per_edge[:, cand] = length, angle, (foot_gap > _STRETCH * length + 1e-9) | unknown
+        f_len, f_angle, f_crease = per_edge[:, edge_id[face]]
+        crease = f_crease.any(axis=1)
         mark = np.zeros(len(edges), dtype=bool)
-        mark[cand[err > _SPLIT_MM]] = True
-        near = np.zeros(len(edges), dtype=bool)
-        near[cand] = True
-        cfaces = np.flatnonzero(fresh & near[edge_id].any(axis=1))
-        _, _, cerr = _project(dist, verts[faces[cfaces]].mean(axis=1), distance_mm)
-        mark[edge_id[cfaces[cerr > _SPLIT_MM]].reshape(-1)] = True
+        # smooth facets: split the edges the estimate puts off, or the longest one
+        smooth = face[~crease]
+        sag = f_len[~crease] * f_angle[~crease]
+        over = sag.max(axis=1) / 6 > _SPLIT_MM
+        mark[edge_id[smooth][sag / 8 > _SPLIT_MM]] = True
+        mark[edge_id[smooth[over], np.argmax(f_len[~crease][over], axis=1)]] = True
+        # creases: measured along the edges and at the centroids
+        creased = face[crease]
+        check = np.unique(edge_id[creased])
+        key = edges[check, 0] * _KEY + edges[check, 1]
+        # a V of two planes through the ends, tangent there, strays at most (L / 2) tan(t / 2)
+        v_bound = 0.5 * per_edge[0, check] * np.tan(0.5 * np.minimum(per_edge[1, check], 3.0))
+        check = check[~np.isin(key, verified) & (v_bound > _SPLIT_MM / 2)]
+        worst, found = _measure_edges(dist, verts, normal, edges[check], distance_mm)
+        off_edge = worst > _SPLIT_MM
+        mark[check[off_edge]] = True
+        verified = np.concatenate([verified, edges[check[~off_edge], 0] * _KEY + edges[check[~off_edge], 1]])
+        _, _, c_err = _project(dist, verts[sfaces[creased]].mean(axis=1), distance_mm)
+        mark[edge_id[creased[np.abs(c_err) > _SPLIT_MM]].reshape(-1)] = True
+        splittable = np.zeros(len(edges), dtype=bool)
+        splittable[cand[length > min_edge]] = True
+        mark &= splittable
         if not mark.any() or rounds == _MAX_SPLIT_ROUNDS:
             break
         todo = np.flatnonzero(mark)
-        new_pos, new_foot, _ = _project(dist, verts[edges[todo]].mean(axis=1), distance_mm)
+        row = np.full(len(edges), -1, dtype=np.int64)
+        row[check] = np.arange(len(check))
+        r = row[todo]
+        measured = r >= 0
+        new_pos = np.empty((len(todo), 3))
+        new_normal = np.empty((len(todo), 3))
+        # estimated edges: at the midpoint
+        plain = edges[todo[~measured]]
+        new_pos[~measured], new_normal[~measured] = _onto(dist, verts[plain].mean(axis=1), distance_mm)
+        # measured edges: as measured
+        r = r[measured]
+        new_pos[measured], new_normal[measured] = _split_measured(
+            dist, verts[edges[check[r], 0]], verts[edges[check[r], 1]], tuple(x[r] for x in found), distance_mm)
         new_vertex = np.full(len(edges), -1, dtype=np.int64)
         new_vertex[todo] = len(verts) + np.arange(len(todo))
         verts = np.vstack([verts, new_pos])
-        foot = np.vstack([foot, new_foot])
+        normal = np.vstack([normal, new_normal])
         touched = (new_vertex[edge_id] >= 0).any(axis=1)
-        faces = np.concatenate([faces[~touched], _split_marked(faces[touched], edge_id[touched], new_vertex)])
+        keep = np.ones(len(faces), dtype=bool)
+        keep[sub[touched]] = False
+        faces = np.concatenate([faces[keep], _split_marked(sfaces[touched], edge_id[touched], new_vertex)])
         fresh = np.zeros(len(faces), dtype=bool)
-        fresh[(~touched).sum():] = True
+        fresh[keep.sum():] = True
     return verts, faces, rounds
 
 
@@ -169,8 +405,7 @@ def _drop_sealed_voids(verts: np.ndarray, faces: np.ndarray, distance_mm: float)
 
     # shells are edge-connected face sets (two shells may pinch at one vertex)
     m = len(faces)
-    half = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    _, edge_id = np.unique(half[:, 0] * len(verts) + half[:, 1], return_inverse=True)
+    _, edge_id = _edges(faces, len(verts))
     rows = np.repeat(np.arange(m), 3)
     graph = coo_matrix((np.ones(3 * m), (rows, edge_id.reshape(-1))), shape=(m, int(edge_id.max()) + 1)).tocsr()
     n, label = connected_components(graph @ graph.T, directed=False)
@@ -187,15 +422,16 @@ def _drop_sealed_voids(verts: np.ndarray, faces: np.ndarray, distance_mm: float)
 def offset_surface(mesh: TriMesh, distance_mm: float, voxel_mm: float | None = None) -> TriMesh:
     """Outer offset of a closed, outward mesh by `distance_mm` (> 0), as a closed mesh.
 
-    Vertices lie at distance_mm from `mesh` to rounding, facet interiors within 0.05 mm at the
-    default 0.25 mm voxel (measured max 0.03-0.045 mm on airways). ValueError on a
-    non-positive distance or voxel; GeometryError if the result is not one closed solid.
+    The default voxel is 0.6 mm, or 0.3 x distance_mm if finer. Vertices lie at distance_mm
+    from `mesh` (within 0.005 mm), facet interiors within 0.05 mm (measured: module
+    docstring). ValueError on a non-positive distance or voxel; GeometryError if the
+    result is not one closed solid.
     """
     from skimage.measure import marching_cubes
 
     if not distance_mm > 0:
         raise ValueError(f"offset distance must be positive, got {distance_mm}")
-    h = float(voxel_mm if voxel_mm is not None else DEFAULT_VOXEL_MM)
+    h = float(voxel_mm if voxel_mm is not None else min(DEFAULT_VOXEL_MM, _VOXEL_PER_DISTANCE * distance_mm))
     if not h > 0:
         raise ValueError(f"voxel size must be positive, got {voxel_mm}")
     dist = MeshDistance(mesh)
@@ -203,14 +439,12 @@ def offset_surface(mesh: TriMesh, distance_mm: float, voxel_mm: float | None = N
     pad = distance_mm + 3 * h  # the level set lies within the bbox grown by distance_mm
     origin = lo - pad
     shape = tuple(int(n) for n in np.ceil((hi - lo + 2 * pad) / h).astype(int) + 1)
-    field = _band_field(dist, origin, shape, h, distance_mm)
-    # a node exactly on the level makes zero-length edges; nudge it off (far below tolerance)
-    field[field == 0] = np.float32(1e-6 * h)
+    field = _tracked_field(dist, origin, shape, h, distance_mm, _seed_points(mesh, distance_mm))
     verts, faces, _, _ = marching_cubes(field, level=0.0, spacing=(h, h, h), method="lewiner",
                                         allow_degenerate=False)
-    # exact projection: step along (v - closest) to distance D, keeping the closest point
-    verts, foot, _ = _project(dist, verts.astype(np.float64) + origin, distance_mm)
-    verts, faces, _ = _refine_creases(dist, verts, foot, faces.astype(np.int64), distance_mm, h / 64)
+    # exact projection: step along (v - closest) to distance D
+    verts, normal = _onto(dist, verts.astype(np.float64) + origin, distance_mm)
+    verts, faces, _ = _refine(dist, verts, normal, faces.astype(np.int64), distance_mm, h / 64)
     if TriMesh(verts, faces).volume() < 0:
         faces = faces[:, ::-1].copy()
     faces = _drop_sealed_voids(verts, faces, distance_mm)
