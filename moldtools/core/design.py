@@ -248,8 +248,8 @@ def _fill_enclosed_islands(parts: dict[str, TriMesh], tbt: TBTResult, body: Body
     if not enclosed:
         return parts, tbt, []
     fill = m3d.Manifold.batch_boolean([m.to_manifold() for m in enclosed.values()], m3d.OpType.Add)
-    gross = tbt.solids.get("gross", tbt.gross.to_manifold()) + fill
-    part = tbt.solids.get("part", tbt.part.to_manifold()) + fill
+    gross = (tbt.solids.get("gross") or tbt.gross.to_manifold()) + fill
+    part = (tbt.solids.get("part") or tbt.part.to_manifold()) + fill
     tbt = replace(tbt, gross=TriMesh.from_manifold(gross), part=TriMesh.from_manifold(part),
                   solids={**tbt.solids, "gross": gross, "part": part})
     notes = [f"mold island {name} ({m.volume():.2f} mm3 at {np.round(m.vertices.mean(axis=0), 1).tolist()}) is "
