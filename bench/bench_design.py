@@ -71,17 +71,20 @@ def occt_baseline() -> dict:
     from OCP.GProp import GProp_GProps
     from OCP.TopoDS import TopoDS
 
+    from moldtools.core.mesh import TriMesh
     from moldtools.core.sample import SampleParams, make_sample
 
     lumen = make_sample(SampleParams(target_triangles=20_000)).lumen
     lo, hi = lumen.bbox()
     lo, hi = lo - 5.0, hi + 5.0
 
+    # a fresh mesh (no cached solid): the conversion counts, as OCCT's sewing is timed apart;
+    # manifold3d booleans are lazy, so the volume is asked inside the timing
     t0 = time.perf_counter()
     box = m3d.Manifold.cube(tuple(hi - lo)).translate(tuple(lo))
-    cut_m = box - lumen.to_manifold()
-    manifold_s = time.perf_counter() - t0
+    cut_m = box - TriMesh(lumen.vertices.copy(), lumen.faces.copy()).to_manifold()
     manifold_volume = cut_m.volume()
+    manifold_s = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     sewing = BRepBuilderAPI_Sewing(1e-6)
