@@ -452,9 +452,13 @@ def _merge_into_neighbours(parts: dict[str, TriMesh], islands: dict[str, TriMesh
         before = set(mains)
         merge_islands(mains, [(island.split("_island")[0], solid, solid.volume())], params.clean, notes)
         for n, m in mains.items():
-            if n not in before:  # touched nothing: kept under the name merge_islands gave it
-                parts[island] = mesh
-                changed.append(island)
+            if n not in before:  # touched nothing: a part of its own, under a name not yet taken
+                name, k = island, 1
+                while name in parts:
+                    k += 1
+                    name = f"{island.split('_island')[0]}_island{k}"
+                parts[name] = mesh
+                changed.append(name)
             elif m.volume() != parts[n].volume():
                 parts[n] = TriMesh.from_manifold(m)
                 changed.append(n)
