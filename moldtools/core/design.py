@@ -27,7 +27,7 @@ from moldtools.core.frame import MainFrame, fit_main_frame
 from moldtools.core.io.mesh_io import equal_point_groups, weld_vertices, write_stl
 from moldtools.core.io.staging import staged_output
 from moldtools.core.mesh import TriMesh
-from moldtools.core.parts import CleanParams, clean_parts, merge_islands
+from moldtools.core.parts import CleanParams, boxes_touch, clean_parts, merge_islands
 from moldtools.core.render import View, render, write_png
 from moldtools.core.pull import ApproachLimit, CavitySurface, PullParams, PullResult, part_pull_cone
 from moldtools.core.tbt import TBTParams, TBTResult, build_tbt
@@ -267,23 +267,6 @@ class _Refined:
     warnings: list[str]
 
 
-def _failure_point(pull: PullResult, demold: DemoldCheck | None) -> np.ndarray | None:
-    """Where a part fails to come off (its limiting facet, or its closest approach), or None."""
-    if pull.direction is None:
-        return pull.worst_point
-    if demold is not None and not demold.passed:
-        return np.asarray(demold.location, float)
-    return None
-
-
-def _clearance(pull: PullResult, demold: DemoldCheck | None) -> float:
-    """How well a part comes off, to compare cuts: its least clearance to the lumen when
-    pulled (mm); a part without a pull direction scores below any clearance."""
-    if pull.direction is None or demold is None:
-        return -1.0 + pull.margin
-    return demold.min_clearance_mm
-
-
 def _nearest_centerline(tree: CenterlineTree, where: np.ndarray) -> tuple[float, int, int, np.ndarray, np.ndarray, np.ndarray]:
     """(distance, branch, edge, closest point, edge start, edge end) of the centerline edge nearest to `where`."""
     best = None
@@ -380,11 +363,20 @@ class _Assessed:
 
     @property
     def failure(self) -> np.ndarray | None:
-        return _failure_point(self.pull, self.demold)
+        """Where the part fails to come off (its limiting facet, or its closest approach), or None."""
+        if self.pull.direction is None:
+            return self.pull.worst_point
+        if self.demold is not None and not self.demold.passed:
+            return np.asarray(self.demold.location, float)
+        return None
 
     @property
     def clearance(self) -> float:
-        return _clearance(self.pull, self.demold)
+        """How well the part comes off, to compare cuts: its least clearance to the lumen when
+        pulled (mm); a part without a pull direction scores below any clearance."""
+        if self.pull.direction is None or self.demold is None:
+            return -1.0 + self.pull.margin
+        return self.demold.min_clearance_mm
 
 
 def _assess(name: str, part: TriMesh, cavity: CavitySurface, frame: MainFrame, tree: CenterlineTree,
@@ -445,10 +437,8 @@ def _merge_into_neighbours(parts: dict[str, TriMesh], islands: dict[str, TriMesh
     changed: list[str] = []
     for island, mesh in islands.items():
         solid = mesh.to_manifold()
-        lo, hi = mesh.bbox()
-        near = [n for n, m in parts.items()
-                if np.all(m.vertices.min(axis=0) <= hi + 1e-3) and np.all(lo <= m.vertices.max(axis=0) + 1e-3)]
-        mains = {n: parts[n].to_manifold() for n in near}
+        mains = {n: m.to_manifold() for n, m in parts.items()}  # kept with the meshes: no rebuild
+        mains = {n: m for n, m in mains.items() if boxes_touch(m, solid)}
         before = set(mains)
         merge_islands(mains, [(island.split("_island")[0], solid, solid.volume())], params.clean, notes)
         for n, m in mains.items():
