@@ -37,7 +37,7 @@ def test_trapped_island_merges_into_the_part_it_touches_most(case):
     cube = m3d.Manifold.cube([4.0, 4.0, 4.0]).translate([8.0, -14.0, 5.0])
     b_solid = case.parts["B"].to_manifold()
     b_holed = b_solid - cube
-    a_with_island = m3d.Manifold.compose([case.parts["A"].to_manifold(), cube])
+    a_with_island = m3d.Manifold.batch_boolean([case.parts["A"].to_manifold(), cube], m3d.OpType.Add)
     parts = {"A": TriMesh.from_manifold(a_with_island), "B": TriMesh.from_manifold(b_holed)}
     assert _components(parts["A"]) == 2
     out, report = clean_parts(parts)
@@ -60,7 +60,7 @@ def test_island_goes_to_the_largest_contact():
     assert face_contact_mm2(r, slab)[0] == pytest.approx(10.0, abs=1e-6)
     assert face_contact_mm2(p, r) == (0.0, None)  # they share only an edge
     parts = {name: TriMesh.from_manifold(s) for name, s in
-             (("P", p), ("Q", m3d.Manifold.compose([q, slab])), ("R", r))}
+             (("P", p), ("Q", m3d.Manifold.batch_boolean([q, slab], m3d.OpType.Add)), ("R", r))}
     out, report = clean_parts(parts)
     assert report == ["part Q: island of 100.000 mm3 at (5.0, 5.0, 10.5) merged into part P (contact 100.00 mm2)"]
     assert out["P"].volume() == pytest.approx(1100.0, abs=1e-6)
@@ -71,7 +71,7 @@ def test_island_goes_to_the_largest_contact():
 def test_sliver_dropped_and_lone_island_kept(case):
     tiny = m3d.Manifold.cube([0.05, 0.05, 0.05]).translate([40.0, 0.0, 0.0])  # 1.25e-4 mm3
     far = m3d.Manifold.cube([2.0, 2.0, 2.0]).translate([100.0, 0.0, 0.0])  # touches nothing
-    a = m3d.Manifold.compose([case.parts["A"].to_manifold(), tiny, far])
+    a = m3d.Manifold.batch_boolean([case.parts["A"].to_manifold(), tiny, far], m3d.OpType.Add)
     out, report = clean_parts({"A": TriMesh.from_manifold(a), "B": case.parts["B"]})
     assert any("dropped a sliver of 0.000125 mm3" in r for r in report)
     assert any("touches no other part; kept as part A_island1" in r for r in report)

@@ -406,7 +406,7 @@ def _solid_pieces(solid, name: str, warnings: list[str], sliver_mm3: float = 1e-
             f"{m.volume():.1f} mm3 at {np.round(TriMesh.from_manifold(m).vertices.mean(axis=0), 1).tolist()}" for m in kept[1:]
         )
         warnings.append(f"part {name} has {len(kept) - 1} island(s) besides its main piece ({kept[0].volume():.1f} mm3): {where}")
-    return TriMesh.from_manifold(solid if len(kept) == len(pieces) else m3d.Manifold.compose(kept))
+    return TriMesh.from_manifold(solid if len(kept) == len(pieces) else m3d.Manifold.batch_boolean(kept, m3d.OpType.Add))
 
 
 def split_body(body: TriMesh, cut: CuttingMesh, frame: MainFrame) -> BodySplit:

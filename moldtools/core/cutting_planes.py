@@ -227,7 +227,8 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane],
             rec["note"] = f"the plane misses part {holder}"
             records.append(rec)
             continue
-        halves = [m3d.Manifold.compose(pos), m3d.Manifold.compose(neg)]
+        # the pieces of a side are disjoint: their union is their concatenation
+        halves = [m3d.Manifold.batch_boolean(pos, m3d.OpType.Add), m3d.Manifold.batch_boolean(neg, m3d.OpType.Add)]
         if any(h.status() != m3d.Error.NoError or h.is_empty() for h in halves):
             raise GeometryError(f"cutting part {holder} by the plane of branch {plane.edge.branch} edge {plane.edge.edge} left an invalid solid")
         if holder == side:

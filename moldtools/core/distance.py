@@ -860,3 +860,28 @@ def closest_points(mesh: TriMesh, points: np.ndarray) -> tuple[np.ndarray, np.nd
 def signed_distance(mesh: TriMesh, points: np.ndarray) -> np.ndarray:
     """Signed distance, positive outside, negative inside; mesh closed and outward."""
     return MeshDistance(mesh).signed_distance(points)
+
+
+def compile_kernels() -> float:
+    """Compile (or load from numba's cache) every kernel on a small closed mesh, on the serial
+    and the parallel path, so the first real query does not pay ~20 s of compilation; set-up
+    calls it. Returns the seconds it took."""
+    import time
+
+    start = time.perf_counter()
+    octahedron = TriMesh(np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float),
+                         np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5],
+                                   [0, 3, 5]]))
+    md = MeshDistance(octahedron)
+    for n in (1, 4 * _SERIAL_MAX):  # both sides of _run's serial/parallel switch
+        points = np.random.default_rng(0).uniform(-2.0, 2.0, (n, 3))
+        md.signed_query(points)
+        md.query(points, upper_bound=1.0, least=True, exact_below=0.1)
+        md.segment_query(points, (0.0, 0.0, 1.0), 1.0)
+        md.segment_query(points, (0.0, 1.0, 0.0), 1.0, upper_bound=0.5, least=True, exact_below=0.1)
+        md.first_within(points, (1.0, 0.0, 0.0), 1.0, 0.2)
+    return time.perf_counter() - start
+
+
+if __name__ == "__main__":
+    print(f"distance: kernels ready in {compile_kernels():.1f} s")

@@ -99,9 +99,10 @@ class TriMesh:
             vert_properties=np.require(self.vertices, np.float64, ["C", "W"]),
             tri_verts=np.require(self.faces, np.uint64, ["C", "W"]),
         )
-        solid = m3d.Manifold(mesh)
-        if solid.status() != m3d.Error.NoError:
-            raise ValueError(f"mesh is not a valid manifold: {solid.status()}")
+        try:
+            solid = m3d.Manifold(mesh)
+        except m3d.ManifoldError as exc:  # manifold3d 4 raises where 3.x set a status
+            raise ValueError(f"mesh is not a valid manifold: {exc.code}") from exc
         self.__dict__["_solid"] = (self.vertices, self.faces, solid)
         return solid
 

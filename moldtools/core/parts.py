@@ -72,32 +72,10 @@ def face_contact_mm2(a, b) -> tuple[float, object | None]:
 
 
 def connected_solids(solid) -> list:
-    """The connected pieces of a manifold3d solid, each with its own internal voids.
-
-    `decompose` returns a void as a separate shell of negative volume; it goes back to the
-    smallest outer shell whose box holds it (a void lies inside its solid's outer shell;
-    a solid nested in a void has a box inside the void's). Intersecting the solid with an
-    outer shell instead would cut along coincident faces and leave debris pieces."""
-    shells = solid.decompose()
-    if len(shells) == 1:
-        return shells
-    outer = [s for s in shells if s.volume() > 0]
-    voids: dict[int, list] = {i: [] for i in range(len(outer))}
-    for void in (s for s in shells if s.volume() <= 0):
-        vlo, vhi = _bounds(void)
-        holders = [i for i, s in enumerate(outer)
-                   if np.all(_bounds(s)[0] <= vlo + 1e-9) and np.all(vhi <= _bounds(s)[1] + 1e-9)]
-        if holders:
-            i = min(holders, key=lambda k: np.prod(np.subtract(*_bounds(outer[k])[::-1])))
-            voids[i].append(void)
-    pieces = []
-    for i, shell in enumerate(outer):
-        for void in voids[i]:
-            # the void turned outward is a solid; take it out of its shell
-            mesh = TriMesh.from_manifold(void)
-            shell = shell - TriMesh(mesh.vertices, mesh.faces[:, ::-1]).to_manifold()
-        pieces.append(shell)
-    return pieces
+    """The connected pieces of a manifold3d solid, each with its own internal voids
+    (manifold3d 4's `decompose` keeps a void with the shell that encloses it; a solid
+    nested inside a void is a piece of its own)."""
+    return solid.decompose()
 
 
 def merge_islands(mains: dict[str, object], islands: list[tuple[str, object, float]],
