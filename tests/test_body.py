@@ -103,6 +103,7 @@ def test_sample_tbt_and_body():
 
 
 @pytest.mark.slow
+@pytest.mark.shared_data
 def test_lidc_child_size_body():
     _, _, frame, tbt = lidc_case()
     _check_body(frame, tbt)

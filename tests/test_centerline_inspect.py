@@ -24,6 +24,7 @@ def _inspect(capfd, *args: str) -> tuple[int, str, str]:
     return rc, out, err
 
 
+@pytest.mark.shared_data
 def test_inspect_lidc_csv(capfd):
     rc, out, err = _inspect(capfd, MESH, CSV)
     assert rc == 0, err
@@ -41,6 +42,7 @@ def test_inspect_lidc_csv(capfd):
     assert any("beyond the lumen" in w for w in cl["warnings"])
 
 
+@pytest.mark.shared_data
 def test_inspect_iges_prints_only_json(capfd, tmp_path):
     """OCCT's messenger prints to stdout; inspect must keep stdout pure JSON."""
     from moldtools.core.io.iges_write import write_iges_curves
@@ -56,6 +58,7 @@ def test_inspect_iges_prints_only_json(capfd, tmp_path):
     assert cl["endpoints"] == len(with_csv.endpoints)
 
 
+@pytest.mark.shared_data
 def test_units_cm_scale_lumen_and_centerline(tmp_path):
     from moldtools.core.io.mesh_io import read_mesh, write_stl
 
@@ -74,6 +77,7 @@ def test_units_cm_scale_lumen_and_centerline(tmp_path):
     assert case.tree.branches[0].radius_mm == pytest.approx(ref.tree.branches[0].radius_mm, rel=1e-3)
 
 
+@pytest.mark.shared_data
 def test_scale_makes_the_adult_airway_child_sized():
     ref = load_case(MESH, CSV)
     child = load_case(MESH, CSV, scale=0.6)
@@ -102,6 +106,7 @@ def test_nonsense_scale_is_refused_naming_the_fix(scale):
      "LINES"),
     ("bad.igs", "not IGES at all\n" * 4, "IGES"),
 ])
+@pytest.mark.shared_data
 def test_inspect_bad_centerline(capfd, tmp_path, name, text, words):
     """One `error:` line on stderr (no VTK/OCCT chatter), nothing on stdout, exit 2."""
     bad = tmp_path / name

@@ -31,6 +31,7 @@ def _near(points: np.ndarray, target, tol: float) -> bool:
 
 
 # --- CSV ----------------------------------------------------------------------------------------
+@pytest.mark.shared_data
 def test_lidc_csv_branches_parents_radii():
     raw = read_centerline(LIDC_CSV)
     rows = _csv_rows()
@@ -47,6 +48,7 @@ def test_lidc_csv_branches_parents_radii():
             assert np.allclose(raw.polylines[b][0], raw.polylines[p][-1])
 
 
+@pytest.mark.shared_data
 def test_csv_plain_and_variants(tmp_path):
     raw = read_centerline(LIDC_CSV)
     pts = np.vstack(raw.polylines[:3])
@@ -76,6 +78,7 @@ def test_csv_plain_and_variants(tmp_path):
 
 
 # --- VTK legacy and XML -------------------------------------------------------------------------
+@pytest.mark.shared_data
 def test_lidc_vtk_matches_csv():
     vtk = read_centerline(LIDC_VTK)
     csv_raw = read_centerline(LIDC_CSV)
@@ -128,6 +131,7 @@ def test_vtp_encodings(tmp_path, mode):
         assert np.allclose(a, b, atol=1e-4)
 
 
+@pytest.mark.shared_data
 def test_legacy_vtk_binary(tmp_path):
     from vtkmodules.vtkIOLegacy import vtkPolyDataReader, vtkPolyDataWriter
 
@@ -149,6 +153,7 @@ def test_legacy_vtk_binary(tmp_path):
 
 
 # --- Slicer markups -----------------------------------------------------------------------------
+@pytest.mark.shared_data
 def test_slicer_lps_to_ras_and_radius():
     raw = read_centerline(SLICER)
     doc = json.loads(SLICER.read_text())
@@ -160,6 +165,7 @@ def test_slicer_lps_to_ras_and_radius():
                                           7.973094500197515, 7.973094500197515])
 
 
+@pytest.mark.shared_data
 def test_slicer_ras_kept(tmp_path):
     doc = json.loads(SLICER.read_text())
     doc["markups"][0]["coordinateSystem"] = "RAS"

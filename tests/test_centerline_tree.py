@@ -75,6 +75,7 @@ def _check_structure(tree: CenterlineTree) -> None:
 
 
 # --- LIDC0066: the full skeleton tree -------------------------------------------------------------
+@pytest.mark.shared_data
 def test_lidc_tree_matches_the_file(lidc_raw, lidc_tree):
     t = lidc_tree
     _check_structure(t)
@@ -96,6 +97,7 @@ def test_lidc_tree_matches_the_file(lidc_raw, lidc_tree):
     assert trachea.radius_mm == pytest.approx(7.32, abs=0.01)  # from the file's radius_mm
 
 
+@pytest.mark.shared_data
 def test_shuffled_reversed_gapped_split_gives_the_same_tree(lidc_raw, lidc_tree):
     rng = np.random.default_rng(7)
     lines = []
@@ -260,6 +262,7 @@ def test_loop_refused():
 
 
 # --- LIDC0066 against its gen0-4 mesh -----------------------------------------------------------
+@pytest.mark.shared_data
 def test_lidc_trimmed_to_the_gen04_mesh(lidc_raw, lidc_tree, lidc_trimmed):
     from moldtools.core.distance import signed_distance
 
@@ -292,6 +295,7 @@ def _keyset(points: np.ndarray) -> set:
     return {tuple(np.round(p, 6)) for p in points}
 
 
+@pytest.mark.shared_data
 def test_douglas_peucker_keeps_nodes_and_bounds_error(lidc_tree, sample):
     from moldtools.core.centerline_tree import _point_segment
 
@@ -311,6 +315,7 @@ def test_douglas_peucker_keeps_nodes_and_bounds_error(lidc_tree, sample):
     assert rep["reduction"] > 0.9  # paper 4.1: "about 90 %"
 
 
+@pytest.mark.shared_data
 def test_json_round_trip(lidc_trimmed):
     back = CenterlineTree.from_json(lidc_trimmed.to_json())
     assert len(back.branches) == len(lidc_trimmed.branches)

@@ -120,6 +120,7 @@ def test_fixed_threshold_and_missing_radius():
     assert [c.to_dict() for c in found] == [c.to_dict() for c in strict.critical]
 
 
+@pytest.mark.shared_data
 def test_lidc_child_size_counts():
     tree, frame, body = real_setup("lidc")
     cut = build_cutting_mesh(tree, frame, body)

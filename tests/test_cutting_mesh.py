@@ -208,6 +208,7 @@ def test_bad_grid_is_input_error(child_case):
         build_cutting_mesh(tree, FLAT, body, CuttingMeshParams(grid_mm=0.0))
 
 
+@pytest.mark.shared_data
 def test_lidc_child_size(lidc_case):
     tree, frame, body, cut = lidc_case
     n_edges = len(tree.edges())

@@ -157,7 +157,7 @@ def test_names_count_per_side():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["sample", "lidc", "sample-tbt"])
+@pytest.mark.parametrize("name", ["sample", pytest.param("lidc", marks=pytest.mark.shared_data), "sample-tbt"])
 def test_whole_chain_on_real_trees(name):
     """Sample and LIDC0066 x 0.6 (capsule bodies), and the sample with the real TBT body:
     split, theta, planned cuts; every part a solid, volume kept."""

@@ -95,6 +95,7 @@ def test_exit_status_and_messages_follow_the_checks(designed):
         assert part["name"].split("_island")[0] in made, part["name"]
 
 
+@pytest.mark.shared_data
 def test_open_centimetre_lumen_is_refused_and_nothing_written(tmp_path):
     src = SHARED / "data" / "bad" / "trachea_patch_open_cm.stl.gz"
     lumen = tmp_path / "trachea.stl"

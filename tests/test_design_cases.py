@@ -21,7 +21,7 @@ def _case(name: str, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["sample seed 2", "LIDC0066 x0.6"])
+@pytest.mark.parametrize("name", ["sample seed 2", pytest.param("LIDC0066 x0.6", marks=pytest.mark.shared_data)])
 def test_every_part_comes_off_and_the_parts_fill_the_body(name, tmp_path):
     result = run_design(_case(name, tmp_path))
     checks = result.checks

@@ -136,6 +136,7 @@ def test_sphere_and_cylinder_signed_distance_within_facet_error():
     assert np.all(np.sign(sd[clear]) == np.sign(truth[clear]))
 
 
+@pytest.mark.shared_data
 def test_signs_on_a_real_lumen_agree_with_winding(lidc_lumen):
     """Sign near the LIDC airway (saddles, carina, caps) equals the generalized winding number."""
     mesh = lidc_lumen
@@ -174,6 +175,7 @@ def threads():
     numba.set_num_threads(default)
 
 
+@pytest.mark.shared_data
 def test_parallel_queries_equal_serial_ones_exactly(lidc_lumen, threads):
     md = MeshDistance(lidc_lumen)
     rng = np.random.default_rng(5)
@@ -193,6 +195,7 @@ def test_parallel_queries_equal_serial_ones_exactly(lidc_lumen, threads):
     assert all(np.array_equal(a, b[:7]) for a, b in zip(few, answers[0][0]))
 
 
+@pytest.mark.shared_data
 def test_upper_bound_and_least(lidc_lumen):
     md = MeshDistance(lidc_lumen)
     rng = np.random.default_rng(6)
@@ -243,6 +246,7 @@ def test_segment_distance_exact_on_a_box(box):
     assert q[0] == pytest.approx(half, abs=1e-12)
 
 
+@pytest.mark.shared_data
 def test_segment_distance_matches_dense_sampling(lidc_lumen):
     md = MeshDistance(lidc_lumen)
     rng = np.random.default_rng(7)
@@ -286,6 +290,7 @@ def test_first_within_on_a_box_face_edge_and_corner(box):
     assert np.isinf(md.first_within(np.array([[0.0, 0.0, hz + 5.0]]), [0, 0, -1], 4.0, r)[0][0])
 
 
+@pytest.mark.shared_data
 def test_first_within_matches_dense_sampling(lidc_lumen):
     md = MeshDistance(lidc_lumen)
     rng = np.random.default_rng(8)

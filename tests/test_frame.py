@@ -94,6 +94,7 @@ def test_equal_lengths_fall_back_to_the_steeper_bronchus():
     np.testing.assert_allclose(f.normal, [0, 1, 0], atol=1e-12)
 
 
+@pytest.mark.shared_data
 def test_lidc_frame_is_anterior_and_right_in_scanner_ras():
     # LIDC0066 is in scanner RAS (x right, y anterior, z superior); nothing in the rule knows it
     tree = lidc_tree(LIDC / "LIDC0066_centerline_mm.csv", scale=0.6, max_generation=4)

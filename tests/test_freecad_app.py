@@ -35,6 +35,7 @@ def airway(tmp_path_factory, sample):
     return run_freecad("app_airway.py", args, tmp_path_factory.mktemp("fc-app")).result
 
 
+@pytest.mark.shared_data
 def test_lumen_object(airway):
     b = airway["before"]
     assert b["lumen_type"] == "Mesh::FeaturePython" and b["lumen_proxy"] == "LumenProxy"
@@ -45,6 +46,7 @@ def test_lumen_object(airway):
     assert b["lumen_editor_modes"] == {"Triangles": ["ReadOnly"], "Volume": ["ReadOnly"], "Watertight": ["ReadOnly"]}
 
 
+@pytest.mark.shared_data
 def test_centerline_object(airway):
     b = airway["before"]
     tree = json.loads(b["tree_json"])
@@ -62,12 +64,14 @@ def test_centerline_object(airway):
     assert "Hidden" in b["editor_modes"]["TreeJson"]
 
 
+@pytest.mark.shared_data
 def test_csv_and_vtk_give_the_same_tree(airway):
     imports = airway["imports"]
     assert imports["csv"]["branches"] == imports["vtk"]["branches"] == airway["before"]["branch_count"]
 
 
 @pytest.mark.slow
+@pytest.mark.shared_data
 def test_sample_iges_and_csv(airway, sample):
     """The built-in sample (~200k triangles), its IGES curves read by OCP inside FreeCAD."""
     n_true = len(sample["truth"]["branches"])
@@ -79,12 +83,14 @@ def test_sample_iges_and_csv(airway, sample):
     assert airway["sample"]["igs"]["root"] == pytest.approx(airway["sample"]["csv"]["root"], abs=0.5)
 
 
+@pytest.mark.shared_data
 def test_bad_input_is_refused_before_anything_is_added(airway):
     assert airway["bad_input"] is not None and "trachea_patch_open_cm.stl.gz" in airway["bad_input"]
     assert "Traceback" not in airway["bad_input"]
     assert airway["objects_after_bad_input"] == 0
 
 
+@pytest.mark.shared_data
 def test_reopened_document_is_intact(airway):
     before, after = airway["before"], airway["after"]
     for key in ("tree_json", "branch_count", "bifurcations", "endpoints", "points", "max_generation",
@@ -98,6 +104,7 @@ def test_reopened_document_is_intact(airway):
     assert after["warnings"] == [] and after["warnings_mode"] == ["ReadOnly"]
 
 
+@pytest.mark.shared_data
 def test_recompute_after_reopen(airway):
     r = airway["after_recompute"]
     assert r["valid"] and r["edges"] == airway["before"]["edges"]
@@ -105,6 +112,7 @@ def test_recompute_after_reopen(airway):
     assert r["warnings"] == airway["before"]["warnings"]
 
 
+@pytest.mark.shared_data
 def test_trimmed_beyond_mesh_is_reported(airway):
     # the LIDC centerline covers more generations than the gen0-4 mesh (data README)
     assert airway["before"]["warnings"]

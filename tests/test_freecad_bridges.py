@@ -18,6 +18,7 @@ def bridges(tmp_path_factory):
                        tmp_path_factory.mktemp("fc-bridges")).result
 
 
+@pytest.mark.shared_data
 def test_venv_packages_first_in_freecadcmd(bridges):
     venv = str(REPO / ".venv" / "lib")
     assert tuple(int(x) for x in bridges["numpy_version"].split(".")[:2]) >= (2, 0)
@@ -27,6 +28,7 @@ def test_venv_packages_first_in_freecadcmd(bridges):
 
 
 @pytest.mark.parametrize("name", ["lidc", "sphere"])
+@pytest.mark.shared_data
 def test_trimesh_mesh_round_trip(bridges, name):
     r = bridges[name]
     assert r["fc_facets"] == r["triangles"] == r["back_faces"]
@@ -37,10 +39,12 @@ def test_trimesh_mesh_round_trip(bridges, name):
     assert r["max_vertex_error"] is not None and r["max_vertex_error"] < 1e-4
 
 
+@pytest.mark.shared_data
 def test_sphere_is_200k_triangles(bridges):
     assert 190_000 < bridges["sphere"]["triangles"] < 210_000
 
 
+@pytest.mark.shared_data
 def test_cadquery_to_part(bridges):
     p = bridges["plate"]
     expected = 40 * 30 * 5 - math.pi * 3**2 * 5 - 4 * (4 - math.pi) * 5  # box - hole - 4 fillet corners
@@ -50,6 +54,7 @@ def test_cadquery_to_part(bridges):
     assert p["part_volume"] == pytest.approx(expected, rel=1e-6)
 
 
+@pytest.mark.shared_data
 def test_part_to_cadquery(bridges):
     c = bridges["cylinder"]
     assert c["cq_valid"] and c["cq_type"] == "Solid"

@@ -27,19 +27,25 @@ def gui(tmp_path_factory):
     return run_freecad("gui_import.py", args, tmp_path_factory.mktemp("fc-gui"), gui=True)
 
 
+@pytest.mark.shared_data
 def test_no_traceback(gui):
-    assert "Traceback" not in gui.log, gui.log[-3000:]
+    # FreeCAD 1.0's GUI keeps the script's print() and Python errors in its own Report view,
+    # not on stdout (0.20 writes both): the Report view, captured by the script and proved
+    # to work by its marker line, is the channel checked on both versions; the process log
+    # still shows what FreeCAD itself prints (a crash, a Qt error).
     assert "MoldTools GUI test: report view capture" in gui.result["report_view"]
     assert "Traceback" not in gui.result["report_view"], gui.result["report_view"][-3000:]
-    assert "MOLDTOOLS-RESULT ok" in gui.log
+    assert "Traceback" not in gui.log, gui.log[-3000:]
 
 
+@pytest.mark.shared_data
 def test_venv_packages_in_gui(gui):
     venv = str(REPO / ".venv" / "lib")
     for key in ("numpy_file", "scipy_file", "manifold3d_file"):
         assert gui.result[key].startswith(venv), (key, gui.result[key])
 
 
+@pytest.mark.shared_data
 def test_workbench_toolbar_menu(gui):
     r = gui.result
     assert r["workbench"] == "MoldToolsWorkbench"
@@ -49,6 +55,7 @@ def test_workbench_toolbar_menu(gui):
     assert r["dialog_open"] and r["command_active_with_dialog"] is False  # IsActive: one panel at a time
 
 
+@pytest.mark.shared_data
 def test_bad_input_message_box(gui):
     r = gui.result
     assert len(r["bad_messages"]) == 1
@@ -58,6 +65,7 @@ def test_bad_input_message_box(gui):
     assert r["documents_after_bad"] == []  # the document it had to create is gone again
 
 
+@pytest.mark.shared_data
 def test_import_through_panel(gui):
     r = gui.result
     assert r["good_messages"] == [] and not r["dialog_open_after_good"]
@@ -73,6 +81,7 @@ def test_import_through_panel(gui):
     assert {tuple(c) for c in v["line_colours"]} == expected and len(expected) >= 4
 
 
+@pytest.mark.shared_data
 def test_reopened_in_gui(gui):
     before, after = gui.result["view"], gui.result["view_reopened"]
     assert after == before
@@ -82,6 +91,7 @@ def _pixels(path: str) -> np.ndarray:
     return np.asarray(Image.open(path).convert("RGB"), dtype=np.float64)
 
 
+@pytest.mark.shared_data
 def test_screenshots_not_blank(gui):
     for key in ("shot_all", "shot_centerline"):
         img = _pixels(gui.result[key])
@@ -90,6 +100,7 @@ def test_screenshots_not_blank(gui):
         assert (img.min(axis=2) < 200).mean() > 0.005, key  # a real drawing, not a few stray pixels
 
 
+@pytest.mark.shared_data
 def test_centerline_drawn_in_generation_colours(gui):
     img = _pixels(gui.result["shot_centerline"])
     found = 0

@@ -36,6 +36,7 @@ def refusal(path, units=None) -> InputError:
     return exc.value
 
 
+@pytest.mark.shared_data
 def test_lidc_gen04_report():
     mesh, rep = load_lumen(GEN04)
     assert rep.triangles == 44_316 and rep.vertices == 22_160
@@ -49,6 +50,7 @@ def test_lidc_gen04_report():
     mesh.to_manifold()  # usable by the booleans downstream
 
 
+@pytest.mark.shared_data
 def test_lidc_full_report():
     _, rep = load_lumen(FULL)
     assert rep.triangles == 59_364 and rep.genus == 2  # two small loops in the real tree
@@ -56,6 +58,7 @@ def test_lidc_full_report():
     assert rep.self_intersections == 0 and rep.components == 1
 
 
+@pytest.mark.shared_data
 def test_real_open_centimetre_trachea_says_both():
     err = refusal(OPEN_CM)
     msg = err.message()
@@ -66,6 +69,7 @@ def test_real_open_centimetre_trachea_says_both():
     assert "open" in err.message() and "--units" not in err.message()
 
 
+@pytest.mark.shared_data
 def test_inverted_mesh_repaired_and_reported(tmp_path, gen04):
     write_stl(tmp_path / "inv.stl", TriMesh(gen04.vertices, gen04.faces[:, ::-1]))
     mesh, rep = load_lumen(tmp_path / "inv.stl")
@@ -74,6 +78,7 @@ def test_inverted_mesh_repaired_and_reported(tmp_path, gen04):
     assert mesh.volume() == pytest.approx(57_006, abs=5) and mesh.is_watertight()
 
 
+@pytest.mark.shared_data
 def test_mixed_winding_made_consistent(tmp_path, gen04):
     faces = gen04.faces.copy()
     flip = np.random.default_rng(0).choice(len(faces), 5000, replace=False)
@@ -128,6 +133,7 @@ def test_empty_file_refused(tmp_path):
     assert "empty" in refusal(tmp_path / "e.stl").message()
 
 
+@pytest.mark.shared_data
 def test_units_metres_and_centimetres(tmp_path, gen04):
     write_stl(tmp_path / "m.stl", TriMesh(gen04.vertices / 1000.0, gen04.faces))
     err = refusal(tmp_path / "m.stl")
@@ -152,6 +158,7 @@ def test_unit_thresholds():
     assert check_units(9000.0, None)[1][0].count("too large") == 1
 
 
+@pytest.mark.shared_data
 def test_self_intersections_found(gen04):
     s = sphere(20.0, segments=64)
     top = int(np.argmax(s.vertices[:, 2]))

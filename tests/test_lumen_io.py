@@ -96,6 +96,7 @@ def gen04() -> TriMesh:
 # --- the real files -------------------------------------------------------------------------
 
 
+@pytest.mark.shared_data
 def test_lidc_binary_stl_figures(gen04):
     assert gen04.n_faces == 44_316
     assert len(gen04.vertices) == 22_160  # closed genus 0: V = F/2 + 2
@@ -108,6 +109,7 @@ def test_lidc_binary_stl_figures(gen04):
     assert full.volume() == pytest.approx(61_970, rel=2e-3)
 
 
+@pytest.mark.shared_data
 def test_real_ascii_stl_gz_in_cm():
     mesh = read_mesh(OPEN_CM)
     assert mesh.n_faces == 11_491
@@ -130,6 +132,7 @@ def test_real_ascii_stl_gz_in_cm():
         ("binary.stl.gz", None),
     ],
 )
+@pytest.mark.shared_data
 def test_formats_read_identically(tmp_path, gen04, name, writer):
     path = tmp_path / name
     if writer is None:
@@ -143,6 +146,7 @@ def test_formats_read_identically(tmp_path, gen04, name, writer):
     np.testing.assert_array_equal(canonical(mesh), canonical(gen04))
 
 
+@pytest.mark.shared_data
 def test_binary_stl_whose_header_starts_with_solid(tmp_path, gen04):
     path = tmp_path / "solid_header.stl"
     write_stl(path, gen04, name="solid lumen exported by a CAD tool")
@@ -199,6 +203,7 @@ def _error(path: Path) -> str:
     return msg
 
 
+@pytest.mark.shared_data
 def test_truncated_binary_stl(tmp_path):
     data = GEN04.read_bytes()
     (tmp_path / "cut.stl").write_bytes(data[: 84 + 50 * 1000 + 17])
@@ -206,6 +211,7 @@ def test_truncated_binary_stl(tmp_path):
     assert "truncated" in msg and "44,316" in msg and "1,000" in msg
 
 
+@pytest.mark.shared_data
 def test_truncated_ascii_stl_and_gzip(tmp_path, gen04):
     write_ascii_stl(tmp_path / "a.stl", TriMesh(gen04.vertices, gen04.faces[:100]))
     text = (tmp_path / "a.stl").read_bytes()
@@ -216,6 +222,7 @@ def test_truncated_ascii_stl_and_gzip(tmp_path, gen04):
     assert "gzip" in _error(tmp_path / "cut.stl.gz")
 
 
+@pytest.mark.shared_data
 def test_empty_and_broken_files(tmp_path):
     (tmp_path / "empty.stl").write_bytes(b"")
     assert "empty" in _error(tmp_path / "empty.stl")
@@ -236,6 +243,7 @@ def test_empty_and_broken_files(tmp_path):
     assert "not found" in _error(tmp_path / "missing.stl")
 
 
+@pytest.mark.shared_data
 def test_truncated_binary_ply(tmp_path, gen04):
     write_ply(tmp_path / "a.ply", gen04, "binary_little_endian")
     data = (tmp_path / "a.ply").read_bytes()
@@ -243,6 +251,7 @@ def test_truncated_binary_ply(tmp_path, gen04):
     assert "truncated" in _error(tmp_path / "cut.ply")
 
 
+@pytest.mark.shared_data
 def test_too_many_triangles_refused(monkeypatch, tmp_path):
     monkeypatch.setattr(mesh_io, "MAX_TRIANGLES", 10_000)
     msg = _error(GEN04)

@@ -79,6 +79,7 @@ def test_bent_tubes_with_a_crease_and_a_wide_lumen(wall):
     assert np.any((np.abs(out.vertices[:, 0]) < 0.2) & (out.vertices[:, 2] < -3))
 
 
+@pytest.mark.shared_data
 def test_child_sized_lidc_airway_offset():
     """The real LIDC0066 gen0-4 airway scaled to a child (x0.6): creases at every bifurcation,
     3 mm CT slice steps, capped branch ends, and a slit where two branches' walls meet."""

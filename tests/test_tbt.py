@@ -151,6 +151,7 @@ def test_disk_too_small_and_bad_parameters_are_refused():
         build_tbt(airway.lumen, airway.tree, frame, TBTParams(offset_voxel_mm=0.0))
 
 
+@pytest.mark.shared_data
 def test_lidc_child_size():
     lumen, tree, frame, tbt = lidc_case()
     for name in SOLIDS:

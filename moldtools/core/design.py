@@ -291,7 +291,9 @@ def _fix_planes(tree: CenterlineTree, frame: MainFrame, side: str, where: np.nda
     - then planes containing the line from the nearest centerline point c to `where`, turned
       about it to contain the branch's direction (a lengthwise split), the main-plane normal
       (the paper's kind of plane) or the pull direction, or lying across the branch;
-    - last, the paper's plane of the centerline edge nearest to `where`.
+    - then the paper's plane of the centerline edge nearest to `where`;
+    - last, planes between `where` and the other places that bind the pull about as much
+      (`PullResult.binding_points`: where the cone is empty, facets facing each other).
     Near-duplicates are dropped."""
     planes: list[CuttingPlane] = []
 
@@ -299,19 +301,22 @@ def _fix_planes(tree: CenterlineTree, frame: MainFrame, side: str, where: np.nda
         if not any(abs(plane.normal @ q.normal) > 0.98 for q in planes):
             planes.append(plane)
 
-    for other in sorted(others, key=lambda p: float(np.linalg.norm(p - where))):
+    def between(other: np.ndarray) -> None:
         if np.linalg.norm(other - where) < 1.0:
-            continue
+            return
         mid = 0.5 * (where + other)
         _, branch, k, c, p0, p1 = _nearest_centerline(tree, mid)
         radial = mid - c
         if np.linalg.norm(radial) < 1e-6:
-            continue
+            return
         radial /= np.linalg.norm(radial)
         apart = (other - where) - ((other - where) @ radial) * radial
         if np.linalg.norm(apart) > 1e-6:
             edge = CriticalEdge(branch, k, float("nan"), float("nan"), side, p0, p1, tree.branch(branch).radius_mm)
             add(CuttingPlane(c.copy(), apart / np.linalg.norm(apart), edge, radial, [(branch, k)]))
+
+    for other in sorted(others, key=lambda p: float(np.linalg.norm(p - where))):
+        between(other)
     _, branch, k, c, p0, p1 = _nearest_centerline(tree, where)
     edge = CriticalEdge(branch, k, float("nan"), float("nan"), side, p0, p1, tree.branch(branch).radius_mm)
     radial = where - c
@@ -327,6 +332,10 @@ def _fix_planes(tree: CenterlineTree, frame: MainFrame, side: str, where: np.nda
         add(plane_for_edge(edge, frame.normal))
     except GeometryError:
         pass  # edge along the main-plane normal: no plane through it contains the normal
+    # last, planes between `where` and the other facets that bind the pull about as much (an
+    # empty cone: facets facing each other across the part, which no single pull clears)
+    for other in pull.binding_points:
+        between(other)
     return planes
 
 

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import linprog
@@ -68,7 +68,9 @@ class PullParams:
 class PullResult:
     """direction: unit pull direction, None when the cone is empty (the part needs another
     cut); margin: min_i (slack_i - n_i . d) at the best direction found (< 0: infeasible);
-    worst_point: centroid of the facet that limits the direction (mm)."""
+    worst_point: centroid of the facet that limits the direction (mm); binding_points: the
+    places (mm, >= _BINDING_APART_MM apart, most limiting first) whose facets limit it about as
+    much: where the cone is empty they are the facets that face each other across the part."""
 
     direction: np.ndarray | None
     margin: float
@@ -82,6 +84,7 @@ class PullResult:
     lp_solves: int
     time_s: float
     message: str = ""
+    binding_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     def to_dict(self) -> dict:
         return {
@@ -254,6 +257,28 @@ def pull_direction(part: TriMesh, facets: np.ndarray, nominal: np.ndarray,
     return part_cone(part, facets, nominal, slack, smoothing_mm, name).solve(limits)
 
 
+# Facets whose normalised advance (n . d / slack) is within _BINDING_TOL of the largest count as
+# limiting the direction: 5 % of the allowed advance, well above the LP's tolerance and the
+# few-percent scatter of smoothed normals, so a facet the LP balances against the worst one is
+# found (an empty cone has at least two, facing each other). Points closer than
+# _BINDING_APART_MM (a facet's size on these meshes) are one place.
+_BINDING_TOL = 0.05
+_BINDING_APART_MM = 1.0
+_BINDING_MAX = 4
+
+
+def _binding_points(points: np.ndarray, advance: np.ndarray) -> np.ndarray:
+    """Up to _BINDING_MAX distinct places among the facets that limit the direction."""
+    near = np.flatnonzero(advance >= advance.max() - _BINDING_TOL)
+    chosen: list[np.ndarray] = []
+    for i in near[np.argsort(-advance[near])]:
+        if all(np.linalg.norm(points[i] - c) >= _BINDING_APART_MM for c in chosen):
+            chosen.append(points[i])
+            if len(chosen) == _BINDING_MAX:
+                break
+    return np.array(chosen).reshape(-1, 3)
+
+
 def cone_direction(points: np.ndarray, normals: np.ndarray, slack: np.ndarray, nominal: np.ndarray,
                    name: str = "part", limits: list[ApproachLimit] = ()) -> PullResult:
     """The best pull direction for cavity facets at `points` with unit `normals` and `slack`,
@@ -305,7 +330,8 @@ def cone_direction(points: np.ndarray, normals: np.ndarray, slack: np.ndarray, n
         msg = (f"{name}: no pull direction: the cavity facet at {np.round(worst, 1).tolist()} faces the best "
                f"motion by {worst_deg:.1f} deg, {allowed_deg:.1f} deg allowed; the part needs another cut")
     return PullResult(best if feasible else None, margin, feasible, n_facets, n_rows, best,
-                      worst, worst_deg, allowed_deg, solves, time.perf_counter() - t0, msg)
+                      worst, worst_deg, allowed_deg, solves, time.perf_counter() - t0, msg,
+                      _binding_points(points, q @ best))
 
 
 def part_pull_cone(name: str, part: TriMesh, cavity: CavitySurface, frame, tree: CenterlineTree | None,
