@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from moldtools.core.design import _as_written, _printable
+from moldtools.core.printable import as_written, printable
 from moldtools.core.errors import GeometryError
 from moldtools.core.io.mesh_io import read_mesh, write_stl
 from moldtools.core.mesh import TriMesh
@@ -23,8 +23,8 @@ def _two_cubes_along_an_edge(gap_mm: float) -> TriMesh:
 def test_edge_contact_below_float32_resolution_is_separated(tmp_path):
     mesh = _two_cubes_along_an_edge(1e-9)
     assert mesh.is_watertight()  # in float64 the two shells are apart
-    assert not _as_written(mesh).is_watertight()  # in an STL their edges fuse
-    fixed = _printable("cubes", mesh)
+    assert not as_written(mesh).is_watertight()  # in an STL their edges fuse
+    fixed = printable("cubes", mesh)
     write_stl(tmp_path / "cubes.stl", fixed)
     back = read_mesh(tmp_path / "cubes.stl")
     assert back.is_watertight()
@@ -35,10 +35,34 @@ def test_edge_contact_below_float32_resolution_is_separated(tmp_path):
 
 def test_a_clean_solid_is_left_alone():
     mesh = TriMesh.from_manifold(m3d.Manifold.sphere(3.0, 48))
-    assert _printable("sphere", mesh) is mesh
+    assert printable("sphere", mesh) is mesh
 
 
 def test_an_open_mesh_is_refused():
     box = TriMesh.from_manifold(m3d.Manifold.cube([1.0, 1.0, 1.0]))
     with pytest.raises((GeometryError, ValueError)):
-        _printable("open", TriMesh(box.vertices, box.faces[1:]))
+        printable("open", TriMesh(box.vertices, box.faces[1:]))
+
+
+def test_booleans_far_from_the_origin_are_printable(tmp_path):
+    """Cut spheres placed where a scanner puts a patient (~1.7 m from the origin, float32 step
+    1.2e-4 mm): some leave edges that fuse in float32; every one reads back watertight, with
+    its volume, after `printable`."""
+    rng = np.random.default_rng(1)
+    fixed = 0
+    for trial in range(120):
+        s = m3d.Manifold.sphere(5.0, 64)
+        for _ in range(6):
+            cube = m3d.Manifold.cube((4.0, 4.0, 4.0), True).rotate(tuple(rng.uniform(0, 90, 3)))
+            s = s - cube.translate(tuple(rng.uniform(-4, 4, 3)))
+        mesh = TriMesh.from_manifold(s.translate((1400.0, -518.0, 1134.0)))
+        out = printable(f"trial {trial}", mesh)
+        if out is mesh:
+            continue
+        fixed += 1
+        write_stl(tmp_path / "t.stl", out)
+        back = read_mesh(tmp_path / "t.stl")
+        assert back.is_watertight() and len(back.to_manifold().decompose()) == 1, trial
+        assert back.volume() == pytest.approx(mesh.volume(), rel=1e-5), trial
+        assert cKDTree(mesh.vertices).query(out.vertices)[0].max() < 0.01, trial
+    assert fixed >= 2  # the case this test is for did occur (3 of the 120 with the locked manifold3d)

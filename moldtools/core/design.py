@@ -24,10 +24,11 @@ from moldtools.core.cutting_mesh import CuttingMesh, CuttingMeshParams, build_cu
 from moldtools.core.cutting_planes import CuttingPlane, apply_cuts, plan_cuts, plane_for_edge
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.frame import MainFrame, fit_main_frame
-from moldtools.core.io.mesh_io import equal_point_groups, weld_vertices, write_stl
+from moldtools.core.io.mesh_io import write_stl
 from moldtools.core.io.staging import staged_output
 from moldtools.core.mesh import TriMesh
 from moldtools.core.parts import CleanParams, boxes_touch, clean_parts, merge_islands
+from moldtools.core.printable import as_written, printable
 from moldtools.core.render import View, render, write_png
 from moldtools.core.pull import ApproachLimit, CavitySurface, PullParams, PullResult, part_pull_cone
 from moldtools.core.tbt import TBTParams, TBTResult, build_tbt
@@ -188,12 +189,12 @@ def run_design(case: AirwayCase, params: DesignParams | None = None) -> DesignRe
     # an extra cut can leave an enclosed island too (it touches no part: no pull is affected)
     refined.parts, tbt, fill_notes = _fill_enclosed_islands(refined.parts, tbt, body, frame)
     warnings += fill_notes
-    # checked as they will be written (see _printable)
-    parts = [MoldPart(name, _printable(name, mesh), refined.pulls[name]) for name, mesh in refined.parts.items()]
-    tbt = replace(tbt, part=_printable("tbt_part", tbt.part))
+    # checked as they will be written (see moldtools.core.printable)
+    parts = [MoldPart(name, printable(name, mesh), refined.pulls[name]) for name, mesh in refined.parts.items()]
+    tbt = replace(tbt, part=printable("tbt_part", tbt.part))
     clock.lap("pull_and_refine")
     # the refinement already moved every final part along its pull: reuse that unless
-    # _printable changed the mesh
+    # printable changed the mesh
     demolded = {p.name: refined.demolds[p.name] for p in parts
                 if p.mesh is refined.parts[p.name] and p.name in refined.demolds}
     checks = run_checks(body, tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in parts], params.checks,
@@ -528,46 +529,6 @@ def _refine_failing_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: Main
     return _Refined(parts, pulls, demolds, records, warnings)
 
 
-# Booleans can leave a part touching itself at a point, or vertices closer than float32
-# resolution (~1e-5 mm at 100 mm): in an STL these fuse and the solid read back is no longer
-# watertight. They are separated by moving the fused corners this far into their own faces.
-_STL_SEPARATE_MM = 1e-4
-
-
-def _as_written(mesh: TriMesh) -> TriMesh:
-    """The mesh as a reader of its binary STL gets it: float32 corners, equal ones welded."""
-    return weld_vertices(TriMesh(mesh.vertices.astype(np.float32).astype(np.float64), mesh.faces))
-
-
-def _separate_fused_corners(mesh: TriMesh, step_mm: float) -> TriMesh:
-    """Move vertices that share a float32 position `step_mm` towards their own neighbours' centroid."""
-    group, _ = equal_point_groups(mesh.vertices.astype(np.float32))
-    fused = np.flatnonzero(np.bincount(group)[group] > 1)
-    v = mesh.vertices.copy()
-    # each face's directed edges: a vertex's out-edges reach each of its neighbours once
-    src, dst = mesh.faces.ravel(), mesh.faces[:, [1, 2, 0]].ravel()
-    count = np.bincount(src, minlength=len(v))[fused]
-    centroid = np.stack([np.bincount(src, weights=v[dst, k], minlength=len(v))[fused] for k in range(3)], axis=1)
-    step = centroid / np.maximum(count, 1)[:, None] - v[fused]
-    v[fused] += step_mm * step / np.maximum(np.linalg.norm(step, axis=1), 1e-12)[:, None]
-    return TriMesh(v, mesh.faces)
-
-
-def _printable(name: str, mesh: TriMesh) -> TriMesh:
-    """`mesh`, with tiny edges collapsed and fused corners separated if needed so that its STL
-    reads back watertight (moves the surface by < 0.01 mm); GeometryError if not."""
-    if _as_written(mesh).is_watertight():
-        return mesh
-    # edges shorter than float32 resolution collapse (manifold3d simplify moves no surface
-    # by more than the tolerance); corners of a self-touching point are pulled apart
-    fixed = TriMesh.from_manifold(mesh.to_manifold().simplify(_STL_SEPARATE_MM))
-    for k in range(4):  # a corner pulled towards a centroid it shares may need a longer step
-        fixed = _separate_fused_corners(fixed, _STL_SEPARATE_MM * 4**k)
-        if _as_written(fixed).is_watertight():
-            return fixed
-    raise GeometryError(f"{name} is not watertight once written as STL (float32); nothing written")
-
-
 def write_design(outdir: str | Path, result: DesignResult, picture: bool = True) -> dict[str, Path]:
     """Write one binary STL per part, `tbt_part.stl`, `report.json` and `exploded.png`.
 
@@ -577,7 +538,7 @@ def write_design(outdir: str | Path, result: DesignResult, picture: bool = True)
     """
     solids = {p.name: p.mesh for p in result.parts} | {"tbt_part": result.tbt.part}
     for name, mesh in solids.items():
-        if not _as_written(mesh).is_watertight():
+        if not as_written(mesh).is_watertight():
             raise GeometryError(f"{name} is not watertight once written as STL; nothing written")
     written: dict[str, Path] = {}
     with staged_output(outdir) as tmp:
