@@ -1,6 +1,8 @@
 """`moldtools` command line: sub-commands live in `moldtools.commands`.
 
-Bad input surfaces as one `error: ...` line on stderr and exit status 2, never a traceback.
+Bad input surfaces as one `error: ...` line on stderr and exit status 2, never a traceback;
+Ctrl-C as "interrupted, nothing written" and exit status 130 (outputs are staged: an
+interrupted run leaves every output folder as it was).
 """
 
 from __future__ import annotations
@@ -36,6 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     except GeometryError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 3
+    except KeyboardInterrupt:
+        print("interrupted, nothing written", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

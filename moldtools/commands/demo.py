@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from moldtools.commands.design import add_design_options, design_and_write, params_from_args
+from moldtools.core.io.staging import prepare_output
 
 
 def add_parser(sub) -> None:
@@ -30,6 +31,8 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     params = params_from_args(args)
     outdir = args.outdir.resolve()
+    for folder in (outdir / "sample", outdir / "mold"):  # before the work, not after it
+        prepare_output(folder)
     files = write_sample(outdir / "sample", SampleParams(seed=args.seed, malacia=args.malacia))
     print(f"sample airway (seed {args.seed}{', malacia' if args.malacia else ''}) in {outdir / 'sample'}")
     case = load_case(files["lumen.stl"], files["centerline.csv"])

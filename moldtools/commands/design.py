@@ -9,6 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from moldtools.core.errors import InputError
+from moldtools.core.io.staging import prepare_output
 
 
 def add_design_options(parser: argparse.ArgumentParser) -> None:
@@ -112,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     params = params_from_args(args)
+    prepare_output(args.output)  # before the work: an unwritable -o fails now, not after the design
     case = load_case(args.lumen, args.centerline, units=args.units, root_mm=parse_root(args.root),
                      scale=args.scale)
     status = design_and_write(case, params, args.output, picture=not args.no_picture)
