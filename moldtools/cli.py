@@ -38,9 +38,26 @@ def main(argv: list[str] | None = None) -> int:
     except GeometryError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 3
+    except Exception as exc:
+        if not _interrupted(exc):
+            raise
+        print("interrupted, nothing written", file=sys.stderr)
+        return 130
     except KeyboardInterrupt:
         print("interrupted, nothing written", file=sys.stderr)
         return 130
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether a Ctrl-C caused `exc`: compiled code (numba, manifold3d) that was running when
+    it came returns a SystemError whose cause is the KeyboardInterrupt."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ import pytest
 
 from scipy.spatial import cKDTree
 
+from moldtools.core.params import WallParams
 from moldtools.core.checks import (ChecksParams, LumenDistance, _ray_ends, check_demold, check_volumes, check_walls,
                                    surface_samples)
 from moldtools.core.distance import across_frame
@@ -93,7 +94,7 @@ def test_wrap_beyond_eq1_fails_with_where():
     params = ChecksParams()
     res = check_demold("A", case.parts["A"], np.array([0.0, 1.0, 0.0]), lumen, params)
     assert not res.passed
-    assert res.min_clearance_mm < params.compression_mm - params.demold_tol_mm
+    assert res.min_clearance_mm < WallParams().squeezed_wall_mm - params.demold_tol_mm
     assert abs(res.location[1] - y0) < 0.3  # a lip point
     assert 0.0 < res.at_step_mm < abs(y0)
     assert "does not come off" in res.message and "limit 0.8 mm" in res.message
@@ -171,7 +172,7 @@ def test_reported_failure_is_that_of_tracing_every_ray():
     params = ChecksParams()
     d = np.array([0.0, 1.0, 0.0])
     res = check_demold("A", case.parts["A"], d, lumen, params)
-    limit = params.compression_mm - params.demold_tol_mm
+    limit = WallParams().squeezed_wall_mm - params.demold_tol_mm
     x = np.vstack(surface_samples(case.parts["A"], params.sample_mm))
     reach = limit + params.report_band_mm + lumen.sample_cover_mm
     s_end = _ray_ends(lumen.samples, x, across_frame(d), reach)

@@ -26,11 +26,11 @@ def test_theta_min_eq1():
     assert theta_min_deg(4.0) == pytest.approx(180 - 2 * math.degrees(math.acos(4.8 / 6.0)))
     # thinner tubes tolerate a sharper angle, so the paper's 106 deg covers every r <= 4 mm
     assert theta_min_deg(2.0) < theta_min_deg(4.0) < theta_min_deg(8.0) < 180.0
-    assert theta_min_deg(2.0, wall_mm=3.0, compression_mm=1.2) != theta_min_deg(2.0)
+    assert theta_min_deg(2.0, wall_mm=3.0, squeezed_wall_mm=1.2) != theta_min_deg(2.0)
     with pytest.raises(InputError):
         theta_min_deg(-1.0)
     with pytest.raises(InputError):
-        theta_min_deg(3.0, wall_mm=0.5, compression_mm=0.8)
+        theta_min_deg(3.0, wall_mm=0.5, squeezed_wall_mm=0.8)
 
 
 @pytest.mark.parametrize("h, expected", [(0.0, 180.0), (-1.0, 90.0), (1.0, 270.0), (-math.sqrt(3), 60.0)])

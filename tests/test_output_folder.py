@@ -96,3 +96,17 @@ def test_ctrl_c_writes_nothing_and_exits_130(sample, tmp_path):
     assert err.strip().splitlines()[-1] == "interrupted, nothing written"
     assert "Traceback" not in err
     assert not out_dir.exists() and [p.name for p in tmp_path.iterdir()] == []
+
+
+def test_ctrl_c_inside_compiled_code_counts_as_an_interrupt():
+    """numba and manifold3d hand a Ctrl-C back as a SystemError caused by it."""
+    from moldtools.cli import _interrupted
+
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise SystemError("CPUDispatcher(...) returned a result with an exception set") from exc
+    except SystemError as wrapped:
+        assert _interrupted(wrapped)
+    assert not _interrupted(SystemError("a real bug"))

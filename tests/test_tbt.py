@@ -10,6 +10,7 @@ from test_tbt_shapes import FAST, lidc_case, synthetic_case, y_airway
 
 from moldtools.core.errors import InputError
 from moldtools.core.frame import fit_main_frame
+from moldtools.core.params import WallParams
 from moldtools.core.tbt import TBTParams, build_tbt
 
 SOLIDS = ("lumen", "offset", "disk", "gross", "complete_lumen", "part")
@@ -138,7 +139,7 @@ def test_offset_is_the_wall_away_from_the_lumen():
     assert side.sum() > 0.8 * len(pts)
     d = _capsule_distance(pts[side], airway.tubes)
     # +/- 0.05 mm offset, + the 96-gon's deviation from the true circle (<= 0.003 mm)
-    assert np.abs(d - tbt.params.wall_mm).max() < 0.055
+    assert np.abs(d - tbt.wall.wall_mm).max() < 0.055
 
 
 def test_disk_too_small_and_bad_parameters_are_refused():
@@ -146,7 +147,7 @@ def test_disk_too_small_and_bad_parameters_are_refused():
     with pytest.raises(InputError, match="disk"):
         build_tbt(airway.lumen, airway.tree, frame, TBTParams(disk_diameter_mm=13.0))  # OD is 14
     with pytest.raises(InputError, match="wall_mm"):
-        build_tbt(airway.lumen, airway.tree, frame, TBTParams(wall_mm=-1.0))
+        build_tbt(airway.lumen, airway.tree, frame, TBTParams(), WallParams(wall_mm=-1.0))
     with pytest.raises(InputError, match="offset_voxel_mm"):
         build_tbt(airway.lumen, airway.tree, frame, TBTParams(offset_voxel_mm=0.0))
 

@@ -16,6 +16,10 @@ def add_design_options(parser: argparse.ArgumentParser) -> None:
     """Options for every design parameter; defaults are the paper's values."""
     g = parser.add_argument_group("design parameters (defaults: the paper's values)")
     g.add_argument("--wall-mm", type=float, default=2.0, help="TBT wall thickness (default 2)")
+    g.add_argument("--squeezed-wall-mm", type=float, default=0.8,
+                   help="least wall left where a mold part slides past the cast: Eq. 1's r + 0.8 (default 0.8). "
+                        "The paper's text allows 40%% compression of the 2 mm wall (1.2 mm left); its Eq. 1 and "
+                        "its 106 deg threshold use 0.8 mm left, and so does this default")
     g.add_argument("--disk-diameter-mm", type=float, default=None, help="connection disk diameter (default 30)")
     g.add_argument("--disk-thickness-mm", type=float, default=5.0, help="connection disk thickness (default 5)")
     g.add_argument("--loft-mm", type=float, default=5.0, help="upward extension of the lumen (default 5)")
@@ -24,39 +28,31 @@ def add_design_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--plate-inset-mm", type=float, default=5.0, help="core plate inset from the body's top face (default 5)")
     g.add_argument("--grid-mm", type=float, default=5.0, help="cutting-mesh grid spacing (default 5)")
     g.add_argument("--simplify-mm", type=float, default=0.5, help="Douglas-Peucker tolerance of the centerline (default 0.5)")
-    g.add_argument("--compression-mm", type=float, default=0.8, help="allowed silicone compression (default 0.8 = 40%% of 2 mm)")
     g.add_argument("--theta-min-deg", type=float, default=None,
                    help="fixed theta threshold for every branch (paper: 106); default: Eq. 1 with each branch's radius")
     g.add_argument("--no-picture", action="store_true", help="skip the exploded-view PNG")
 
 
 def params_from_args(args: argparse.Namespace):
-    """DesignParams from the options above (one wall/compression for every step)."""
+    """DesignParams from the options above, validated (InputError names the option)."""
     from moldtools.core.design import DesignParams
+    from moldtools.core.params import WallParams
 
-    p = DesignParams(simplify_tol_mm=args.simplify_mm)
-    tbt = replace(p.tbt, wall_mm=args.wall_mm, disk_thickness_mm=args.disk_thickness_mm, loft_mm=args.loft_mm)
+    p = DesignParams(wall=WallParams(wall_mm=args.wall_mm, squeezed_wall_mm=args.squeezed_wall_mm),
+                     simplify_tol_mm=args.simplify_mm)
+    tbt = replace(p.tbt, disk_thickness_mm=args.disk_thickness_mm, loft_mm=args.loft_mm)
     if args.disk_diameter_mm is not None:
         tbt = replace(tbt, disk_diameter_mm=args.disk_diameter_mm)
-    if args.theta_min_deg is not None and not (0 < args.theta_min_deg < 180):
-        raise InputError(f"--theta-min-deg {args.theta_min_deg} must lie between 0 and 180",
-                         fix="give e.g. --theta-min-deg 106 (the paper's value)")
-    if not (0 < args.compression_mm < args.wall_mm):
-        raise InputError(f"--compression-mm {args.compression_mm} must be > 0 and less than the wall ({args.wall_mm} mm)",
-                         fix="give e.g. --compression-mm 0.8 for a 2 mm wall")
-    if not (args.grid_mm > 0):
-        raise InputError(f"--grid-mm {args.grid_mm} must be > 0", fix="give e.g. --grid-mm 5")
-    return replace(
+    p = replace(
         p,
         tbt=tbt,
         body=replace(p.body, margin_mm=args.margin_mm, plate_thickness_mm=args.plate_thickness_mm,
                      plate_inset_mm=args.plate_inset_mm),
-        cutting=replace(p.cutting, grid_mm=args.grid_mm, wall_mm=args.wall_mm),
-        criticality=replace(p.criticality, fixed_theta_min_deg=args.theta_min_deg, wall_mm=args.wall_mm,
-                            compression_mm=args.compression_mm),
-        pull=replace(p.pull, wall_mm=args.wall_mm, compression_mm=args.compression_mm),
-        checks=replace(p.checks, wall_mm=args.wall_mm, compression_mm=args.compression_mm),
+        cutting=replace(p.cutting, grid_mm=args.grid_mm),
+        criticality=replace(p.criticality, fixed_theta_min_deg=args.theta_min_deg),
     )
+    p.validate()
+    return p
 
 
 def design_and_write(case, params, outdir: Path, picture: bool) -> int:

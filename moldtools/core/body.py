@@ -19,7 +19,6 @@ body = box − plate gross shape − TBT gross shape.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import manifold3d as m3d
@@ -28,6 +27,7 @@ import numpy as np
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.frame import MainFrame
 from moldtools.core.mesh import TriMesh
+from moldtools.core.params import check_numbers
 from moldtools.core.tbt import TBTResult
 
 # The plate reaches this far into the disk's top face and stands this far proud of the box,
@@ -47,11 +47,7 @@ class BodyParams:
     plate_inset_mm: float = 5.0
 
     def validate(self) -> None:
-        for name in ("margin_mm", "plate_thickness_mm", "plate_inset_mm"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise InputError(f"main body parameter {name} = {value} must be a positive number of mm",
-                                 fix=f"give a positive {name}")
+        check_numbers(self, "main body", positive=("margin_mm", "plate_thickness_mm", "plate_inset_mm"))
 
 
 @dataclass

@@ -50,25 +50,28 @@ import numpy as np
 from moldtools.core.distance import MeshDistance, across_frame
 from moldtools.core.errors import GeometryError
 from moldtools.core.mesh import TriMesh
+from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.parts import boxes_touch
 
 
 @dataclass
 class ChecksParams:
-    """wall_mm/wall_tol_mm: (b); compression_mm: Eq. 1's 0.8 mm, the closest a pulled part
-    may come to the lumen, demold_tol_mm its tolerance; volume_rel_tol: (a); sample_mm: part
-    face sampling; min_step_mm: smallest step of the sphere tracing that locates a failure;
-    report_band_mm: points passing within this much above the limit are moved (module
-    docstring, (c))."""
+    """wall_tol_mm: the tolerance of (b) below `WallParams.wall_mm`; demold_tol_mm: that of (c)
+    below `WallParams.squeezed_wall_mm` (Eq. 1's 0.8 mm, the closest a pulled part may come to
+    the lumen); volume_rel_tol: (a); sample_mm: part face sampling; min_step_mm: smallest
+    step of the sphere tracing that locates a failure; report_band_mm: points passing within
+    this much above the limit are moved (module docstring, (c))."""
 
-    wall_mm: float = 2.0
     wall_tol_mm: float = 0.05
-    compression_mm: float = 0.8
     demold_tol_mm: float = 0.05
     volume_rel_tol: float = 1e-4
     sample_mm: float = 0.5
     min_step_mm: float = 0.05
     report_band_mm: float = 0.5
+
+    def validate(self) -> None:
+        check_numbers(self, "checks", positive=("volume_rel_tol", "sample_mm", "min_step_mm"),
+                      non_negative=("wall_tol_mm", "demold_tol_mm", "report_band_mm"))
 
 
 def _r3(p) -> list[float]:
@@ -245,11 +248,11 @@ class WallCheck:
                 "n_samples": self.n_samples, "time_s": round(self.time_s, 4)}
 
 
-def check_walls(name: str, part: TriMesh, lumen: LumenDistance, params: ChecksParams = ChecksParams()
-                ) -> WallCheck:
+def check_walls(name: str, part: TriMesh, lumen: LumenDistance, params: ChecksParams = ChecksParams(),
+                wall: WallParams = WallParams()) -> WallCheck:
     """(b): the least exact distance from the part's samples to the lumen (module docstring)."""
     t0 = time.perf_counter()
-    limit = params.wall_mm - params.wall_tol_mm
+    limit = wall.wall_mm - params.wall_tol_mm
     corners = part.vertices[np.unique(part.faces)]
     d, q, _, _ = lumen.distance.query(corners, least=True)
     k = int(np.argmin(d))
@@ -388,12 +391,12 @@ def _first_failure(x: np.ndarray, s_end: np.ndarray, d: np.ndarray, deepest: tup
 
 
 def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDistance,
-                 params: ChecksParams = ChecksParams()) -> DemoldCheck:
+                 params: ChecksParams = ChecksParams(), wall: WallParams = WallParams()) -> DemoldCheck:
     """(c): move the part along `direction` past the cast; the closest approach to the lumen."""
     t0 = time.perf_counter()
     d = np.asarray(direction, float).reshape(3)
     d = d / np.linalg.norm(d)
-    limit = params.compression_mm - params.demold_tol_mm
+    limit = wall.squeezed_wall_mm - params.demold_tol_mm
     # points that pass beside the cast within limit + report band, moved until they are past it
     reach = limit + params.report_band_mm + lumen.sample_cover_mm
     x = np.vstack(surface_samples(part, params.sample_mm))
@@ -417,7 +420,7 @@ def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDi
         queries += n
         msg = (f"part {name} does not come off along {np.round(d, 3).tolist()}: after {step:.2f} mm "
                f"its point at {_r3(x[k])} is {clearance:.3f} mm from the lumen at {_r3(foot)} "
-               f"(limit {params.compression_mm} mm)")
+               f"(limit {wall.squeezed_wall_mm} mm)")
     return DemoldCheck(name, clearance >= limit, _r3(d), clearance, step, _r3(x[k]), _r3(foot), length,
                        n_samples, len(x), iterations, queries, time.perf_counter() - t0, msg)
 
@@ -443,7 +446,8 @@ class ChecksReport:
 
 
 def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.ndarray | None]],
-               params: ChecksParams = ChecksParams(), lumen_distance: LumenDistance | None = None,
+               params: ChecksParams = ChecksParams(), wall: WallParams = WallParams(),
+               lumen_distance: LumenDistance | None = None,
                demolded: dict[str, DemoldCheck] | None = None) -> ChecksReport:
     """(a)-(c) for the parts of a design; `body` a BodyResult, `tbt` a TBTResult, parts as
     (name, mesh, pull direction or None: a part without a direction fails (c)).
@@ -456,7 +460,7 @@ def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.nda
     volumes = check_volumes({n: m for n, m, _ in parts}, box - plate, cavity, params)
     t1 = time.perf_counter()
     dist = lumen_distance or LumenDistance(lumen)
-    walls = [check_walls(n, m, dist, params) for n, m, _ in parts]
+    walls = [check_walls(n, m, dist, params, wall) for n, m, _ in parts]
     t2 = time.perf_counter()
     demold = []
     failures = []
@@ -465,7 +469,7 @@ def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.nda
             failures.append(f"part {n} has no pull direction (empty cone): it needs another cut")
             continue
         done = (demolded or {}).get(n)
-        demold.append(done if done is not None else check_demold(n, m, direction, dist, params))
+        demold.append(done if done is not None else check_demold(n, m, direction, dist, params, wall))
     t3 = time.perf_counter()
     if not volumes.passed:
         failures.append(f"volumes: parts + cavity vs body rel. error {volumes.rel_error:.2g}, gap "
@@ -474,7 +478,7 @@ def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.nda
     for w in walls:
         if not w.passed:
             failures.append(f"walls: part {w.part} comes {w.min_distance_mm:.3f} mm from the lumen at "
-                            f"{w.location} (limit {params.wall_mm - params.wall_tol_mm:.2f} mm)")
+                            f"{w.location} (limit {wall.wall_mm - params.wall_tol_mm:.2f} mm)")
     failures += [c.message for c in demold if not c.passed]
     return ChecksReport(volumes, walls, demold, failures,
                         {"volumes": t1 - t0, "walls": t2 - t1, "demolding": t3 - t2, "total": t3 - t0})

@@ -19,20 +19,23 @@ import numpy as np
 from moldtools.core.cutting_mesh import CuttingMesh
 from moldtools.core.errors import InputError
 from moldtools.core.frame import MainFrame
+from moldtools.core.params import WallParams
 from moldtools.core.tree import CenterlineTree
 
 PAPER_THETA_MIN_DEG = 106.0  # paper 3.3.1: valid for inner radii up to 4 mm
 
 
-def theta_min_deg(radius_mm: float, wall_mm: float = 2.0, compression_mm: float = 0.8) -> float:
+def theta_min_deg(radius_mm: float, wall_mm: float = 2.0, squeezed_wall_mm: float = 0.8) -> float:
     """Eq. 1: the smallest A-side angle that lets a tube of inner radius r leave the mold,
-    the wall compressed by at most `compression_mm`. theta_min(4) = 106.26 deg."""
-    if not (radius_mm > 0 and wall_mm > compression_mm >= 0):
+    the wall squeezed to no less than `squeezed_wall_mm` (see moldtools.core.params).
+    theta_min(4) = 106.26 deg."""
+    if not (radius_mm > 0 and wall_mm > squeezed_wall_mm >= 0):
         raise InputError(
-            f"theta_min needs radius > 0 and wall > compression >= 0 (got r={radius_mm}, wall={wall_mm}, compression={compression_mm})",
-            fix="give a positive branch radius and a compression smaller than the wall",
+            f"theta_min needs radius > 0 and wall > squeezed wall >= 0 (got r={radius_mm}, wall={wall_mm}, "
+            f"squeezed wall={squeezed_wall_mm})",
+            fix="give a positive branch radius and a squeezed wall thinner than the wall",
         )
-    return 180.0 - 2.0 * math.degrees(math.acos((radius_mm + compression_mm) / (radius_mm + wall_mm)))
+    return 180.0 - 2.0 * math.degrees(math.acos((radius_mm + squeezed_wall_mm) / (radius_mm + wall_mm)))
 
 
 @dataclass
@@ -40,8 +43,12 @@ class CriticalityParams:
     """fixed_theta_min_deg: None = Eq. 1 per branch radius; a number (paper: 106) for all."""
 
     fixed_theta_min_deg: float | None = None
-    wall_mm: float = 2.0
-    compression_mm: float = 0.8  # 40 % of the 2 mm wall (paper)
+
+    def validate(self) -> None:
+        t = self.fixed_theta_min_deg
+        if t is not None and not (isinstance(t, (int, float)) and 0 < t < 180):
+            raise InputError(f"criticality parameter fixed_theta_min_deg = {t!r} must lie between 0 and 180 deg",
+                             fix="give e.g. --theta-min-deg 106 (the paper's value), or leave it out for Eq. 1")
 
 
 @dataclass
@@ -92,8 +99,10 @@ def edge_theta_deg(p0: np.ndarray, p1: np.ndarray, q_a: np.ndarray, q_b: np.ndar
     return math.degrees((a_neg - a_pos) % (2 * math.pi))
 
 
-def evaluate_theta(cut: CuttingMesh, tree: CenterlineTree, frame: MainFrame, params: CriticalityParams = CriticalityParams()) -> ThetaReport:
+def evaluate_theta(cut: CuttingMesh, tree: CenterlineTree, frame: MainFrame, params: CriticalityParams = CriticalityParams(),
+                   wall: WallParams = WallParams()) -> ThetaReport:
     """theta at every centerline edge that is a cutting-mesh edge; the critical ones listed."""
+    params.validate()
     local = cut.local.vertices
     faces = cut.local.faces
     warnings: list[str] = []
@@ -103,7 +112,7 @@ def evaluate_theta(cut: CuttingMesh, tree: CenterlineTree, frame: MainFrame, par
         if params.fixed_theta_min_deg is not None:
             tmin = float(params.fixed_theta_min_deg)
         elif np.isfinite(b.radius_mm) and b.radius_mm > 0:
-            tmin = theta_min_deg(b.radius_mm, params.wall_mm, params.compression_mm)
+            tmin = theta_min_deg(b.radius_mm, wall.wall_mm, wall.squeezed_wall_mm)
         else:
             tmin = PAPER_THETA_MIN_DEG
             warnings.append(f"branch {b.id} has no measured radius: theta_min = {PAPER_THETA_MIN_DEG} deg (paper) used")
@@ -130,6 +139,7 @@ def evaluate_theta(cut: CuttingMesh, tree: CenterlineTree, frame: MainFrame, par
     return ThetaReport(thetas, critical, warnings)
 
 
-def find_critical_edges(cut: CuttingMesh, tree: CenterlineTree, frame: MainFrame, params: CriticalityParams = CriticalityParams()) -> list[CriticalEdge]:
+def find_critical_edges(cut: CuttingMesh, tree: CenterlineTree, frame: MainFrame, params: CriticalityParams = CriticalityParams(),
+                        wall: WallParams = WallParams()) -> list[CriticalEdge]:
     """The critical centerline edges (see `evaluate_theta` for all thetas and the warnings)."""
-    return evaluate_theta(cut, tree, frame, params).critical
+    return evaluate_theta(cut, tree, frame, params, wall).critical

@@ -28,6 +28,7 @@ import numpy as np
 
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.mesh import TriMesh
+from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.frame import MainFrame
 from moldtools.core.tree import CenterlineTree
 
@@ -39,9 +40,14 @@ class CuttingMeshParams:
     grid_mm: float = 5.0  # grid spacing on the main plane (paper: 5 mm)
     overhang_mm: float = 5.0  # grid extends this far past the body box, so the surface crosses it fully
     tip_extension_mm: float | None = None  # None: 1.5 x (branch radius + wall) past each terminal end
-    wall_mm: float = 2.0  # TBT wall, only for the default tip extension
     overlap_tol_mm: float = 0.05  # projected pieces closer than this count as overlapping
     grid_height: str = "plane"  # "plane": grid on the main plane (paper); "centerline": see _grid_heights
+
+    def validate(self) -> None:
+        check_numbers(self, "cutting mesh", positive=("grid_mm", "tip_extension_mm", "overlap_tol_mm"),
+                      non_negative=("overhang_mm",))
+        if self.grid_height not in ("plane", "centerline"):
+            raise InputError(f"grid_height={self.grid_height!r} is not known", fix='use "plane" (paper) or "centerline"')
 
 
 @dataclass
@@ -135,7 +141,8 @@ def _centerline_graph(tree: CenterlineTree, frame: MainFrame) -> tuple[_Graph, d
     return g, last_index, 0  # parents come first: the root branch's first point is vertex 0
 
 
-def _add_extensions(g: _Graph, tree: CenterlineTree, frame: MainFrame, last_index: dict[int, int], root_vertex: int, rect, params: CuttingMeshParams, threshold: float) -> None:
+def _add_extensions(g: _Graph, tree: CenterlineTree, frame: MainFrame, last_index: dict[int, int], root_vertex: int, rect,
+                    params: CuttingMeshParams, wall_mm: float, threshold: float) -> None:
     """Terminal ends along their end direction past the cap; trachea straight up to the grid top."""
     x0, x1, z0, z1 = rect
     inset = 0.25 * params.grid_mm
@@ -148,7 +155,7 @@ def _add_extensions(g: _Graph, tree: CenterlineTree, frame: MainFrame, last_inde
         d = pts[-1] - pts[-2]
         d /= max(np.linalg.norm(d), 1e-12)
         r = b.radius_mm if np.isfinite(b.radius_mm) else threshold
-        length = params.tip_extension_mm if params.tip_extension_mm is not None else 1.5 * (r + params.wall_mm)
+        length = params.tip_extension_mm if params.tip_extension_mm is not None else 1.5 * (r + wall_mm)
         end = pts[-1] + length * d
         # keep the end inside the grid rectangle (shorten along the same direction)
         scale = 1.0
@@ -291,7 +298,8 @@ def _grid_heights(grid: np.ndarray, g: _Graph, mode: str) -> np.ndarray:
     return (w * near[..., 1]).sum(1) / w.sum(1)
 
 
-def build_cutting_mesh(tree: CenterlineTree, frame: MainFrame, body, params: CuttingMeshParams = CuttingMeshParams()) -> CuttingMesh:
+def build_cutting_mesh(tree: CenterlineTree, frame: MainFrame, body, params: CuttingMeshParams = CuttingMeshParams(),
+                       wall: WallParams = WallParams()) -> CuttingMesh:
     """Constrained, lifted cutting mesh over the body's section (see module docstring).
 
     `tree`: the simplified centerline (Douglas-Peucker 0.5 mm); `body`: a `BodyResult` (only its
@@ -299,8 +307,7 @@ def build_cutting_mesh(tree: CenterlineTree, frame: MainFrame, body, params: Cut
     box or the projected centerline cannot be made a plane graph."""
     import triangle
 
-    if params.grid_mm <= 0 or params.overhang_mm < 0:
-        raise InputError(f"grid_mm={params.grid_mm}, overhang_mm={params.overhang_mm}", fix="use a positive grid spacing and a non-negative overhang")
+    params.validate()
     g, last_index, root_vertex = _centerline_graph(tree, frame)
     n_cl = len(g.segments)
     P = g.local[:, [0, 2]]
@@ -312,7 +319,7 @@ def build_cutting_mesh(tree: CenterlineTree, frame: MainFrame, body, params: Cut
     rect = (lo[0] - ov, hi[0] + ov, lo[2] - ov, hi[2] + ov)
     if (P[:, 0].min() <= rect[0] or P[:, 0].max() >= rect[1] or P[:, 1].min() <= rect[2] or P[:, 1].max() >= rect[3]):
         raise GeometryError("the centerline leaves the main body's section: the body box must enclose the tree")
-    _add_extensions(g, tree, frame, last_index, root_vertex, rect, params, threshold)
+    _add_extensions(g, tree, frame, last_index, root_vertex, rect, params, wall.wall_mm, threshold)
     keep_v, keep_s, warnings = _resolve_conflicts(g, tree, params.overlap_tol_mm)
 
     # grid on the main plane, without the points near the projected centerline

@@ -27,6 +27,7 @@ from moldtools.core.frame import MainFrame, fit_main_frame
 from moldtools.core.io.mesh_io import write_stl
 from moldtools.core.io.staging import staged_output
 from moldtools.core.mesh import TriMesh
+from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.parts import CleanParams, boxes_touch, clean_parts, merge_islands
 from moldtools.core.printable import as_written, printable
 from moldtools.core.render import View, render, write_png
@@ -39,8 +40,10 @@ REPORT_VERSION = 1
 
 @dataclass
 class DesignParams:
-    """Every parameter of the design, with the paper's values as defaults."""
+    """Every parameter of the design, with the paper's values as defaults: one set for all
+    the steps (the wall, which several steps use, is held once, in `wall`)."""
 
+    wall: WallParams = field(default_factory=WallParams)
     simplify_tol_mm: float = 0.5
     tbt: TBTParams = field(default_factory=TBTParams)
     body: BodyParams = field(default_factory=BodyParams)
@@ -58,11 +61,13 @@ class DesignParams:
     min_extra_part_mm3: float = 100.0
 
     def validate(self) -> None:
-        if not (np.isfinite(self.simplify_tol_mm) and self.simplify_tol_mm >= 0):
-            raise InputError(f"simplify tolerance {self.simplify_tol_mm} mm must be >= 0",
-                             fix="give --simplify-mm 0.5 (the paper's value) or another non-negative number")
-        self.tbt.validate()
-        self.body.validate()
+        """InputError naming the first parameter, of any step, that makes no sense."""
+        check_numbers(self, "design", non_negative=("simplify_tol_mm", "min_extra_part_mm3"))
+        if not (isinstance(self.max_extra_cuts, int) and self.max_extra_cuts >= 0):
+            raise InputError(f"design parameter max_extra_cuts = {self.max_extra_cuts!r} must be a whole number >= 0",
+                             fix="give max_extra_cuts as 0 or more (its default: 10)")
+        for step in (self.wall, self.tbt, self.body, self.cutting, self.criticality, self.clean, self.pull, self.checks):
+            step.validate()
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -158,18 +163,18 @@ def run_design(case: AirwayCase, params: DesignParams | None = None) -> DesignRe
     clock.lap("simplify")
     frame = fit_main_frame(tree)
     clock.lap("main_plane")
-    tbt = build_tbt(case.lumen, tree, frame, params.tbt)
+    tbt = build_tbt(case.lumen, tree, frame, params.tbt, params.wall)
     warnings += tbt.warnings
     clock.lap("tbt_part")
     body = build_main_body(tbt, frame, params.body)
     clock.lap("main_body")
-    cut = build_cutting_mesh(tree, frame, body, params.cutting)
+    cut = build_cutting_mesh(tree, frame, body, params.cutting, params.wall)
     warnings += cut.warnings
     clock.lap("cutting_mesh")
     split = split_body(body.body, cut, frame)
     warnings += split.warnings
     clock.lap("split_ab")
-    theta = evaluate_theta(cut, tree, frame, params.criticality)
+    theta = evaluate_theta(cut, tree, frame, params.criticality, params.wall)
     critical = theta.critical
     warnings += theta.warnings
     clock.lap("criticality")
@@ -197,7 +202,7 @@ def run_design(case: AirwayCase, params: DesignParams | None = None) -> DesignRe
     # printable changed the mesh
     demolded = {p.name: refined.demolds[p.name] for p in parts
                 if p.mesh is refined.parts[p.name] and p.name in refined.demolds}
-    checks = run_checks(body, tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in parts], params.checks,
+    checks = run_checks(body, tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in parts], params.checks, params.wall,
                         lumen_distance, demolded)
     clock.lap("checks")
     clock.total()
@@ -394,14 +399,14 @@ def _assess(name: str, part: TriMesh, cavity: CavitySurface, frame: MainFrame, t
     """Pull direction from the cone, checked by moving the part; a failed move adds its
     approach to the cone (`_approach_limit`) and the cone is solved again, up to
     _LEARN_ROUNDS times. The best direction found is kept (a failure is cut later)."""
-    cone = part_pull_cone(name, part, cavity, frame, tree, params.pull)
+    cone = part_pull_cone(name, part, cavity, frame, tree, params.pull, params.wall)
     limits: list[ApproachLimit] = []
     best = None
     for _ in range(_LEARN_ROUNDS + 1):
         pull = cone.solve(limits)
         if pull.direction is None:
             return best or _Assessed(pull, None, list(limits))
-        demold = check_demold(name, part, pull.direction, lumen, params.checks)
+        demold = check_demold(name, part, pull.direction, lumen, params.checks, params.wall)
         found = _Assessed(pull, demold, list(limits))
         if best is None or found.clearance > best.clearance:
             best = found

@@ -26,6 +26,7 @@ import numpy as np
 
 from moldtools.core.errors import GeometryError
 from moldtools.core.mesh import TriMesh
+from moldtools.core.params import check_numbers
 
 
 @dataclass
@@ -36,6 +37,9 @@ class CleanParams:
 
     sliver_mm3: float = 1e-3
     min_contact_mm2: float = 1e-4
+
+    def validate(self) -> None:
+        check_numbers(self, "part cleaning", positive=("sliver_mm3", "min_contact_mm2"))
 
 
 def _fmt_point(p: np.ndarray) -> str:

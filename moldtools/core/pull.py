@@ -7,7 +7,7 @@ the silicone can give. With n_i the facet's outward normal (pointing from the pa
 cavity), the facet advances into the cast when n_i . d > 0.
 
 Slack from Eq. 1. Eq. 1 bounds how far a part may wrap a tube of inner radius r, wall w and
-allowed compression c (0.8 mm of the 2 mm wall): the A-side opening theta must exceed
+squeezed wall c (the least wall left, 0.8 mm of the 2 mm: moldtools.core.params): the A-side opening theta must exceed
 theta_min = 180 - 2 alpha with cos(alpha) = (r + c) / (r + w). Read on the facets: a part
 that wraps the tube's outer circle (radius R = r + w) by delta beyond its equator has its
 last cavity facet (the lip) at n . d = sin(delta), and the lip slides past the axis at
@@ -47,21 +47,23 @@ from moldtools.core.criticality import theta_min_deg
 from moldtools.core.distance import MeshDistance
 from moldtools.core.errors import InputError
 from moldtools.core.mesh import TriMesh
+from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.tree import CenterlineTree
 
 
 @dataclass
 class PullParams:
-    """wall_mm, compression_mm: Eq. 1's wall and allowed compression; radius_mm: None = the
-    radius of the branch nearest to each facet, a number = one radius for all (4 mm gives the
-    paper's general 106 deg); facet_tol_mm: a part face is a cavity facet if its centroid lies
-    this close to the cavity surface; smoothing_mm: normal averaging length."""
+    """radius_mm: None = the radius of the branch nearest to each facet, a number = one radius
+    for all (4 mm gives the paper's general 106 deg); facet_tol_mm: a part face is a cavity
+    facet if its centroid lies this close to the cavity surface; smoothing_mm: normal
+    averaging length. The wall and squeezed wall of Eq. 1 come from `WallParams`."""
 
-    wall_mm: float = 2.0
-    compression_mm: float = 0.8
     radius_mm: float | None = None
     facet_tol_mm: float = 0.01
     smoothing_mm: float = 1.0
+
+    def validate(self) -> None:
+        check_numbers(self, "pull", positive=("radius_mm", "facet_tol_mm"), non_negative=("smoothing_mm",))
 
 
 @dataclass
@@ -102,9 +104,9 @@ class PullResult:
         }
 
 
-def facet_slack(radius_mm: float, wall_mm: float = 2.0, compression_mm: float = 0.8) -> float:
+def facet_slack(radius_mm: float, wall_mm: float = 2.0, squeezed_wall_mm: float = 0.8) -> float:
     """sin(alpha) with alpha = (180 - theta_min) / 2 from Eq. 1 (see the module docstring)."""
-    alpha = math.radians(0.5 * (180.0 - theta_min_deg(radius_mm, wall_mm, compression_mm)))
+    alpha = math.radians(0.5 * (180.0 - theta_min_deg(radius_mm, wall_mm, squeezed_wall_mm)))
     return math.sin(alpha)
 
 
@@ -154,14 +156,14 @@ def branch_radius_at(points: np.ndarray, tree: CenterlineTree, spacing_mm: float
 
 
 def facet_slacks(part: TriMesh, facets: np.ndarray, tree: CenterlineTree | None,
-                 params: PullParams = PullParams()) -> np.ndarray:
+                 params: PullParams = PullParams(), wall: WallParams = WallParams()) -> np.ndarray:
     """Slack per cavity facet: Eq. 1 with the nearest branch's radius (or params.radius_mm)."""
     if params.radius_mm is not None:
-        return np.full(len(facets), facet_slack(params.radius_mm, params.wall_mm, params.compression_mm))
+        return np.full(len(facets), facet_slack(params.radius_mm, wall.wall_mm, wall.squeezed_wall_mm))
     if tree is None:
         raise InputError("per-branch slack needs the centerline tree", fix="pass the tree or set radius_mm")
     radii = branch_radius_at(part.triangles[facets].mean(axis=1), tree)
-    table = {r: facet_slack(r, params.wall_mm, params.compression_mm) for r in np.unique(radii)}
+    table = {r: facet_slack(r, wall.wall_mm, wall.squeezed_wall_mm) for r in np.unique(radii)}
     return np.array([table[r] for r in radii])
 
 
@@ -244,7 +246,7 @@ def part_cone(part: TriMesh, facets: np.ndarray, nominal: np.ndarray, slack: flo
     facets = np.asarray(facets, dtype=np.int64)
     s = np.broadcast_to(np.asarray(slack, float), (len(facets),)).copy()
     if np.any(s <= 0):
-        raise InputError("pull-direction slack must be > 0", fix="check wall, compression and radius")
+        raise InputError("pull-direction slack must be > 0", fix="check the wall, the squeezed wall and the radius")
     normals = smoothed_normals(part, facets, smoothing_mm)
     return PartCone(name, np.asarray(nominal, float).reshape(3), part.triangles[facets].mean(axis=1), normals, s)
 
@@ -335,11 +337,11 @@ def cone_direction(points: np.ndarray, normals: np.ndarray, slack: np.ndarray, n
 
 
 def part_pull_cone(name: str, part: TriMesh, cavity: CavitySurface, frame, tree: CenterlineTree | None,
-                   params: PullParams = PullParams()) -> PartCone:
+                   params: PullParams = PullParams(), wall: WallParams = WallParams()) -> PartCone:
     """The cone of a named mold part: its cavity facets on `cavity` (the TBT gross shape,
     built once per design and shared by its parts), Eq. 1 slack, starting from +normal for A
     parts and -normal for B parts (the paper's directions). `.solve()` gives the pull."""
     nominal = frame.normal if name.startswith("A") else -frame.normal
     facets = cavity_facets(part, cavity, params.facet_tol_mm)
-    slack = facet_slacks(part, facets, tree, params)
+    slack = facet_slacks(part, facets, tree, params, wall)
     return part_cone(part, facets, nominal, slack, params.smoothing_mm, name)

@@ -39,6 +39,7 @@ from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.frame import MainFrame
 from moldtools.core.mesh import TriMesh
 from moldtools.core.offset import offset_surface
+from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.tree import CenterlineTree
 
 # The cut plane sits this far below the lowest top of the trachea wall (whole section).
@@ -62,21 +63,13 @@ class TBTParams:
     an ~8 mm flange around a child's trachea (inner diameter 8-10 mm, outer 12-14 mm with
     2 mm walls) and still covers an adult one (outer ~20-24 mm)."""
 
-    wall_mm: float = 2.0
     disk_thickness_mm: float = 5.0
     disk_diameter_mm: float = 30.0
     loft_mm: float = 5.0
     offset_voxel_mm: float | None = None  # grid of the wall offset; None: offset_surface's default
 
     def validate(self) -> None:
-        names = ("wall_mm", "disk_thickness_mm", "disk_diameter_mm", "loft_mm", "offset_voxel_mm")
-        for name in names:
-            value = getattr(self, name)
-            if name == "offset_voxel_mm" and value is None:
-                continue
-            if not (math.isfinite(value) and value > 0):
-                raise InputError(f"TBT parameter {name} = {value} must be a positive number of mm",
-                                 fix=f"give a positive {name}")
+        check_numbers(self, "TBT", positive=("disk_thickness_mm", "disk_diameter_mm", "loft_mm", "offset_voxel_mm"))
 
 
 @dataclass
@@ -95,6 +88,7 @@ class TBTResult:
     top_trim_mm: float  # how much of the lumen's top was cut off (at its highest point)
     top_tilt_deg: float  # angle between the trachea's tangent near the top and top_axis
     params: TBTParams
+    wall: WallParams  # the wall the offset was made with
     warnings: list[str] = field(default_factory=list)
     # The same solids as manifold3d objects (keys: the field names above): later booleans
     # skip the mesh -> manifold conversion (~0.3-1 s per 200k triangles here) and keep
@@ -161,9 +155,10 @@ def _trachea_head(tree: CenterlineTree, frame: MainFrame) -> tuple[np.ndarray, n
 
 
 def build_tbt(lumen: TriMesh, tree: CenterlineTree, frame: MainFrame,
-              params: TBTParams = TBTParams()) -> TBTResult:
+              params: TBTParams = TBTParams(), wall: WallParams = WallParams()) -> TBTResult:
     """Gross shape, complete lumen and TBT part of a closed lumen (world coordinates, mm)."""
     params.validate()
+    wall.validate()
     try:
         lumen_m = lumen.to_manifold().transform(frame.world_to_local()[:3, :])
     except ValueError as exc:
@@ -191,8 +186,8 @@ def build_tbt(lumen: TriMesh, tree: CenterlineTree, frame: MainFrame,
     section = cut_m.slice(h_cut - _LOFT_OVERLAP_MM)
     centre, top_radius = _section_centre(section)
     disk_r = params.disk_diameter_mm / 2
-    if disk_r <= top_radius + params.wall_mm:
-        need = 2 * (top_radius + params.wall_mm)
+    if disk_r <= top_radius + wall.wall_mm:
+        need = 2 * (top_radius + wall.wall_mm)
         raise InputError(
             f"the connection disk ({params.disk_diameter_mm:g} mm) does not cover the trachea's "
             f"outer wall at the top ({need:.1f} mm across)",
@@ -211,7 +206,7 @@ def build_tbt(lumen: TriMesh, tree: CenterlineTree, frame: MainFrame,
 
     cut_mesh = TriMesh.from_manifold(cut_m)
     try:
-        offset_m = offset_surface(cut_mesh, params.wall_mm, params.offset_voxel_mm).to_manifold()
+        offset_m = offset_surface(cut_mesh, wall.wall_mm, params.offset_voxel_mm).to_manifold()
     except ValueError as exc:
         raise GeometryError(f"TBT: the lumen's offset is not a closed manifold solid ({exc})") from exc
     gross_m = _checked((offset_m + tall_disk_m).trim_by_plane((0.0, 0.0, -1.0), -h_cut), "gross shape")
@@ -239,6 +234,7 @@ def build_tbt(lumen: TriMesh, tree: CenterlineTree, frame: MainFrame,
         top_trim_mm=h_top - h_cut,
         top_tilt_deg=tilt,
         params=params,
+        wall=wall,
         warnings=warnings,
         solids=solids,
     )
