@@ -1,4 +1,4 @@
-"""Extra cuts of parts that fail demolding (design._refine_failing_parts) on the blind tube.
+"""Extra cuts of parts that fail demolding (moldtools.core.refine.refine_parts) on the blind tube.
 
 The capsule-in-a-box case (test_parts_geometry) split 45 deg below the equator: part A wraps
 the tube 8 deg beyond what Eq. 1 allows (36.87 deg at r = 4 mm), so no direction pulls it
@@ -13,7 +13,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from moldtools.core.checks import LumenDistance
-from moldtools.core.design import DesignParams, _refine_failing_parts
+from moldtools.core.design import DesignParams
+from moldtools.core.refine import refine_parts
 from moldtools.core.frame import MainFrame
 from moldtools.core.tree import Branch, CenterlineTree
 from test_parts_geometry import HALF_LENGTH, R_LUMEN, capsule_case, wrap_split
@@ -24,7 +25,7 @@ def test_a_part_wrapping_beyond_eq1_is_cut_through_its_failure_and_both_halves_c
     axis = np.array([[0.0, 0.0, -HALF_LENGTH], [0.0, 0.0, HALF_LENGTH]])
     tree = CenterlineTree([Branch(0, -1, 0, axis, radius_mm=R_LUMEN)], axis[1])
     frame = MainFrame(np.zeros(3), [0.0, 1.0, 0.0], np.eye(3), np.eye(3))
-    refined = _refine_failing_parts(case.parts, SimpleNamespace(gross=case.gross), frame, tree,
+    refined = refine_parts(case.parts, SimpleNamespace(gross=case.gross), frame, tree,
                                     LumenDistance(case.lumen), DesignParams())
     assert [r["splits"]["from"] for r in refined.records] == ["A"]
     assert sorted(refined.parts) == ["A1", "A2", "B"]

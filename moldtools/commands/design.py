@@ -57,7 +57,8 @@ def params_from_args(args: argparse.Namespace):
 
 def design_and_write(case, params, outdir: Path, picture: bool) -> int:
     """Run the design, write it, print a summary; exit status 3 if a check failed."""
-    from moldtools.core.design import run_design, write_design
+    from moldtools.core.design import run_design
+    from moldtools.core.io.design_output import write_design
 
     result = run_design(case, params)
     files = write_design(outdir, result, picture=picture)

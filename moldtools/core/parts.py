@@ -20,13 +20,16 @@ part intrudes into the cavity.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from moldtools.core.errors import GeometryError
+from moldtools.core.body import BodyResult
+from moldtools.core.frame import MainFrame
 from moldtools.core.mesh import TriMesh
 from moldtools.core.params import check_numbers
+from moldtools.core.tbt import TBTResult
 
 
 @dataclass
@@ -152,3 +155,32 @@ def clean_parts(parts: dict[str, TriMesh], params: CleanParams = CleanParams()
             raise GeometryError(f"part {name}: not one watertight solid after cleaning")
         out[name] = mesh
     return out, report
+
+
+def fill_enclosed_islands(parts: dict[str, TriMesh], tbt: TBTResult, body: BodyResult,
+                           frame: MainFrame) -> tuple[dict[str, TriMesh], TBTResult, list[str]]:
+    """Mold islands that touch no other part and not the box are enclosed by the cast (the
+    offset walls of neighbouring branches meet around them): no pull frees them, so they
+    are given to the silicone: cavity and TBT part grow by the island, the cast gets a thin
+    web there. `clean_parts` names such pieces "<part>_island<k>"."""
+    import manifold3d as m3d
+
+    enclosed = {}
+    for name, mesh in parts.items():
+        local = frame.to_local(mesh.vertices)
+        inside = np.all(local.min(axis=0) > body.local_min + 1e-3) and np.all(local.max(axis=0) < body.local_max - 1e-3)
+        if "_island" in name and inside:
+            enclosed[name] = mesh
+    if not enclosed:
+        return parts, tbt, []
+    fill = m3d.Manifold.batch_boolean([m.to_manifold() for m in enclosed.values()], m3d.OpType.Add)
+    gross = (tbt.solids.get("gross") or tbt.gross.to_manifold()) + fill
+    part = (tbt.solids.get("part") or tbt.part.to_manifold()) + fill
+    tbt = replace(tbt, gross=TriMesh.from_manifold(gross), part=TriMesh.from_manifold(part),
+                  solids={**tbt.solids, "gross": gross, "part": part})
+    notes = [f"mold island {name} ({m.volume():.2f} mm3 at {np.round(m.vertices.mean(axis=0), 1).tolist()}) is "
+             "enclosed by the cast and cannot be pulled: filled with silicone (a web between the branches there)"
+             for name, m in enclosed.items()]
+    return {n: m for n, m in parts.items() if n not in enclosed}, tbt, notes
+
+

@@ -1,0 +1,55 @@
+"""Every parameter of the design in one record (`DesignParams`), shared by all the steps."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+
+from moldtools.core.body import BodyParams
+from moldtools.core.checks import ChecksParams
+from moldtools.core.criticality import CriticalityParams
+from moldtools.core.cutting_mesh import CuttingMeshParams
+from moldtools.core.errors import InputError
+from moldtools.core.params import WallParams, check_numbers
+from moldtools.core.parts import CleanParams
+from moldtools.core.pull import PullParams
+from moldtools.core.tbt import TBTParams
+
+REPORT_VERSION = 1
+
+
+
+
+@dataclass
+class DesignParams:
+    """Every parameter of the design, with the paper's values as defaults: one set for all
+    the steps (the wall, which several steps use, is held once, in `wall`)."""
+
+    wall: WallParams = field(default_factory=WallParams)
+    simplify_tol_mm: float = 0.5
+    tbt: TBTParams = field(default_factory=TBTParams)
+    body: BodyParams = field(default_factory=BodyParams)
+    cutting: CuttingMeshParams = field(default_factory=CuttingMeshParams)
+    criticality: CriticalityParams = field(default_factory=CriticalityParams)
+    clean: CleanParams = field(default_factory=CleanParams)
+    pull: PullParams = field(default_factory=PullParams)
+    checks: ChecksParams = field(default_factory=ChecksParams)
+    # theta is checked only at centerline edges: a part that still fails (no pull cone, or it
+    # comes too close to the cast when pulled) is cut again through where it fails
+    # (`_fix_planes`), at most this many extra cuts in all
+    max_extra_cuts: int = 10
+    # an extra cut must not leave a crumb: both halves at least this big (a piece of a few mm3
+    # is hard to print, to find and to place)
+    min_extra_part_mm3: float = 100.0
+
+    def validate(self) -> None:
+        """InputError naming the first parameter, of any step, that makes no sense."""
+        check_numbers(self, "design", non_negative=("simplify_tol_mm", "min_extra_part_mm3"))
+        if not (isinstance(self.max_extra_cuts, int) and self.max_extra_cuts >= 0):
+            raise InputError(f"design parameter max_extra_cuts = {self.max_extra_cuts!r} must be a whole number >= 0",
+                             fix="give max_extra_cuts as 0 or more (its default: 10)")
+        for step in (self.wall, self.tbt, self.body, self.cutting, self.criticality, self.clean, self.pull, self.checks):
+            step.validate()
+
+    def to_dict(self) -> dict:
+        return asdict(self)

@@ -1,0 +1,49 @@
+"""Write a design's files: one STL per part, the TBT part, report.json and the picture."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+
+from moldtools.core.design import DesignResult
+from moldtools.core.errors import GeometryError
+from moldtools.core.exploded import exploded_view
+from moldtools.core.io.mesh_io import write_stl
+from moldtools.core.io.staging import staged_output
+from moldtools.core.printable import as_written
+from moldtools.core.render import write_png
+
+REPORT_VERSION = 1
+
+
+
+
+def write_design(outdir: str | Path, result: DesignResult, picture: bool = True) -> dict[str, Path]:
+    """Write one binary STL per part, `tbt_part.stl`, `report.json` and `exploded.png`.
+
+    Every solid is checked watertight before anything is written; the folder is replaced
+    all-or-nothing. A design that failed its checks is written too (for inspection), with
+    the failures in report.json: callers must look at `result.checks.passed`.
+    """
+    solids = {p.name: p.mesh for p in result.parts} | {"tbt_part": result.tbt.part}
+    for name, mesh in solids.items():
+        if not as_written(mesh).is_watertight():
+            raise GeometryError(f"{name} is not watertight once written as STL; nothing written")
+    written: dict[str, Path] = {}
+    with staged_output(outdir) as tmp:
+        files = {}
+        for name, mesh in solids.items():
+            fname = f"{name}.stl" if name == "tbt_part" else f"part_{name}.stl"
+            write_stl(tmp / fname, mesh, name=f"MoldTools {name} (mm)")
+            files[name] = fname
+        if picture:
+            write_png(tmp / "exploded.png", exploded_view(result))
+            files["picture"] = "exploded.png"
+        report = result.report(files)
+        (tmp / "report.json").write_text(json.dumps(report, indent=1))
+        files["report"] = "report.json"
+    outdir = Path(outdir).resolve()
+    for key, fname in files.items():
+        written[key] = outdir / fname
+    return written
