@@ -4,7 +4,9 @@
 
 Each size runs in its own process (so peak memory is that size's own): the sample is written
 and read back through the normal import, then `run_design` runs `--runs` times; every step's
-median is reported. The baseline, run once in this process, is the same cavity cut done two
+median is reported, and a plane edit: the last applied cutting plane moved 0.5 mm and the
+design re-run from the previous one (`run_design(..., planes=, previous=)`), as the
+workbench does when a user drags a plane. The baseline, run once in this process, is the same cavity cut done two
 ways on the same part: the main-body box minus the lumen of a 20k-triangle sample, in
 OpenCASCADE (the lumen sewn into a faceted B-rep solid, then BRepAlgoAPI_Cut) and in
 manifold3d. Figures are quoted as seconds and as a ratio to the OpenCASCADE cut, since
@@ -21,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -48,6 +51,17 @@ def run_size(triangles: int, runs: int) -> dict:
         result = run_design(case, DesignParams())
         for k, v in result.timings_s.items():
             steps.setdefault(k, []).append(v)
+    # a user's plane edit: the last plane that split a part moved 0.5 mm along its normal, the
+    # design re-run from the previous one (only what the edit touches runs again)
+    k = max(i for i, p in enumerate(result.cutting_planes) if p.splits is not None)
+    edit_s = []
+    for r in range(runs):
+        planes = list(result.cutting_planes)
+        planes[k] = replace(planes[k], origin=planes[k].origin + (0.5 + 0.1 * r) * planes[k].normal, source="user")
+        t0 = time.perf_counter()
+        run_design(case, planes=planes, previous=result)
+        edit_s.append(time.perf_counter() - t0)
+    steps["plane_edit"] = edit_s
     return {
         "triangles": case.lumen.n_faces,
         "load_s": load_s,

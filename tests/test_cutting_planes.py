@@ -49,11 +49,17 @@ def test_plane_contains_edge_and_main_normal():
     assert np.allclose(plane.into_part, -FLAT.normal)
 
 
+def _cut(parts, planes):
+    """apply_cuts with its records in their report (JSON) form."""
+    out, records = apply_cuts(parts, planes)
+    return out, [r.to_dict() for r in records]
+
+
 def test_fig8_selective_cuts_give_four_parts():
     parts0 = _parts()
     planes = plan_cuts(_fig8_edges(), FLAT)
     assert [p.edge.branch for p in planes] == [1, 2, 3] and all(p.warning is None for p in planes)
-    parts, records = apply_cuts(parts0, planes)
+    parts, records = _cut(parts0, planes)
     b_parts = sorted(k for k in parts if k.startswith("B"))
     assert b_parts == ["B1", "B2", "B3", "B4"] and "A" in parts and len(parts) == 5
     splits = [r["splits"] for r in records]
@@ -102,7 +108,7 @@ def test_fig13_edge_crossed_by_a_plane_goes_first():
     d = _edge(2, (5, -3), (5, 3))
     planes = plan_cuts([c, d], FLAT)
     assert [p.edge.branch for p in planes] == [2, 1]
-    parts, records = apply_cuts(_parts(), planes)
+    parts, records = _cut(_parts(), planes)
     assert sorted(parts) == ["A", "B1", "B2", "B3"] and _d_fully_cut(parts)
     wrong, _ = apply_cuts(_parts(), [plane_for_edge(c, FLAT.normal), plane_for_edge(d, FLAT.normal)])
     assert len(wrong) == 4 and not _d_fully_cut(wrong)
@@ -124,7 +130,7 @@ def test_sides_are_independent():
     b_edge = _edge(5, (-15, 5), (-5, 5))  # crossed by the A plane (x = -10), but B is another part
     planes = plan_cuts([a_edge, b_edge], FLAT)
     assert [p.edge.branch for p in planes] == [4, 5] and all(p.warning is None for p in planes)
-    parts, records = apply_cuts(_parts(), planes)
+    parts, records = _cut(_parts(), planes)
     assert sorted(parts) == ["A1", "A2", "B1", "B2"]
     assert np.allclose(planes[0].into_part, FLAT.normal)
 
@@ -139,19 +145,19 @@ def test_straight_run_shares_one_plane_and_a_bend_does_not():
     planes = plan_cuts(straight, FLAT)
     assert len(planes) == 1 and planes[0].covers == [(3, 0), (3, 1), (3, 2)]
     assert np.abs(planes[0].signed_distance(np.vstack([e.p0 for e in straight] + [straight[-1].p1]))).max() <= 1.0
-    parts, records = apply_cuts(_parts(), planes)
+    parts, records = _cut(_parts(), planes)
     assert sorted(parts) == ["A", "B1", "B2"] and records[0]["covers"] == [[3, 0], [3, 1], [3, 2]]
     bent = _chain(4, [(-20, 5), (-10, 5), (-10, 15), (-10, 25)])  # a right angle after the first edge
     planes = plan_cuts(bent, FLAT)
     assert [p.covers for p in planes] == [[(4, 0)], [(4, 1), (4, 2)]]
-    parts, records = apply_cuts(_parts(), planes)
+    parts, records = _cut(_parts(), planes)
     assert len(parts) == 4 and all(r["splits"] for r in records)
 
 
 def test_names_count_per_side():
     """B cut three times, then A twice: A's sub-parts are A1..A3 whatever B's numbers are."""
     edges = _fig8_edges() + [_edge(8, (-10, -20), (-10, -25), cut="A"), _edge(9, (20, 20), (25, 20), cut="A")]
-    parts, records = apply_cuts(_parts(), plan_cuts(edges, FLAT))
+    parts, records = _cut(_parts(), plan_cuts(edges, FLAT))
     assert sorted(parts) == ["A1", "A2", "A3", "B1", "B2", "B3", "B4"]
     assert all(p.is_watertight() for p in parts.values())
 
@@ -172,7 +178,7 @@ def test_whole_chain_on_real_trees(name):
     planes = plan_cuts(critical, frame)
     covered = sorted(c for p in planes for c in p.covers)
     assert covered == sorted((c.branch, c.edge) for c in critical)
-    parts, records = apply_cuts({"A": a, "B": b}, planes)
+    parts, records = _cut({"A": a, "B": b}, planes)
     applied = [r for r in records if r["splits"]]
     assert len(parts) == 2 + len(applied) and len(applied) >= len(planes) - 2
     assert all(p.is_watertight() for p in parts.values())
@@ -191,7 +197,7 @@ def test_plane_cut_stays_local_on_a_non_convex_part():
         _box([-30, -20, -15], [30, 0, -5]).to_manifold() + _box([-30, -20, -5], [-20, 0, 15]).to_manifold()
         + _box([20, -20, -5], [30, 0, 15]).to_manifold())
     parts0 = {"A": _box([-30, 0, -15], [30, 20, 15]), "B": u}
-    parts, records = apply_cuts(parts0, plan_cuts([_edge(1, (-28, 5), (-22, 5))], FLAT))
+    parts, records = _cut(parts0, plan_cuts([_edge(1, (-28, 5), (-22, 5))], FLAT))
     assert records[0]["splits"] == {"from": "B", "into": ["B1", "B2"]}
     assert records[0]["pieces"] == [1, 1] and records[0]["strays_given_back"] == 1
     small, big = sorted((parts["B1"], parts["B2"]), key=lambda m: m.volume())

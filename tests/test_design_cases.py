@@ -30,11 +30,11 @@ def test_every_part_comes_off_and_the_parts_fill_the_body(name, tmp_path):
     assert min(w.min_distance_mm for w in checks.walls) >= 2.0 - 0.05
     assert {d.part for d in checks.demolding} == {p.name for p in result.parts}
     assert min(d.min_clearance_mm for d in checks.demolding) >= 0.8 - 0.05
-    extra = [r for r in result.cutting_planes if r.get("reason")]
+    extra = [r for r in result.cutting_planes if r.source == "refinement"]
     assert len(extra) <= DesignParams().max_extra_cuts
     for part in result.parts:
         assert part.mesh.is_watertight() and len(part.mesh.to_manifold().decompose()) == 1, part.name
         assert part.pull.direction is not None, part.name
     # extra cuts leave no crumbs
-    made = {c for r in extra for c in r["splits"]["into"]}
+    made = {c for r in extra for c in r.into}
     assert all(p.mesh.volume() >= DesignParams().min_extra_part_mm3 for p in result.parts if p.name in made)

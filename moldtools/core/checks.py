@@ -448,11 +448,13 @@ class ChecksReport:
 def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.ndarray | None]],
                params: ChecksParams = ChecksParams(), wall: WallParams = WallParams(),
                lumen_distance: LumenDistance | None = None,
-               demolded: dict[str, DemoldCheck] | None = None) -> ChecksReport:
+               demolded: dict[str, DemoldCheck] | None = None, walled: dict[str, WallCheck] | None = None
+               ) -> ChecksReport:
     """(a)-(c) for the parts of a design; `body` a BodyResult, `tbt` a TBTResult, parts as
     (name, mesh, pull direction or None: a part without a direction fails (c)).
-    `lumen_distance`: the lumen's distance structure if the caller has one; `demolded`: (c)
-    already run by the caller on exactly these meshes and directions, by part name."""
+    `lumen_distance`: the lumen's distance structure if the caller has one; `demolded` and
+    `walled`: (c) and (b) already run by the caller on exactly these meshes (and directions),
+    by part name."""
     t0 = time.perf_counter()
     box = body.solids.get("box") or _solid(body.box, "the main body's box")
     plate = body.solids.get("plate_gross") or _solid(body.plate_gross, "the core plate")
@@ -460,7 +462,7 @@ def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.nda
     volumes = check_volumes({n: m for n, m, _ in parts}, box - plate, cavity, params)
     t1 = time.perf_counter()
     dist = lumen_distance or LumenDistance(lumen)
-    walls = [check_walls(n, m, dist, params, wall) for n, m, _ in parts]
+    walls = [(walled or {}).get(n) or check_walls(n, m, dist, params, wall) for n, m, _ in parts]
     t2 = time.perf_counter()
     demold = []
     failures = []

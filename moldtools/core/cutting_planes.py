@@ -19,12 +19,12 @@ the plane carries a warning naming the edges it crosses.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from moldtools.core.criticality import CriticalEdge
-from moldtools.core.errors import GeometryError
+from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.frame import MainFrame
 from moldtools.core.mesh import TriMesh
 
@@ -156,7 +156,7 @@ def _first_hit(solids: list, origin: np.ndarray, direction: np.ndarray, reach_mm
     return best
 
 
-def _split(solid, plane: CuttingPlane) -> tuple[list, list, int]:
+def _split(solid, plane: PlaneRecord) -> tuple[list, list, int]:
     """Split a manifold3d solid by the plane, keeping the cut local: an infinite plane through
     a non-convex part also slices off pieces far from the edge; each such stray piece is given
     back to the other side's piece it touches (across the plane), so each side stays one solid
@@ -192,54 +192,146 @@ def _split(solid, plane: CuttingPlane) -> tuple[list, list, int]:
     return groups[0], groups[1], given
 
 
-def apply_cuts(parts: dict[str, TriMesh], planes: list[CuttingPlane],
-               holders: list[str] | None = None) -> tuple[dict[str, TriMesh], list[dict]]:
-    """Cut, in order, only the sub-part holding each plane's edge (found by a ray from the edge
-    into its side, or given per plane in `holders`: the design's extra cuts of a part that
-    failed its checks name the part). Returns the new parts and one
-    record per plane: origin, normal, edge, covers, splits ({"from", "into"}; None if not
-    applied, with the reason in "note"), pieces (connected pieces on each side after the
-    strays far from the edge were given back, see `_split`), strays_given_back.
+# where a plane came from: a critical edge's theta (paper 3.3.1), the refinement of a part
+# that still did not come off (moldtools.core.refine), or a user who added it
+SOURCES = ("theta", "refinement", "user")
+
+
+@dataclass
+class PlaneRecord:
+    """A cutting plane as data a user can edit: where it is (`origin`, unit `normal`), which
+    part it splits (`splits`; None for a theta plane not applied yet: found from its edge)
+    into which two names (`into`: positive side, negative side), and where it came from
+    (`source`, one of SOURCES). `into_part` points from the origin into the part it cuts
+    (finds the part, and the strays an infinite plane slices off far away); `side` is "A" or
+    "B"; `edge` and `covers` the centerline edges (branch, edge) it was made for. A disabled
+    record is kept and skipped. Applying it fills in `note` (why it was not applied),
+    `pieces` and `strays_given_back` (see `_split`)."""
+
+    origin: np.ndarray
+    normal: np.ndarray
+    side: str
+    source: str = "theta"
+    splits: str | None = None
+    into: tuple[str, str] | None = None
+    into_part: np.ndarray | None = None
+    edge: tuple[int, int] | None = None
+    covers: list[tuple[int, int]] = field(default_factory=list)
+    enabled: bool = True
+    reason: str = ""
+    warning: str | None = None
+    note: str | None = None
+    pieces: tuple[int, int] | None = None
+    strays_given_back: int = 0
+
+    def __post_init__(self) -> None:
+        self.origin = np.asarray(self.origin, dtype=float).reshape(3)
+        normal = np.asarray(self.normal, dtype=float).reshape(3)
+        length = float(np.linalg.norm(normal))
+        if not (np.all(np.isfinite(self.origin)) and np.isfinite(length) and length > 0):
+            raise InputError(f"cutting plane origin {self.origin.tolist()} / normal {normal.tolist()} is not a plane",
+                             fix="give a finite origin and a non-zero normal")
+        self.normal = normal / length
+        if self.into_part is None:  # a user's plane: into the part across its own normal
+            self.into_part = self.normal.copy()
+        self.into_part = np.asarray(self.into_part, dtype=float).reshape(3)
+        if self.side not in ("A", "B") or self.source not in SOURCES:
+            raise InputError(f"cutting plane side {self.side!r} / source {self.source!r} is not known",
+                             fix=f"side is A or B, source one of {', '.join(SOURCES)}")
+
+    @classmethod
+    def from_plane(cls, plane: CuttingPlane, source: str, splits: str | None = None, reason: str = "") -> "PlaneRecord":
+        """The record of a plane planned for a critical edge (`plan_cuts`) or a refinement cut."""
+        return cls(plane.origin.copy(), plane.normal.copy(), plane.edge.cut, source, splits,
+                   into_part=np.asarray(plane.into_part, float).copy(), edge=(plane.edge.branch, plane.edge.edge),
+                   covers=[tuple(c) for c in plane.covers], reason=reason, warning=plane.warning)
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        return (np.asarray(points, float).reshape(-1, 3) - self.origin) @ self.normal
+
+    def to_dict(self) -> dict:
+        """The report's form (JSON); `from_dict` reads it back."""
+        d = {"origin": self.origin.tolist(), "normal": self.normal.tolist(), "side": self.side,
+             "source": self.source, "enabled": self.enabled,
+             "splits": None if self.into is None else {"from": self.splits, "into": list(self.into)},
+             "into_part": self.into_part.tolist(),
+             "edge": None if self.edge is None else {"branch": self.edge[0], "edge": self.edge[1], "cut": self.side},
+             "covers": [list(c) for c in self.covers]}
+        for key in ("reason", "warning", "note", "pieces"):
+            value = getattr(self, key)
+            if value:
+                d[key] = list(value) if key == "pieces" else value
+        if self.into is not None:
+            d["strays_given_back"] = self.strays_given_back
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "PlaneRecord":
+        splits = d.get("splits") or {}
+        edge = d.get("edge")
+        return cls(d["origin"], d["normal"], d.get("side") or (edge or {}).get("cut"), d.get("source", "user"),
+                   splits.get("from"), tuple(splits["into"]) if splits.get("into") else None,
+                   d.get("into_part"), None if edge is None else (int(edge["branch"]), int(edge["edge"])),
+                   [tuple(c) for c in d.get("covers", [])], bool(d.get("enabled", True)), d.get("reason", ""),
+                   d.get("warning"))
+
+
+def apply_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord | CuttingPlane]
+               ) -> tuple[dict[str, TriMesh], list[PlaneRecord]]:
+    """Cut, in order, only the sub-part each plane splits: the one it names (`splits`), else
+    the one of its side met first by a ray from its origin into that side (a theta plane).
+    The halves get the names the record gives (`into`), else the paper's: the first cut of A
+    gives A1 and A2, a later cut of Ak keeps Ak and names the other side A<next>. Disabled
+    records and planes that miss their part are skipped (with a `note`). Returns the new
+    parts and the records as applied (copies; `splits`, `into`, `pieces` filled in). A
+    `CuttingPlane` of `plan_cuts` is taken as its theta record.
     The solids stay manifold3d objects between cuts (manifold by construction, status checked)."""
     import manifold3d as m3d
 
     solids = {k: v.to_manifold() for k, v in parts.items()}
-    records: list[dict] = []
-    for k, plane in enumerate(planes):
-        side = plane.edge.cut
-        rec = {"origin": plane.origin.tolist(), "normal": plane.normal.tolist(),
-               "edge": {"branch": plane.edge.branch, "edge": plane.edge.edge, "cut": side},
-               "covers": [list(c) for c in plane.covers], "splits": None}
-        if plane.warning:
-            rec["warning"] = plane.warning
+    records: list[PlaneRecord] = []
+    for plane in planes:
+        if isinstance(plane, CuttingPlane):
+            plane = PlaneRecord.from_plane(plane, "theta")
+        rec = replace(plane, note=None, pieces=None, strays_given_back=0)
+        records.append(rec)
+        side = rec.side
+        if not rec.enabled:
+            rec.note = "disabled"
+            continue
         names = sorted(n for n in solids if n.startswith(side))
-        if holders is not None:
-            holder = holders[k]
+        if rec.splits is not None:
+            if rec.splits not in solids:
+                rec.note = f"part {rec.splits} does not exist (an earlier plane was moved or disabled)"
+                continue
+            holder = rec.splits
         else:
-            hit = _first_hit([solids[n] for n in names], plane.origin, plane.into_part)
+            hit = _first_hit([solids[n] for n in names], rec.origin, rec.into_part)
             if hit is None:
-                rec["note"] = f"no part {side}* lies on the {side} side of the edge"
-                records.append(rec)
+                rec.note = f"no part {side}* lies on the {side} side of the edge"
                 continue
             holder = names[hit]
-        pos, neg, given = _split(solids[holder], plane)
+        pos, neg, given = _split(solids[holder], rec)
         if not pos or not neg:
-            rec["note"] = f"the plane misses part {holder}"
-            records.append(rec)
+            rec.note = f"the plane misses part {holder}"
             continue
         # the pieces of a side are disjoint: their union is their concatenation
         halves = [m3d.Manifold.batch_boolean(pos, m3d.OpType.Add), m3d.Manifold.batch_boolean(neg, m3d.OpType.Add)]
         if any(h.status() != m3d.Error.NoError or h.is_empty() for h in halves):
-            raise GeometryError(f"cutting part {holder} by the plane of branch {plane.edge.branch} edge {plane.edge.edge} left an invalid solid")
-        if holder == side:
-            into = [f"{side}1", f"{side}2"]
+            raise GeometryError(f"cutting part {holder} by the plane at {np.round(rec.origin, 2).tolist()} left an invalid solid")
+        if rec.into is not None and holder == rec.splits:
+            into = tuple(rec.into)
+        elif holder == side:
+            into = (f"{side}1", f"{side}2")
         else:
             used = [int(n[len(side):]) for n in solids if n.startswith(side) and n[len(side):].isdigit()]
-            into = [holder, f"{side}{max(used) + 1}"]
+            into = (holder, f"{side}{max(used) + 1}")
+        if any(n in solids and n != holder for n in into):
+            raise InputError(f"cutting plane of part {holder} names its halves {list(into)}, but a part of that "
+                             "name exists already", fix="give the halves names no other part has")
         del solids[holder]
         solids[into[0]], solids[into[1]] = halves
-        rec["splits"] = {"from": holder, "into": into}
-        rec["pieces"] = [len(pos), len(neg)]
-        rec["strays_given_back"] = given
-        records.append(rec)
+        rec.splits, rec.into = holder, into
+        rec.pieces = (len(pos), len(neg))
+        rec.strays_given_back = given
     return {k: TriMesh.from_manifold(v) for k, v in solids.items()}, records

@@ -10,14 +10,16 @@ come off being kept (`refine_parts`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import hashlib
+from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
 
 from moldtools.core.checks import DemoldCheck, LumenDistance, check_demold
 from moldtools.core.criticality import CriticalEdge
 from moldtools.core.design_params import DesignParams
-from moldtools.core.cutting_planes import CuttingPlane, apply_cuts, plane_for_edge
+from moldtools.core.cutting_planes import CuttingPlane, PlaneRecord, apply_cuts, plane_for_edge
 from moldtools.core.errors import GeometryError
 from moldtools.core.frame import MainFrame
 from moldtools.core.mesh import TriMesh
@@ -36,7 +38,7 @@ class _Refined:
     parts: dict[str, TriMesh]
     pulls: dict[str, PullResult]
     demolds: dict[str, DemoldCheck]  # of the final parts with a pull direction
-    records: list[dict]
+    records: list[PlaneRecord]  # the extra cuts made
     warnings: list[str]
 
 
@@ -161,6 +163,29 @@ class _Assessed:
         return self.demold.min_clearance_mm
 
 
+class AssessmentCache:
+    """Assessments (`_assess`) by part name, part mesh and cavity mesh (their contents): a part
+    that a plane edit left exactly as it was, beside the same cavity, is not pulled and moved
+    again. Valid for one case and one set of parameters (the pipeline hands one run's cache
+    to the next run of the same case and parameters only)."""
+
+    def __init__(self) -> None:
+        self._done: dict[tuple[str, bytes, bytes], _Assessed] = {}
+
+    @staticmethod
+    def digest(mesh: TriMesh) -> bytes:
+        h = hashlib.blake2b(digest_size=16)
+        h.update(mesh.vertices.tobytes())
+        h.update(mesh.faces.tobytes())
+        return h.digest()
+
+    def get(self, name: str, mesh: TriMesh, cavity: bytes, compute: Callable[[], "_Assessed"]) -> "_Assessed":
+        k = (name, self.digest(mesh), cavity)
+        if k not in self._done:
+            self._done[k] = compute()
+        return self._done[k]
+
+
 def _assess(name: str, part: TriMesh, cavity: CavitySurface, frame: MainFrame, tree: CenterlineTree,
             lumen: LumenDistance, params: DesignParams) -> _Assessed:
     """Pull direction from the cone, checked by moving the part; a failed move adds its
@@ -188,26 +213,25 @@ def _next_name(side: str, names) -> str:
     return f"{side}{max(used, default=0) + 1}"
 
 
-def _cut_part(name: str, part: TriMesh, plane: CuttingPlane, names: set[str], params: DesignParams
-              ) -> tuple[dict[str, TriMesh], dict[str, TriMesh], dict, list[str]] | None:
-    """`part` cut by `plane` into two cleaned solids named `name` and the next free name of
-    its side, pieces touching neither half apart ("<name>_island<k>"), and the plane's record;
-    None if the plane misses the part or leaves a half below params.min_extra_part_mm3."""
+def _cut_part(name: str, part: TriMesh, plane: PlaneRecord, names: set[str], params: DesignParams
+              ) -> tuple[dict[str, TriMesh], dict[str, TriMesh], PlaneRecord, list[str]] | None:
+    """`part` cut by `plane` into two cleaned solids, named as the record says or else `name`
+    and the next free name of its side; pieces touching neither half apart
+    ("<name>_island<k>"), and the record as applied; None if the plane misses the part or
+    leaves a half below params.min_extra_part_mm3."""
     side = name[0]
-    halves, recs = apply_cuts({name: part}, [plane], [name])
+    if plane.into is None:
+        plane = replace(plane, splits=name, into=(f"{side}1", f"{side}2") if name == side
+                        else (name, _next_name(side, names | {name})))
+    halves, recs = apply_cuts({name: part}, [plane])
     rec = recs[0]
-    if not rec["splits"]:
+    if rec.into is None:
         return None
-    new = _next_name(side, names | {name}) if name != side else None
-    renamed = {}
-    for child, mesh in halves.items():
-        renamed[new if new is not None and child != name else child] = mesh
-    rec["splits"]["into"] = list(renamed)
-    cleaned, notes = clean_parts(renamed, params.clean)
-    halves = {n: m for n, m in cleaned.items() if n in renamed}
-    if len(halves) < 2 or min(m.volume() for m in halves.values()) < params.min_extra_part_mm3:
+    cleaned, notes = clean_parts(halves, params.clean)
+    kept = {n: m for n, m in cleaned.items() if n in halves}
+    if len(kept) < 2 or min(m.volume() for m in kept.values()) < params.min_extra_part_mm3:
         return None  # one side was only slivers, or a crumb
-    return halves, {n: m for n, m in cleaned.items() if n not in renamed}, rec, notes
+    return kept, {n: m for n, m in cleaned.items() if n not in halves}, rec, notes
 
 
 def _merge_into_neighbours(parts: dict[str, TriMesh], islands: dict[str, TriMesh],
@@ -237,20 +261,52 @@ def _merge_into_neighbours(parts: dict[str, TriMesh], islands: dict[str, TriMesh
     return changed, notes
 
 
+def replay_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord], params: DesignParams
+                ) -> tuple[dict[str, TriMesh], list[PlaneRecord], list[str]]:
+    """Apply given extra cuts (refinement or user records, in order) as the refinement does:
+    each cuts the part it names, its halves are cleaned, and pieces touching neither half go
+    to the part they touch. Returns the parts, the records as applied and the report lines."""
+    parts = dict(parts)
+    applied: list[PlaneRecord] = []
+    warnings: list[str] = []
+    for plane in planes:
+        if not plane.enabled or plane.splits not in parts:
+            note = "disabled" if not plane.enabled else f"part {plane.splits} does not exist"
+            applied.append(replace(plane, note=note, pieces=None))
+            continue
+        cut = _cut_part(plane.splits, parts[plane.splits], plane, set(parts), params)
+        if cut is None:
+            applied.append(replace(plane, note=f"the plane misses part {plane.splits} or leaves a crumb", pieces=None))
+            continue
+        halves, islands, rec, notes = cut
+        applied.append(rec)
+        del parts[plane.splits]
+        parts.update(halves)
+        warnings += notes + _merge_into_neighbours(parts, islands, params)[1]
+    return parts, applied, warnings
+
+
 def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tree: CenterlineTree,
-                          lumen: LumenDistance, params: DesignParams) -> _Refined:
-    """Pull directions of all parts; a part that still fails is cut through its failure point
-    (`_fix_planes`): the first candidate whose halves both come off is taken, else the one
-    whose worse half comes off best if it improves on the uncut part; at most
+                 lumen: LumenDistance, params: DesignParams, search: bool = True,
+                 cache: AssessmentCache | None = None) -> _Refined:
+    """Pull directions of all parts; with `search`, a part that still fails is cut through its
+    failure point (`_fix_planes`): the first candidate whose halves both come off is taken,
+    else the one whose worse half comes off best if it improves on the uncut part; at most
     params.max_extra_cuts extra cuts in all."""
     parts = dict(parts)
     cavity = CavitySurface(tbt.gross)
-    state = {name: _assess(name, mesh, cavity, frame, tree, lumen, params) for name, mesh in parts.items()}
-    records: list[dict] = []
+    cache = cache if cache is not None else AssessmentCache()
+
+    cavity_digest = cache.digest(tbt.gross)
+
+    def assess(n: str, mesh: TriMesh) -> _Assessed:
+        return cache.get(n, mesh, cavity_digest, lambda: _assess(n, mesh, cavity, frame, tree, lumen, params))
+    state = {name: assess(name, mesh) for name, mesh in parts.items()}
+    records: list[PlaneRecord] = []
     warnings: list[str] = []
     stuck: set[str] = set()
     extra = 0
-    while extra < params.max_extra_cuts:
+    while search and extra < params.max_extra_cuts:
         failing = sorted(n for n in parts if n not in stuck and state[n].failure is not None)
         if not failing:
             break
@@ -259,7 +315,9 @@ def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tr
                 break
             where = state[name].failure
             best = None
-            for plane in _fix_planes(tree, frame, name[0], where, state[name].pull, state[name].others):
+            reason = f"part {name} failed demolding at {np.round(where, 2).tolist()}"
+            for candidate in _fix_planes(tree, frame, name[0], where, state[name].pull, state[name].others):
+                plane = PlaneRecord.from_plane(candidate, "refinement", name, reason)
                 cut = _cut_part(name, parts[name], plane, set(parts), params)
                 if cut is None:
                     continue
@@ -269,7 +327,7 @@ def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tr
                 order = sorted(halves, key=lambda h: float(np.min(np.linalg.norm(halves[h].vertices - where, axis=1))))
                 scored = {}
                 for h in order:
-                    scored[h] = _assess(h, halves[h], cavity, frame, tree, lumen, params)
+                    scored[h] = assess(h, halves[h])
                     if best is not None and scored[h].failure is not None and (False, scored[h].clearance) <= best[:2]:
                         break
                 if len(scored) < len(halves):
@@ -287,7 +345,6 @@ def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tr
                 continue
             _, _, halves, islands, scored, rec, notes = best
             extra += 1
-            rec["reason"] = f"part {name} failed demolding at {np.round(where, 2).tolist()}"
             records.append(rec)
             warnings += notes
             del parts[name], state[name]
@@ -295,7 +352,7 @@ def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tr
             state.update(scored)
             changed, notes = _merge_into_neighbours(parts, islands, params)
             warnings += notes
-            state.update({n: _assess(n, parts[n], cavity, frame, tree, lumen, params) for n in changed})
+            state.update({n: assess(n, parts[n]) for n in changed})
     pulls = {n: state[n].pull for n in parts}
     demolds = {n: state[n].demold for n in parts if state[n].demold is not None}
     return _Refined(parts, pulls, demolds, records, warnings)

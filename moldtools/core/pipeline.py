@@ -1,0 +1,238 @@
+"""The design as data: the paper's procedure as one ordered list of steps (`STEPS`).
+
+Each step is a pure function of named inputs (the airway case, the parameters, the given
+cutting planes, and earlier steps' results) to one result record. The order is written
+here once; `run_steps` runs them, `moldtools.core.design.run_design` (the CLI and the bench)
+and the FreeCAD document objects use it. A step whose inputs are the same as in a previous
+run is not run again (`run_steps(..., previous=...)`): moving a cutting plane re-runs only
+the steps from the cutting planes on, and within them only the parts it touches are cut,
+pulled and checked again (`moldtools.core.refine` keeps each part's assessment by its mesh).
+
+Paper sections: tree 3.3.1 (the centerline as a tree, Douglas-Peucker), frame 3.2.1 (main
+plane), tbt 2.2 (TBT part), body 3.2.2 (main body), cutting_mesh 3.3.1 (cutting mesh, parts A
+and B), criticality 3.3.1 (theta, Eq. 1), cutting_planes 3.3.1 and Fig. 13 (selective
+planes, ordered), parts 3.3.1 (sub-parts), pulls (the parts' pull directions, and the extra
+cuts where one does not come off), checks (watertight, volumes, walls, demolding).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable
+
+import numpy as np
+
+from moldtools.core.body import build_main_body
+from moldtools.core.case import AirwayCase
+from moldtools.core.centerline_tree import simplify_tree
+from moldtools.core.checks import LumenDistance, run_checks
+from moldtools.core.criticality import ThetaReport, evaluate_theta
+from moldtools.core.cutting_mesh import CuttingMesh, build_cutting_mesh, split_body
+from moldtools.core.cutting_planes import PlaneRecord, apply_cuts, plan_cuts
+from moldtools.core.design_params import DesignParams
+from moldtools.core.frame import fit_main_frame
+from moldtools.core.mesh import TriMesh
+from moldtools.core.parts import clean_parts, fill_enclosed_islands
+from moldtools.core.printable import printable
+from moldtools.core.pull import PullResult
+from moldtools.core.refine import AssessmentCache, refine_parts, replay_cuts
+from moldtools.core.tbt import TBTResult, build_tbt
+from moldtools.core.tree import CenterlineTree
+
+
+@dataclass
+class TreeStep:
+    """The simplified centerline tree (Douglas-Peucker) and what simplifying did."""
+
+    tree: CenterlineTree
+    report: dict
+    warnings: list[str]
+
+
+@dataclass
+class CutStep:
+    """The lifted cutting mesh and the two parts A and B it splits the main body into."""
+
+    mesh: CuttingMesh
+    a: TriMesh
+    b: TriMesh
+    warnings: list[str]
+
+
+@dataclass
+class PartsStep:
+    """The sub-parts after the cutting planes (and the given extra cuts), one solid each; the
+    TBT result with any enclosed mold island given to the silicone; the planes as applied."""
+
+    parts: dict[str, TriMesh]
+    tbt: TBTResult
+    planes: list[PlaneRecord]
+    warnings: list[str]
+
+
+@dataclass
+class MoldPart:
+    """One printed mold part with the way it comes off the cast."""
+
+    name: str
+    mesh: TriMesh
+    pull: PullResult
+
+
+@dataclass
+class PullsStep:
+    """The final mold parts (printable as float32 STL) with their pull directions, the TBT
+    result as cast, the extra cuts the refinement made, and the assessments for reuse."""
+
+    parts: list[MoldPart]
+    tbt: TBTResult
+    extra_planes: list[PlaneRecord]
+    demolds: dict
+    warnings: list[str]
+    lumen_distance: LumenDistance = field(repr=False)
+    assessments: AssessmentCache = field(repr=False)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step: its name, the names of its inputs (other steps, or "case", "params",
+    "planes", "previous"), and the pure function that makes its result from them."""
+
+    name: str
+    inputs: tuple[str, ...]
+    run: Callable[..., Any]
+
+
+def _tree(case: AirwayCase, params: DesignParams) -> TreeStep:
+    tree, report = simplify_tree(case.tree, params.simplify_tol_mm)
+    return TreeStep(tree, report, list(case.tree.warnings))
+
+
+def _frame(tree: TreeStep):
+    return fit_main_frame(tree.tree)
+
+
+def _tbt(case: AirwayCase, tree: TreeStep, frame, params: DesignParams) -> TBTResult:
+    return build_tbt(case.lumen, tree.tree, frame, params.tbt, params.wall)
+
+
+def _body(tbt: TBTResult, frame, params: DesignParams):
+    return build_main_body(tbt, frame, params.body)
+
+
+def _cutting_mesh(tree: TreeStep, frame, body, params: DesignParams) -> CutStep:
+    mesh = build_cutting_mesh(tree.tree, frame, body, params.cutting, params.wall)
+    split = split_body(body.body, mesh, frame)
+    return CutStep(mesh, split[0], split[1], list(mesh.warnings) + list(split.warnings))
+
+
+def _criticality(cutting_mesh: CutStep, tree: TreeStep, frame, params: DesignParams) -> ThetaReport:
+    return evaluate_theta(cutting_mesh.mesh, tree.tree, frame, params.criticality, params.wall)
+
+
+def _cutting_planes(criticality: ThetaReport, frame, planes: list[PlaneRecord] | None) -> list[PlaneRecord]:
+    """The given plane records, or else one theta plane per run of critical edges (Fig. 13 order)."""
+    if planes is not None:
+        return list(planes)
+    return [PlaneRecord.from_plane(p, "theta") for p in plan_cuts(criticality.critical, frame)]
+
+
+def _parts(cutting_mesh: CutStep, cutting_planes: list[PlaneRecord], tbt: TBTResult, body, frame,
+           params: DesignParams) -> PartsStep:
+    """Theta planes cut A and B; islands are merged or given to the silicone; then the given
+    extra cuts (refinement, user) are made one by one as the refinement made them."""
+    theta = [p for p in cutting_planes if p.source == "theta"]
+    extra = [p for p in cutting_planes if p.source != "theta"]
+    sub, applied = apply_cuts({"A": cutting_mesh.a, "B": cutting_mesh.b}, theta)
+    warnings = [p.warning for p in applied if p.warning]
+    parts, notes = clean_parts(sub, params.clean)
+    warnings += notes
+    parts, tbt, notes = fill_enclosed_islands(parts, tbt, body, frame)
+    warnings += notes
+    if extra:
+        parts, done, notes = replay_cuts(parts, extra, params)
+        applied += done
+        warnings += notes
+    return PartsStep(parts, tbt, applied, warnings)
+
+
+def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, params: DesignParams,
+           planes: list[PlaneRecord] | None, previous: dict | None) -> PullsStep:
+    """Each part's pull; the refinement's extra cuts where a part does not come off (only when
+    the planes were not given: given planes are the design); the parts made printable."""
+    before = (previous or {}).get("pulls")
+    lumen = before.lumen_distance if before is not None else LumenDistance(case.lumen)
+    cache = before.assessments if before is not None else AssessmentCache()
+    refined = refine_parts(parts.parts, parts.tbt, frame, tree.tree, lumen, params, search=planes is None,
+                           cache=cache)
+    # an extra cut can leave an enclosed island too (it touches no part: no pull is affected)
+    final, tbt, notes = fill_enclosed_islands(refined.parts, parts.tbt, body, frame)
+    # checked as they will be written (see moldtools.core.printable)
+    mold = [MoldPart(name, printable(name, mesh), refined.pulls[name]) for name, mesh in final.items()]
+    tbt = replace(tbt, part=printable("tbt_part", tbt.part))
+    # the refinement already moved every final part along its pull: reuse that unless
+    # printable changed the mesh
+    demolds = {p.name: refined.demolds[p.name] for p in mold
+               if p.mesh is final[p.name] and p.name in refined.demolds}
+    return PullsStep(mold, tbt, refined.records, demolds, refined.warnings + notes, lumen, cache)
+
+
+def _checks(pulls: PullsStep, body, case: AirwayCase, params: DesignParams, previous: dict | None):
+    """The self-checks; a part's walls check of the previous run is kept if the part is the same."""
+    walled = {}
+    if previous is not None and "checks" in previous:
+        old = {p.name: p.mesh for p in previous["pulls"].parts}
+        for part in pulls.parts:
+            was = old.get(part.name)
+            if was is not None and was.faces.shape == part.mesh.faces.shape and was.vertices.shape == part.mesh.vertices.shape \
+                    and np.array_equal(was.faces, part.mesh.faces) and np.array_equal(was.vertices, part.mesh.vertices):
+                walled[part.name] = next(w for w in previous["checks"].walls if w.part == part.name)
+    return run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in pulls.parts],
+                      params.checks, params.wall, pulls.lumen_distance, pulls.demolds, walled)
+
+
+STEPS: tuple[Step, ...] = (
+    Step("tree", ("case", "params"), _tree),
+    Step("frame", ("tree",), _frame),
+    Step("tbt", ("case", "tree", "frame", "params"), _tbt),
+    Step("body", ("tbt", "frame", "params"), _body),
+    Step("cutting_mesh", ("tree", "frame", "body", "params"), _cutting_mesh),
+    Step("criticality", ("cutting_mesh", "tree", "frame", "params"), _criticality),
+    Step("cutting_planes", ("criticality", "frame", "planes"), _cutting_planes),
+    Step("parts", ("cutting_mesh", "cutting_planes", "tbt", "body", "frame", "params"), _parts),
+    Step("pulls", ("parts", "frame", "tree", "body", "case", "params", "planes", "previous"), _pulls),
+    Step("checks", ("pulls", "body", "case", "params", "previous"), _checks),
+)
+STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)
+
+def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] | None = None,
+              previous: dict | None = None, until: str | None = None) -> tuple[dict, dict[str, float]]:
+    """Run the steps in order (up to and including `until`); returns (results by step name,
+    seconds by step name). `previous`: the results of an earlier run of the same case and
+    parameters; each step whose inputs are all unchanged is taken from it instead of run
+    (the case and params must be the same objects; the planes change only the steps that
+    depend on them)."""
+    if until is not None and until not in STEP_NAMES:
+        raise ValueError(f"no step {until!r}; the steps are {', '.join(STEP_NAMES)}")
+    given = {"case": case, "params": params, "planes": planes, "previous": previous}
+    same_case = previous is not None and previous.get("case") is case and previous.get("params") is params
+    results: dict[str, Any] = {}
+    # plane lists are compared as objects: an edit makes a new list
+    changed: set[str] = {"planes"} if previous is None or previous.get("planes") is not planes else set()
+    if not same_case:
+        changed |= {"case", "params"}
+    timings: dict[str, float] = {}
+    for step in STEPS:
+        t0 = time.perf_counter()
+        deps = [i for i in step.inputs if i != "previous"]
+        if same_case and step.name in previous and not any(d in changed for d in deps):
+            results[step.name] = previous[step.name]
+        else:
+            results[step.name] = step.run(*(results[i] if i in results else given[i] for i in step.inputs))
+            changed.add(step.name)
+        timings[step.name] = time.perf_counter() - t0
+        if step.name == until:
+            break
+    results.update(case=case, params=params, planes=planes)
+    return results, timings

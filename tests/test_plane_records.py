@@ -1,0 +1,96 @@
+"""Cutting planes as editable records: a design replayed from its own records is the same
+design; moving one plane changes only the parts it splits; records survive JSON."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from moldtools.core.case import load_case
+from moldtools.core.cutting_planes import PlaneRecord
+from moldtools.core.design import run_design
+from moldtools.core.errors import InputError
+from moldtools.core.sample import SampleParams, write_sample
+
+
+@pytest.fixture(scope="module")
+def designed(tmp_path_factory):
+    files = write_sample(tmp_path_factory.mktemp("sample"), SampleParams(seed=0, target_triangles=50_000))
+    case = load_case(files["lumen.stl"], files["centerline.csv"])
+    return case, run_design(case)
+
+
+def _meshes(result) -> dict:
+    return {p.name: p.mesh for p in result.parts}
+
+
+def _same(a, b) -> bool:
+    return a.vertices.shape == b.vertices.shape and np.array_equal(a.vertices, b.vertices) \
+        and np.array_equal(a.faces, b.faces)
+
+
+@pytest.mark.slow
+def test_the_records_of_a_design_give_that_design_again(designed):
+    case, first = designed
+    assert first.checks.passed, first.checks.failures
+    sources = [p.source for p in first.cutting_planes]
+    assert "theta" in sources and "refinement" in sources  # both kinds are replayed
+    again = run_design(case, planes=first.cutting_planes)  # from scratch, not reusing anything
+    assert sorted(_meshes(again)) == sorted(_meshes(first))
+    for name, mesh in _meshes(first).items():
+        assert _same(_meshes(again)[name], mesh), name
+    assert again.checks.passed and [p.to_dict() for p in again.cutting_planes] == [p.to_dict() for p in first.cutting_planes]
+
+
+@pytest.mark.slow
+def test_moving_one_plane_changes_only_the_parts_it_splits(designed):
+    case, first = designed
+    k = max(i for i, p in enumerate(first.cutting_planes) if p.splits is not None)
+    plane = first.cutting_planes[k]
+    planes = list(first.cutting_planes)
+    planes[k] = replace(plane, origin=plane.origin + 0.5 * plane.normal, source="user")
+    moved = run_design(case, planes=planes, previous=first)
+    before, after = _meshes(first), _meshes(moved)
+    assert sorted(after) == sorted(before)
+    changed = sorted(n for n in after if not _same(after[n], before[n]))
+    assert changed == sorted(plane.into)  # the two halves of the moved plane, nothing else
+    # the halves traded material across the moved plane; together they are what they were
+    v = {n: (before[n].volume(), after[n].volume()) for n in plane.into}
+    assert all(abs(b - a) > 1.0 for b, a in v.values())
+    assert sum(a for _, a in v.values()) == pytest.approx(sum(b for b, _ in v.values()), rel=1e-6)
+    assert moved.checks.volumes.passed
+    # only the steps from the cutting planes on ran again
+    assert moved.steps["tbt"] is first.steps["tbt"] and moved.steps["cutting_mesh"] is first.steps["cutting_mesh"]
+
+
+@pytest.mark.slow
+def test_a_disabled_plane_leaves_its_part_whole(designed):
+    case, first = designed
+    k = max(i for i, p in enumerate(first.cutting_planes) if p.splits is not None)
+    plane = first.cutting_planes[k]
+    planes = [replace(p, enabled=False) if i == k else p for i, p in enumerate(first.cutting_planes)]
+    fewer = run_design(case, planes=planes, previous=first)
+    assert sorted(_meshes(fewer)) == sorted(set(_meshes(first)) - {plane.into[1]})
+    whole = _meshes(fewer)[plane.splits].volume()
+    assert whole == pytest.approx(sum(_meshes(first)[n].volume() for n in plane.into), rel=1e-6)
+    assert fewer.cutting_planes[k].note == "disabled"
+
+
+def test_a_record_survives_json():
+    rec = PlaneRecord([1.5, -2.0, 30.25], [0.0, 3.0, 4.0], "B", "refinement", "B2", ("B2", "B7"),
+                      into_part=[0.0, 0.0, -1.0], edge=(4, 1), covers=[(4, 1)], reason="part B2 failed at [1, 2, 3]")
+    assert np.allclose(rec.normal, [0.0, 0.6, 0.8])
+    back = PlaneRecord.from_dict(json.loads(json.dumps(rec.to_dict())))
+    assert back.to_dict() == rec.to_dict()
+    assert (back.splits, back.into, back.source, back.edge) == ("B2", ("B2", "B7"), "refinement", (4, 1))
+
+
+@pytest.mark.parametrize("kwargs", [{"normal": [0.0, 0.0, 0.0]}, {"origin": [np.nan, 0.0, 0.0]}, {"side": "C"},
+                                    {"source": "guess"}])
+def test_a_record_that_is_no_plane_is_refused(kwargs):
+    args = {"origin": [0.0, 0.0, 0.0], "normal": [1.0, 0.0, 0.0], "side": "A"} | kwargs
+    with pytest.raises(InputError):
+        PlaneRecord(**args)
