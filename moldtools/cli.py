@@ -14,7 +14,7 @@ import sys
 from moldtools.core.errors import GeometryError, InputError
 
 # Sub-command modules, in the order `--help` lists them.
-COMMANDS: list[str] = ["demo", "design", "sample", "inspect"]
+COMMANDS: list[str] = ["demo", "design", "batch", "sample", "inspect"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -12,25 +12,31 @@ from moldtools.core.errors import InputError
 from moldtools.core.io.staging import prepare_output
 
 
-def add_design_options(parser: argparse.ArgumentParser) -> None:
-    """Options for every design parameter; defaults are the paper's values."""
+def add_design_options(parser: argparse.ArgumentParser) -> list[argparse.Action]:
+    """Options for every design parameter (defaults: the paper's values); returns them, so
+    that `moldtools batch` can hand the same options on to each case."""
     g = parser.add_argument_group("design parameters (defaults: the paper's values)")
-    g.add_argument("--wall-mm", type=float, default=2.0, help="TBT wall thickness (default 2)")
-    g.add_argument("--squeezed-wall-mm", type=float, default=0.8,
-                   help="least wall left where a mold part slides past the cast: Eq. 1's r + 0.8 (default 0.8). "
-                        "The paper's text allows 40%% compression of the 2 mm wall (1.2 mm left); its Eq. 1 and "
-                        "its 106 deg threshold use 0.8 mm left, and so does this default")
-    g.add_argument("--disk-diameter-mm", type=float, default=None, help="connection disk diameter (default 30)")
-    g.add_argument("--disk-thickness-mm", type=float, default=5.0, help="connection disk thickness (default 5)")
-    g.add_argument("--loft-mm", type=float, default=5.0, help="upward extension of the lumen (default 5)")
-    g.add_argument("--margin-mm", type=float, default=5.0, help="main body margin around the TBT (default 5)")
-    g.add_argument("--plate-thickness-mm", type=float, default=5.0, help="core plate thickness (default 5)")
-    g.add_argument("--plate-inset-mm", type=float, default=5.0, help="core plate inset from the body's top face (default 5)")
-    g.add_argument("--grid-mm", type=float, default=5.0, help="cutting-mesh grid spacing (default 5)")
-    g.add_argument("--simplify-mm", type=float, default=0.5, help="Douglas-Peucker tolerance of the centerline (default 0.5)")
-    g.add_argument("--theta-min-deg", type=float, default=None,
-                   help="fixed theta threshold for every branch (paper: 106); default: Eq. 1 with each branch's radius")
-    g.add_argument("--no-picture", action="store_true", help="skip the exploded-view PNG")
+    return [
+        g.add_argument("--wall-mm", type=float, default=2.0, help="TBT wall thickness (default 2)"),
+        g.add_argument("--squeezed-wall-mm", type=float, default=0.8,
+                       help="least wall left where a mold part slides past the cast: Eq. 1's r + 0.8 (default "
+                            "0.8). The paper's text allows 40%% compression of the 2 mm wall (1.2 mm left); its "
+                            "Eq. 1 and its 106 deg threshold use 0.8 mm left, and so does this default"),
+        g.add_argument("--disk-diameter-mm", type=float, default=None, help="connection disk diameter (default 30)"),
+        g.add_argument("--disk-thickness-mm", type=float, default=5.0, help="connection disk thickness (default 5)"),
+        g.add_argument("--loft-mm", type=float, default=5.0, help="upward extension of the lumen (default 5)"),
+        g.add_argument("--margin-mm", type=float, default=5.0, help="main body margin around the TBT (default 5)"),
+        g.add_argument("--plate-thickness-mm", type=float, default=5.0, help="core plate thickness (default 5)"),
+        g.add_argument("--plate-inset-mm", type=float, default=5.0,
+                       help="core plate inset from the body's top face (default 5)"),
+        g.add_argument("--grid-mm", type=float, default=5.0, help="cutting-mesh grid spacing (default 5)"),
+        g.add_argument("--simplify-mm", type=float, default=0.5,
+                       help="Douglas-Peucker tolerance of the centerline (default 0.5)"),
+        g.add_argument("--theta-min-deg", type=float, default=None,
+                       help="fixed theta threshold for every branch (paper: 106); default: Eq. 1 with each "
+                            "branch's radius"),
+        g.add_argument("--no-picture", action="store_true", help="skip the exploded-view PNG"),
+    ]
 
 
 def params_from_args(args: argparse.Namespace):
