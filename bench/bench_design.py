@@ -85,7 +85,7 @@ def occt_baseline() -> dict:
     from OCP.GProp import GProp_GProps
     from OCP.TopoDS import TopoDS
 
-    from moldtools.core.mesh import TriMesh
+    from moldtools.core.geometry.mesh import TriMesh
     from moldtools.core.sample import SampleParams, make_sample
 
     lumen = make_sample(SampleParams(target_triangles=20_000)).lumen

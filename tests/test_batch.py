@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from moldtools.core.io.mesh_io import read_mesh, write_stl
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.sample import SampleParams, write_sample
 
 REPO = Path(__file__).resolve().parents[1]

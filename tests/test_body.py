@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from test_tbt_shapes import FAST, lidc_case, sample_tree, synthetic_case
 
-from moldtools.core.body import BodyParams, build_main_body
+from moldtools.core.steps.s04_main_body import BodyParams, build_main_body
 from moldtools.core.errors import GeometryError, InputError
-from moldtools.core.frame import fit_main_frame
+from moldtools.core.steps.s02_main_plane import fit_main_frame
 from moldtools.core.sample import SampleParams, make_sample
-from moldtools.core.tbt import TBTResult, build_tbt
+from moldtools.core.steps.s03_tbt_part import TBTResult, build_tbt
 
 
 def _check_body(frame, tbt: TBTResult, params: BodyParams = BodyParams()) -> None:

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from conftest import LIDC
-from moldtools.core.centerline_tree import TreeParams, build_tree, simplify_tree
+from moldtools.core.steps.s01_centerline_tree import TreeParams, build_tree, simplify_tree
 from moldtools.core.errors import InputError
 from moldtools.core.io.centerline_io import RawCenterline, read_centerline
 from moldtools.core.io.mesh_io import read_mesh
-from moldtools.core.tree import CenterlineTree
+from moldtools.core.geometry.tree import CenterlineTree
 from test_centerline_io import DATA
 
 LIDC_CSV = LIDC / "LIDC0066_centerline_mm.csv"
@@ -264,7 +264,7 @@ def test_loop_refused():
 # --- LIDC0066 against its gen0-4 mesh -----------------------------------------------------------
 @pytest.mark.shared_data
 def test_lidc_trimmed_to_the_gen04_mesh(lidc_raw, lidc_tree, lidc_trimmed):
-    from moldtools.core.distance import signed_distance
+    from moldtools.core.geometry.distance import signed_distance
 
     t = lidc_trimmed
     _check_structure(t)
@@ -297,7 +297,7 @@ def _keyset(points: np.ndarray) -> set:
 
 @pytest.mark.shared_data
 def test_douglas_peucker_keeps_nodes_and_bounds_error(lidc_tree, sample):
-    from moldtools.core.centerline_tree import _point_segment
+    from moldtools.core.steps.s01_centerline_tree import _point_segment
 
     simple, report = simplify_tree(lidc_tree, tol_mm=0.5)
     assert report["points_before"] == lidc_tree.n_points == 688

@@ -11,10 +11,10 @@ import pytest
 from scipy.spatial import cKDTree
 
 from moldtools.core.params import WallParams
-from moldtools.core.checks import (ChecksParams, LumenDistance, _ray_ends, check_demold, check_volumes, check_walls,
+from moldtools.core.steps.s11_checks import (ChecksParams, LumenDistance, _ray_ends, check_demold, check_volumes, check_walls,
                                    surface_samples)
-from moldtools.core.distance import across_frame
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.distance import across_frame
+from moldtools.core.geometry.mesh import TriMesh
 from test_parts_geometry import R_LUMEN, WALL, capsule_case, wrap_split
 
 

@@ -7,14 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from moldtools.core.criticality import (
+from moldtools.core.steps.s06_criticality import (
     CriticalityParams,
     edge_theta_deg,
     evaluate_theta,
     find_critical_edges,
     theta_min_deg,
 )
-from moldtools.core.cutting_mesh import build_cutting_mesh
+from moldtools.core.steps.s05_cutting_mesh import build_cutting_mesh
 from moldtools.core.errors import InputError
 from tests.test_cutting_cases import capsule_body, frame_from_axes, real_setup, tree_from_branches
 
@@ -140,7 +140,7 @@ def test_lidc_child_size_counts():
 def test_centerline_grid_heights_follow_an_off_plane_branch():
     """With grid_height="centerline" the grid beside a branch 12 mm off the plane sits near
     its height: no valley, theta near 180, no criticality (plane mode: theta < 90, cut B)."""
-    from moldtools.core.cutting_mesh import CuttingMeshParams
+    from moldtools.core.steps.s05_cutting_mesh import CuttingMeshParams
 
     tree = _line_tree(-12.0)
     body, _ = capsule_body(tree, FLAT)

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from moldtools.core.frame import MainFrame
-from moldtools.core.mesh import TriMesh
-from moldtools.core.tree import Branch, CenterlineTree
+from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.tree import Branch, CenterlineTree
 
 
 @dataclass
@@ -78,7 +78,7 @@ def lidc_tree(scale: float = 0.6) -> CenterlineTree:
     """LIDC0066's centerline built against its gen0-4 lumen ([centerline]: trimmed, radii
     measured), scaled to child size, then Douglas-Peucker 0.5 mm as the design does."""
     from moldtools.core.case import load_case
-    from moldtools.core.centerline_tree import simplify_tree
+    from moldtools.core.steps.s01_centerline_tree import simplify_tree
     from tests.conftest import LIDC
 
     case = load_case(Path(LIDC) / "LIDC0066_airway_gen0-4_mm.stl", Path(LIDC) / "LIDC0066_centerline_mm.csv")
@@ -88,7 +88,7 @@ def lidc_tree(scale: float = 0.6) -> CenterlineTree:
 @lru_cache(maxsize=None)
 def sample_case(seed: int = 0, triangles: int = 200_000):
     """The built-in paediatric sample and its centerline tree (radii from its lumen), simplified."""
-    from moldtools.core.centerline_tree import build_tree, simplify_tree
+    from moldtools.core.steps.s01_centerline_tree import build_tree, simplify_tree
     from moldtools.core.io.centerline_io import RawCenterline
     from moldtools.core.sample import SampleParams, make_sample
 
@@ -133,11 +133,11 @@ def real_setup(name: str) -> tuple[CenterlineTree, MainFrame, Body]:
     """Simplified tree, fitted main frame and main body (cached):
     "lidc" / "sample": capsule body; "sample-tbt": the real TBT gross shape and main body
     ([tbt]: build_tbt, build_main_body) of a 60k-triangle sample."""
-    from moldtools.core.frame import fit_main_frame
+    from moldtools.core.steps.s02_main_plane import fit_main_frame
 
     if name == "sample-tbt":
-        from moldtools.core.body import build_main_body
-        from moldtools.core.tbt import build_tbt
+        from moldtools.core.steps.s04_main_body import build_main_body
+        from moldtools.core.steps.s03_tbt_part import build_tbt
 
         sample, tree = sample_case(0, 60_000)
         frame = fit_main_frame(tree)

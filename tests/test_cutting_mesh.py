@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from moldtools.core.cutting_mesh import CuttingMeshParams, build_cutting_mesh, split_body
-from moldtools.core.tree import CenterlineTree
+from moldtools.core.steps.s05_cutting_mesh import CuttingMeshParams, build_cutting_mesh, split_body
+from moldtools.core.geometry.tree import CenterlineTree
 from tests.test_cutting_cases import Body, capsule_body, child_tree, frame_from_axes, real_setup, tree_from_branches
 
 FLAT = frame_from_axes([0, 0, 0], [0, 1, 0], [0, 0, 1])  # world = local
@@ -78,7 +78,7 @@ def test_threshold_and_grid_clearance(child_case):
     assert np.allclose(v[on_cl, 1], [cl[np.argmin(np.linalg.norm(cl - p, axis=1)), 1] for p in v[on_cl]])
     corners_or_far = grid & ~on_cl
     # grid points closer than the threshold to a projected centerline edge were removed
-    from moldtools.core.cutting_mesh import _dist_to_segments
+    from moldtools.core.steps.s05_cutting_mesh import _dist_to_segments
 
     a = np.array([p0[[0, 2]] for *_, p0, _ in tree.edges()])
     b = np.array([p1[[0, 2]] for *_, _, p1 in tree.edges()])

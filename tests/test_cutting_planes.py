@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from moldtools.core.criticality import CriticalEdge
-from moldtools.core.cutting_planes import apply_cuts, plan_cuts, plane_for_edge
-from moldtools.core.mesh import TriMesh
+from moldtools.core.steps.s06_criticality import CriticalEdge
+from moldtools.core.steps.s07_cutting_planes import apply_cuts, plan_cuts, plane_for_edge
+from moldtools.core.geometry.mesh import TriMesh
 from tests.test_cutting_cases import frame_from_axes
 
 FLAT = frame_from_axes([0, 0, 0], [0, 1, 0], [0, 0, 1])  # main plane = xz, normal +y
@@ -167,8 +167,8 @@ def test_names_count_per_side():
 def test_whole_chain_on_real_trees(name):
     """Sample and LIDC0066 x 0.6 (capsule bodies), and the sample with the real TBT body:
     split, theta, planned cuts; every part a solid, volume kept."""
-    from moldtools.core.criticality import find_critical_edges
-    from moldtools.core.cutting_mesh import build_cutting_mesh, split_body
+    from moldtools.core.steps.s06_criticality import find_critical_edges
+    from moldtools.core.steps.s05_cutting_mesh import build_cutting_mesh, split_body
     from tests.test_cutting_cases import real_setup
 
     tree, frame, body = real_setup(name)

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from moldtools.core.printable import as_written, printable
+from moldtools.core.geometry.printable import as_written, printable
 from moldtools.core.errors import GeometryError
 from moldtools.core.io.mesh_io import read_mesh, write_stl
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 
 def _two_cubes_along_an_edge(gap_mm: float) -> TriMesh:

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from conftest import LIDC
-from moldtools.core.distance import MeshDistance, closest_points, signed_distance
+from moldtools.core.geometry.distance import MeshDistance, closest_points, signed_distance
 from moldtools.core.io.mesh_io import read_mesh
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 
 def _brute_distance(mesh: TriMesh, points: np.ndarray) -> np.ndarray:

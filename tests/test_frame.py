@@ -8,9 +8,9 @@ from conftest import LIDC
 from test_tbt_shapes import lidc_tree, random_pose, sample_tree, y_airway
 
 from moldtools.core.errors import InputError
-from moldtools.core.frame import MainFrame, fit_main_frame, rotation_between
+from moldtools.core.steps.s02_main_plane import MainFrame, fit_main_frame, rotation_between
 from moldtools.core.sample import SampleParams, make_sample
-from moldtools.core.tree import Branch, CenterlineTree
+from moldtools.core.geometry.tree import Branch, CenterlineTree
 
 
 def _is_rotation(r: np.ndarray) -> bool:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from moldtools.core.errors import GeometryError
-from moldtools.core.tree import Branch, CenterlineTree
+from moldtools.core.geometry.tree import Branch, CenterlineTree
 from moldtools.fc.centerline import branch_polylines
 from moldtools.gui.view_providers import GENERATION_COLOURS, generation_colour
 

@@ -12,8 +12,8 @@ import pytest
 from conftest import LIDC, SHARED
 from moldtools.core.errors import InputError
 from moldtools.core.io.mesh_io import read_mesh, write_stl
-from moldtools.core.lumen import _crossing_pairs, check_units, count_self_intersections, load_lumen, validate_lumen
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.lumen import _crossing_pairs, check_units, count_self_intersections, load_lumen, validate_lumen
+from moldtools.core.geometry.mesh import TriMesh
 
 GEN04 = LIDC / "LIDC0066_airway_gen0-4_mm.stl"
 FULL = LIDC / "LIDC0066_airway_full_mm.stl"

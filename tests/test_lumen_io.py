@@ -13,7 +13,7 @@ from conftest import LIDC, SHARED
 from moldtools.core.errors import InputError
 from moldtools.core.io import mesh_io
 from moldtools.core.io.mesh_io import read_mesh, weld_vertices, write_stl
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 GEN04 = LIDC / "LIDC0066_airway_gen0-4_mm.stl"
 FULL = LIDC / "LIDC0066_airway_full_mm.stl"

@@ -6,7 +6,7 @@ import manifold3d as m3d
 import numpy as np
 import pytest
 
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 
 def _box() -> TriMesh:

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from conftest import LIDC
-from moldtools.core.distance import MeshDistance
+from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.errors import GeometryError
 from moldtools.core.io.mesh_io import read_mesh
-from moldtools.core.mesh import TriMesh
-from moldtools.core.offset import offset_surface
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.offset import offset_surface
 
 TOL_MM = 0.05
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from moldtools.core.errors import GeometryError
-from moldtools.core.mesh import TriMesh
-from moldtools.core.parts import CleanParams, clean_parts, face_contact_mm2
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.steps.s08_mold_parts import CleanParams, clean_parts, face_contact_mm2
 from test_parts_geometry import capsule_case
 
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import manifold3d as m3d
 import numpy as np
 
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 R_LUMEN = 4.0
 WALL = 2.0

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from moldtools.core.case import load_case
-from moldtools.core.cutting_planes import PlaneRecord
+from moldtools.core.steps.s07_cutting_planes import PlaneRecord
 from moldtools.core.design import run_design
 from moldtools.core.errors import InputError
 from moldtools.core.sample import SampleParams, write_sample

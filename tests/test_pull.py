@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from moldtools.core.errors import InputError
-from moldtools.core.pull import (ApproachLimit, CavitySurface, cavity_facets, facet_slack, pull_direction,
+from moldtools.core.steps.s09_pull import (ApproachLimit, CavitySurface, cavity_facets, facet_slack, pull_direction,
                                  smoothed_normals)
 from test_parts_geometry import HALF_LENGTH, R_LUMEN, WALL, capsule_case, wrap_split
 
@@ -132,8 +132,8 @@ def test_part_without_cavity_facets_keeps_its_nominal_direction(mid):
 
 
 def test_slack_follows_the_nearest_branch_radius(mid):
-    from moldtools.core.pull import PullParams, branch_radius_at, facet_slacks
-    from moldtools.core.tree import Branch, CenterlineTree
+    from moldtools.core.steps.s09_pull import PullParams, branch_radius_at, facet_slacks
+    from moldtools.core.geometry.tree import Branch, CenterlineTree
 
     trunk = Branch(0, -1, 0, [[0, 0, 20], [0, 0, 0]], radius_mm=4.0, children=[1])
     side = Branch(1, 0, 1, [[0, 0, 0], [20, 0, -5]], radius_mm=2.0)

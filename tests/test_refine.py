@@ -1,4 +1,4 @@
-"""Extra cuts of parts that fail demolding (moldtools.core.refine.refine_parts) on the blind tube.
+"""Extra cuts of parts that fail demolding (moldtools.core.steps.s10_refine.refine_parts) on the blind tube.
 
 The capsule-in-a-box case (test_parts_geometry) split 45 deg below the equator: part A wraps
 the tube 8 deg beyond what Eq. 1 allows (36.87 deg at r = 4 mm), so no direction pulls it
@@ -12,11 +12,11 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from moldtools.core.checks import LumenDistance
+from moldtools.core.steps.s11_checks import LumenDistance
 from moldtools.core.design import DesignParams
-from moldtools.core.refine import refine_parts
-from moldtools.core.frame import MainFrame
-from moldtools.core.tree import Branch, CenterlineTree
+from moldtools.core.steps.s10_refine import refine_parts
+from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.geometry.tree import Branch, CenterlineTree
 from test_parts_geometry import HALF_LENGTH, R_LUMEN, capsule_case, wrap_split
 
 

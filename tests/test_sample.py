@@ -10,7 +10,7 @@ import pytest
 
 from moldtools.cli import main
 from moldtools.core.errors import InputError
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.sample import SampleParams, make_sample, write_sample
 
 SMALL = 30_000  # enough voxels across the thinnest segmental bronchus (r ~1.2 mm)

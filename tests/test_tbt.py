@@ -9,9 +9,9 @@ from test_offset import facet_points
 from test_tbt_shapes import FAST, lidc_case, synthetic_case, y_airway
 
 from moldtools.core.errors import InputError
-from moldtools.core.frame import fit_main_frame
+from moldtools.core.steps.s02_main_plane import fit_main_frame
 from moldtools.core.params import WallParams
-from moldtools.core.tbt import TBTParams, build_tbt
+from moldtools.core.steps.s03_tbt_part import TBTParams, build_tbt
 
 SOLIDS = ("lumen", "offset", "disk", "gross", "complete_lumen", "part")
 

@@ -22,11 +22,11 @@ import numpy as np
 import pytest
 from conftest import LIDC
 
-from moldtools.core.frame import MainFrame, fit_main_frame, rotation_between
+from moldtools.core.steps.s02_main_plane import MainFrame, fit_main_frame, rotation_between
 from moldtools.core.io.mesh_io import read_mesh
-from moldtools.core.mesh import TriMesh
-from moldtools.core.tbt import TBTParams, TBTResult, build_tbt
-from moldtools.core.tree import Branch, CenterlineTree
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.steps.s03_tbt_part import TBTParams, TBTResult, build_tbt
+from moldtools.core.geometry.tree import Branch, CenterlineTree
 
 SEGMENTS = 96
 

@@ -38,7 +38,7 @@ pip=(.venv/bin/python -m pip --disable-pip-version-check -q)
 
 # numba compiles the distance kernels once (~20 s) and caches them beside the module, so a
 # user's first design does not pay for it.
-.venv/bin/python -m moldtools.core.distance
+.venv/bin/python -m moldtools.core.geometry.distance
 
 # Link the workbench where FreeCAD (0.20 and 1.0) scans user workbenches.
 mod_dir="${FREECAD_USER_DATA:-$HOME/.local/share/FreeCAD}/Mod"

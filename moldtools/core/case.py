@@ -7,12 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from moldtools.core.centerline_tree import TreeParams, build_tree
+from moldtools.core.steps.s01_centerline_tree import TreeParams, build_tree
 from moldtools.core.errors import InputError
 from moldtools.core.io.centerline_io import RawCenterline, read_centerline
-from moldtools.core.lumen import LumenReport, load_lumen
-from moldtools.core.mesh import TriMesh
-from moldtools.core.tree import CenterlineTree
+from moldtools.core.geometry.lumen import LumenReport, load_lumen
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.tree import CenterlineTree
 
 # formats whose coordinates carry no unit of their own: they follow the lumen's --units
 _UNITLESS = (".csv", ".txt", ".vtk", ".vtp")

@@ -16,17 +16,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from moldtools.core.body import BodyResult
+from moldtools.core.steps.s04_main_body import BodyResult
 from moldtools.core.case import AirwayCase
-from moldtools.core.checks import ChecksReport
-from moldtools.core.criticality import CriticalEdge
-from moldtools.core.cutting_mesh import CuttingMesh
-from moldtools.core.cutting_planes import PlaneRecord
+from moldtools.core.steps.s11_checks import ChecksReport
+from moldtools.core.steps.s06_criticality import CriticalEdge
+from moldtools.core.steps.s05_cutting_mesh import CuttingMesh
+from moldtools.core.steps.s07_cutting_planes import PlaneRecord
 from moldtools.core.design_params import DesignParams
-from moldtools.core.frame import MainFrame
+from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.pipeline import MoldPart, run_steps
-from moldtools.core.tbt import TBTResult
-from moldtools.core.tree import CenterlineTree
+from moldtools.core.steps.s03_tbt_part import TBTResult
+from moldtools.core.geometry.tree import CenterlineTree
 
 REPORT_VERSION = 1
 

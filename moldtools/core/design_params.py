@@ -5,15 +5,15 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 
-from moldtools.core.body import BodyParams
-from moldtools.core.checks import ChecksParams
-from moldtools.core.criticality import CriticalityParams
-from moldtools.core.cutting_mesh import CuttingMeshParams
+from moldtools.core.steps.s04_main_body import BodyParams
+from moldtools.core.steps.s11_checks import ChecksParams
+from moldtools.core.steps.s06_criticality import CriticalityParams
+from moldtools.core.steps.s05_cutting_mesh import CuttingMeshParams
 from moldtools.core.errors import InputError
 from moldtools.core.params import WallParams, check_numbers
-from moldtools.core.parts import CleanParams
-from moldtools.core.pull import PullParams
-from moldtools.core.tbt import TBTParams
+from moldtools.core.steps.s08_mold_parts import CleanParams
+from moldtools.core.steps.s09_pull import PullParams
+from moldtools.core.steps.s03_tbt_part import TBTParams
 
 REPORT_VERSION = 1
 

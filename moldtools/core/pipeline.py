@@ -6,7 +6,7 @@ here once; `run_steps` runs them, `moldtools.core.design.run_design` (the CLI an
 and the FreeCAD document objects use it. A step whose inputs are the same as in a previous
 run is not run again (`run_steps(..., previous=...)`): moving a cutting plane re-runs only
 the steps from the cutting planes on, and within them only the parts it touches are cut,
-pulled and checked again (`moldtools.core.refine` keeps each part's assessment by its mesh).
+pulled and checked again (`moldtools.core.steps.s10_refine` keeps each part's assessment by its mesh).
 
 Paper sections: tree 3.3.1 (the centerline as a tree, Douglas-Peucker), frame 3.2.1 (main
 plane), tbt 2.2 (TBT part), body 3.2.2 (main body), cutting_mesh 3.3.1 (cutting mesh, parts A
@@ -23,22 +23,22 @@ from typing import Any, Callable
 
 import numpy as np
 
-from moldtools.core.body import build_main_body
+from moldtools.core.steps.s04_main_body import build_main_body
 from moldtools.core.case import AirwayCase
-from moldtools.core.centerline_tree import simplify_tree
-from moldtools.core.checks import LumenDistance, run_checks
-from moldtools.core.criticality import ThetaReport, evaluate_theta
-from moldtools.core.cutting_mesh import CuttingMesh, build_cutting_mesh, split_body
-from moldtools.core.cutting_planes import PlaneRecord, apply_cuts, plan_cuts
+from moldtools.core.steps.s01_centerline_tree import simplify_tree
+from moldtools.core.steps.s11_checks import LumenDistance, run_checks
+from moldtools.core.steps.s06_criticality import ThetaReport, evaluate_theta
+from moldtools.core.steps.s05_cutting_mesh import CuttingMesh, build_cutting_mesh, split_body
+from moldtools.core.steps.s07_cutting_planes import PlaneRecord, apply_cuts, plan_cuts
 from moldtools.core.design_params import DesignParams
-from moldtools.core.frame import fit_main_frame
-from moldtools.core.mesh import TriMesh
-from moldtools.core.parts import clean_parts, fill_enclosed_islands
-from moldtools.core.printable import printable
-from moldtools.core.pull import PullResult
-from moldtools.core.refine import AssessmentCache, refine_parts, replay_cuts
-from moldtools.core.tbt import TBTResult, build_tbt
-from moldtools.core.tree import CenterlineTree
+from moldtools.core.steps.s02_main_plane import fit_main_frame
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islands
+from moldtools.core.geometry.printable import printable
+from moldtools.core.steps.s09_pull import PullResult
+from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
+from moldtools.core.steps.s03_tbt_part import TBTResult, build_tbt
+from moldtools.core.geometry.tree import CenterlineTree
 
 
 @dataclass
@@ -168,7 +168,7 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
                            cache=cache)
     # an extra cut can leave an enclosed island too (it touches no part: no pull is affected)
     final, tbt, notes = fill_enclosed_islands(refined.parts, parts.tbt, body, frame)
-    # checked as they will be written (see moldtools.core.printable)
+    # checked as they will be written (see moldtools.core.geometry.printable)
     mold = [MoldPart(name, printable(name, mesh), refined.pulls[name]) for name, mesh in final.items()]
     tbt = replace(tbt, part=printable("tbt_part", tbt.part))
     # the refinement already moved every final part along its pull: reuse that unless

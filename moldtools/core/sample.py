@@ -51,7 +51,7 @@ from pathlib import Path
 import numpy as np
 
 from moldtools.core.errors import GeometryError, InputError
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 BLEND_MM = 0.8  # fillet size where two tubes meet (smooth-min width)
 _BLOCK_MM = 3.0  # marching-cubes block edge: small enough for tight per-block culling

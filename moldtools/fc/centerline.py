@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from moldtools.core.errors import GeometryError
-from moldtools.core.tree import CenterlineTree
+from moldtools.core.geometry.tree import CenterlineTree
 from moldtools.fc.properties import Prop, StatelessProxy
 
 

@@ -1,14 +1,14 @@
 """The Lumen document object: the airway lumen mesh as imported, with its import report.
 
 A `Mesh::FeaturePython`: the mesh itself is saved in the .FCStd; the properties describe
-it (from `moldtools.core.lumen.LumenReport`). Module path saved in files: keep it.
+it (from `moldtools.core.geometry.lumen.LumenReport`). Module path saved in files: keep it.
 """
 
 from __future__ import annotations
 
 import json
 
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 from moldtools.fc.mesh_bridge import to_fc_mesh
 from moldtools.fc.properties import Prop, StatelessProxy
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from moldtools.core.io.mesh_io import write_stl
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 
 def to_fc_mesh(mesh: TriMesh):

@@ -16,8 +16,8 @@ def main(args: dict) -> dict:
     import manifold3d
     import scipy.spatial
 
-    from moldtools.core.lumen import load_lumen
-    from moldtools.core.mesh import TriMesh
+    from moldtools.core.geometry.lumen import load_lumen
+    from moldtools.core.geometry.mesh import TriMesh
     from moldtools.fc.mesh_bridge import from_fc_mesh, to_fc_mesh
 
     out: dict = {

@@ -10,8 +10,8 @@ def queries(threads: int) -> dict:
     import numba
     import numpy as np
 
-    from moldtools.core.distance import MeshDistance
-    from moldtools.core.mesh import TriMesh
+    from moldtools.core.geometry.distance import MeshDistance
+    from moldtools.core.geometry.mesh import TriMesh
 
     numba.set_num_threads(threads)
     md = MeshDistance(TriMesh.from_manifold(manifold3d.Manifold.sphere(10.0, 128)))

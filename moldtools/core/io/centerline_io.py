@@ -2,7 +2,7 @@
 
 Every reader returns a `RawCenterline`: unordered polylines in mm, as the file holds them,
 possibly reversed, split at arbitrary points or overlapping (VMTK writes one line per
-inlet->outlet path). Turning them into a rooted tree is `moldtools.core.centerline_tree`'s job.
+inlet->outlet path). Turning them into a rooted tree is `moldtools.core.steps.s01_centerline_tree`'s job.
 A file that cannot be read raises `InputError` naming the file, the problem and the fix.
 """
 

@@ -8,11 +8,11 @@ from pathlib import Path
 
 from moldtools.core.design import DesignResult
 from moldtools.core.errors import GeometryError
-from moldtools.core.exploded import exploded_view
+from moldtools.core.geometry.exploded import exploded_view
 from moldtools.core.io.mesh_io import write_stl
 from moldtools.core.io.staging import staged_output
-from moldtools.core.printable import as_written
-from moldtools.core.render import write_png
+from moldtools.core.geometry.printable import as_written
+from moldtools.core.geometry.render import write_png
 
 REPORT_VERSION = 1
 

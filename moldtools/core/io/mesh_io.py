@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from moldtools.core.errors import InputError
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 _STL_DTYPE = np.dtype([("normal", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
 

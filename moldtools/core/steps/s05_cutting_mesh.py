@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from moldtools.core.errors import GeometryError, InputError
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.params import WallParams, check_numbers
-from moldtools.core.frame import MainFrame
-from moldtools.core.tree import CenterlineTree
+from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.geometry.tree import CenterlineTree
 
 
 @dataclass

@@ -36,11 +36,11 @@ import manifold3d as m3d
 import numpy as np
 
 from moldtools.core.errors import GeometryError, InputError
-from moldtools.core.frame import MainFrame
-from moldtools.core.mesh import TriMesh
-from moldtools.core.offset import offset_surface
+from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.offset import offset_surface
 from moldtools.core.params import WallParams, check_numbers
-from moldtools.core.tree import CenterlineTree
+from moldtools.core.geometry.tree import CenterlineTree
 
 # The cut plane sits this far below the lowest top of the trachea wall (whole section).
 _CUT_CLEARANCE_MM = 0.1

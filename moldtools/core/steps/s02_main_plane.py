@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from moldtools.core.errors import InputError
-from moldtools.core.tree import Branch, CenterlineTree
+from moldtools.core.geometry.tree import Branch, CenterlineTree
 
 # Main bronchi whose lengths differ by less than this fraction are told apart by angle.
 _LENGTH_TIE = 0.10

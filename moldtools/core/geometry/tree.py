@@ -3,7 +3,7 @@
 A `CenterlineTree` is a rooted tree of branches. Each branch is a polyline that starts at its
 parent's end point (the bifurcation) and runs outwards; the root branch (the trachea,
 generation 0) starts at the root, the upper end of the trachea. Building a tree from raw
-polylines lives in `moldtools.core.centerline_tree`; this module only holds the data.
+polylines lives in `moldtools.core.steps.s01_centerline_tree`; this module only holds the data.
 """
 
 from __future__ import annotations

@@ -33,8 +33,8 @@ import numpy as np
 
 from moldtools.core.errors import InputError
 from moldtools.core.io.centerline_io import RawCenterline
-from moldtools.core.mesh import TriMesh
-from moldtools.core.tree import Branch, CenterlineTree
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.tree import Branch, CenterlineTree
 
 _MERGE_EPS_MM = 1e-4  # points closer than this are the same point
 _INSIDE_MM = 0.5  # how far inside the wall a centerline point found outside it is put
@@ -680,7 +680,7 @@ def build_tree(raw: RawCenterline, lumen: TriMesh | None = None,
     pts_all = np.array(g.pos)
     sd = None
     if lumen is not None:
-        from moldtools.core.distance import MeshDistance
+        from moldtools.core.geometry.distance import MeshDistance
 
         dist = MeshDistance(lumen)
         sd = np.full(len(pts_all), np.nan)

@@ -16,11 +16,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from moldtools.core.cutting_mesh import CuttingMesh
+from moldtools.core.steps.s05_cutting_mesh import CuttingMesh
 from moldtools.core.errors import InputError
-from moldtools.core.frame import MainFrame
+from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.params import WallParams
-from moldtools.core.tree import CenterlineTree
+from moldtools.core.geometry.tree import CenterlineTree
 
 PAPER_THETA_MIN_DEG = 106.0  # paper 3.3.1: valid for inner radii up to 4 mm
 

@@ -31,9 +31,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from moldtools.core.distance import MeshDistance
+from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.errors import GeometryError
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 # grid spacing: at most DEFAULT_VOXEL_MM, and at most _VOXEL_PER_DISTANCE times the offset
 # distance (so that a thinner wall gets a finer grid)

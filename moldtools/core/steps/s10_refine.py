@@ -2,7 +2,7 @@
 
 theta is checked only at centerline edges, in one plane each (paper 3.3.1); where a part still
 wraps the cast (a crotch, a blind end, a short branch) the demolding move of
-`moldtools.core.checks` is the truth. Each part's pull is found from its cone LP and checked
+`moldtools.core.steps.s11_checks` is the truth. Each part's pull is found from its cone LP and checked
 by moving the part; a failed move is learnt as one more row of the LP; a part that still
 fails is cut through where it fails (`_fix_planes`), the first candidate whose halves both
 come off being kept (`refine_parts`).
@@ -16,17 +16,17 @@ from typing import Callable
 
 import numpy as np
 
-from moldtools.core.checks import DemoldCheck, LumenDistance, check_demold
-from moldtools.core.criticality import CriticalEdge
+from moldtools.core.steps.s11_checks import DemoldCheck, LumenDistance, check_demold
+from moldtools.core.steps.s06_criticality import CriticalEdge
 from moldtools.core.design_params import DesignParams
-from moldtools.core.cutting_planes import CuttingPlane, PlaneRecord, apply_cuts, plane_for_edge
+from moldtools.core.steps.s07_cutting_planes import CuttingPlane, PlaneRecord, apply_cuts, plane_for_edge
 from moldtools.core.errors import GeometryError
-from moldtools.core.frame import MainFrame
-from moldtools.core.mesh import TriMesh
-from moldtools.core.parts import boxes_touch, clean_parts, merge_islands
-from moldtools.core.pull import ApproachLimit, CavitySurface, PullResult, part_pull_cone
-from moldtools.core.tbt import TBTResult
-from moldtools.core.tree import CenterlineTree
+from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.steps.s08_mold_parts import boxes_touch, clean_parts, merge_islands
+from moldtools.core.steps.s09_pull import ApproachLimit, CavitySurface, PullResult, part_pull_cone
+from moldtools.core.steps.s03_tbt_part import TBTResult
+from moldtools.core.geometry.tree import CenterlineTree
 
 REPORT_VERSION = 1
 

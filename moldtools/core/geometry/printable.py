@@ -21,7 +21,7 @@ import numpy as np
 
 from moldtools.core.errors import GeometryError
 from moldtools.core.io.mesh_io import equal_point_groups, weld_vertices
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 # rounds of pulling fused corners apart; each doubles the step, from _STEPS_ULP float32 steps
 # (a few ulp clear the rounding at the corner's own magnitude, whatever the scanner's

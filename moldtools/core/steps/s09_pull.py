@@ -18,7 +18,7 @@ So every cavity facet may face the motion by up to alpha:
 
 with r_i the radius of the branch nearest to the facet (r = 4 mm: theta_min = 106.26 deg,
 alpha = 36.87 deg, slack = 0.6). The cone is a model of a circular tube; bifurcations and
-the carina are not circles, so `moldtools.core.checks.check_demolding` (moving the part) is
+the carina are not circles, so `moldtools.core.steps.s11_checks.check_demolding` (moving the part) is
 the truth and this cone is the way to find a direction worth checking.
 
 Facet normals of a marching-cubes surface scatter by tens of degrees around the surface's
@@ -43,12 +43,12 @@ import numpy as np
 from scipy.optimize import linprog
 from scipy.spatial import cKDTree
 
-from moldtools.core.criticality import theta_min_deg
-from moldtools.core.distance import MeshDistance
+from moldtools.core.steps.s06_criticality import theta_min_deg
+from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.errors import InputError
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.params import WallParams, check_numbers
-from moldtools.core.tree import CenterlineTree
+from moldtools.core.geometry.tree import CenterlineTree
 
 
 @dataclass

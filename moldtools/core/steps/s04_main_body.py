@@ -25,10 +25,10 @@ import manifold3d as m3d
 import numpy as np
 
 from moldtools.core.errors import GeometryError, InputError
-from moldtools.core.frame import MainFrame
-from moldtools.core.mesh import TriMesh
+from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.params import check_numbers
-from moldtools.core.tbt import TBTResult
+from moldtools.core.steps.s03_tbt_part import TBTResult
 
 # The plate reaches this far into the disk's top face and stands this far proud of the box,
 # so that none of its faces coincides with the cavity's top (body = box − plate − gross) or

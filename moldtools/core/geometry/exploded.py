@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from moldtools.core.design import DesignResult
-from moldtools.core.mesh import TriMesh
-from moldtools.core.render import View, render
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.render import View, render
 
 REPORT_VERSION = 1
 

@@ -34,7 +34,7 @@ from scipy.spatial import cKDTree
 
 from moldtools.core.errors import InputError
 from moldtools.core.io.mesh_io import read_mesh, weld_vertices
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 UNIT_SCALE = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
 LUMEN_EXTENT_MM = (15.0, 500.0)

@@ -14,7 +14,7 @@ no other part becomes a part of its own, and the report says so.
 
 The main body handed to the cutting steps is already hollow (the [tbt] step's
 `build_main_body` removes the TBT gross shape), so the sub-parts ARE the mold parts with the
-cavity: nothing is subtracted here; `moldtools.core.checks.check_volumes` confirms that no
+cavity: nothing is subtracted here; `moldtools.core.steps.s11_checks.check_volumes` confirms that no
 part intrudes into the cavity.
 """
 
@@ -25,11 +25,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from moldtools.core.errors import GeometryError
-from moldtools.core.body import BodyResult
-from moldtools.core.frame import MainFrame
-from moldtools.core.mesh import TriMesh
+from moldtools.core.steps.s04_main_body import BodyResult
+from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.params import check_numbers
-from moldtools.core.tbt import TBTResult
+from moldtools.core.steps.s03_tbt_part import TBTResult
 
 
 @dataclass

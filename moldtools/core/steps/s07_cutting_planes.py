@@ -23,10 +23,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from moldtools.core.criticality import CriticalEdge
+from moldtools.core.steps.s06_criticality import CriticalEdge
 from moldtools.core.errors import GeometryError, InputError
-from moldtools.core.frame import MainFrame
-from moldtools.core.mesh import TriMesh
+from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.geometry.mesh import TriMesh
 
 
 @dataclass
@@ -193,7 +193,7 @@ def _split(solid, plane: PlaneRecord) -> tuple[list, list, int]:
 
 
 # where a plane came from: a critical edge's theta (paper 3.3.1), the refinement of a part
-# that still did not come off (moldtools.core.refine), or a user who added it
+# that still did not come off (moldtools.core.steps.s10_refine), or a user who added it
 SOURCES = ("theta", "refinement", "user")
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 # Candidate pixels evaluated at once: bounds the rasteriser's memory (~100 bytes each).
 _CHUNK_PIXELS = 2_000_000

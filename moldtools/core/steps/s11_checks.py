@@ -8,7 +8,7 @@
     direction until it is past the cast, never comes closer to the lumen than Eq. 1's
     0.8 mm (the cast compressed to the paper's limit), within 0.05 mm.
 
-Distances are exact (`moldtools.core.distance.MeshDistance`, a compiled BVH: ~3.5 us a point
+Distances are exact (`moldtools.core.geometry.distance.MeshDistance`, a compiled BVH: ~3.5 us a point
 at 0.8-2 mm from the 200k-face sample lumen on one core, measured; a KD-tree over 0.1 mm
 lumen samples was no faster at that distance and only approximate). Parts are sampled at the
 corners of their faces, and a face with an edge longer than `sample_mm` also at the points of
@@ -47,11 +47,11 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from moldtools.core.distance import MeshDistance, across_frame
+from moldtools.core.geometry.distance import MeshDistance, across_frame
 from moldtools.core.errors import GeometryError
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.params import WallParams, check_numbers
-from moldtools.core.parts import boxes_touch
+from moldtools.core.steps.s08_mold_parts import boxes_touch
 
 
 @dataclass

@@ -43,7 +43,7 @@ import numba
 import numpy as np
 from numba import prange
 
-from moldtools.core.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh
 
 # closest-feature codes returned per query: which part of the face holds the closest point
 FACE, EDGE_AB, EDGE_BC, EDGE_CA, VERTEX_A, VERTEX_B, VERTEX_C = range(7)
