@@ -62,6 +62,11 @@ def test_design_writes_watertight_parts_that_fill_the_body(designed):
     assert abs(total - report["body"]["volume_mm3"]) / report["body"]["volume_mm3"] < 1e-4
     tbt = read_mesh(out / report["tbt_part"]["file"])
     assert tbt.is_watertight() and tbt.volume() > 0
+    # the core: one watertight solid, the lumen (the silicone piece's hole) and the plate
+    core = read_mesh(out / report["core"]["file"])
+    assert report["core"]["file"] == "core.stl" and core.is_watertight()
+    assert len(core.to_manifold().decompose()) == 1 and report["checks"]["core"]["passed"]
+    assert np.isclose(core.volume(), report["core"]["volume_mm3"], rtol=1e-4)
     # the main plane's normal is a unit vector and the timings are all there
     assert np.isclose(np.linalg.norm(report["main_plane"]["normal"]), 1.0)
     assert report["timings_s"]["total"] > 0

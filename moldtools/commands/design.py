@@ -71,6 +71,7 @@ def design_and_write(case, params, outdir: Path, picture: bool) -> int:
     t = result.timings_s
     print(f"mold: {len(result.parts)} parts, {len(result.critical_edges)} critical edges, "
           f"{len(result.cutting_planes)} cutting planes, design {t['total']:.2f} s")
+    print(f"  core: {result.core.volume_mm3 / 1000:.2f} cm3, narrowest branch {result.core.narrowest_diameter_mm:.2f} mm")
     for part in result.parts:
         d = part.pull.direction
         pull = "none" if d is None else "(" + ", ".join(f"{x:+.3f}" for x in d) + ")"

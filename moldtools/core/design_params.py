@@ -4,20 +4,16 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-
-from moldtools.core.steps.s04_main_body import BodyParams
-from moldtools.core.steps.s11_checks import ChecksParams
-from moldtools.core.steps.s06_criticality import CriticalityParams
-from moldtools.core.steps.s05_cutting_mesh import CuttingMeshParams
 from moldtools.core.errors import InputError
 from moldtools.core.params import WallParams, check_numbers
+from moldtools.core.steps.s03_tbt_part import TBTParams
+from moldtools.core.steps.s04_main_body import BodyParams
+from moldtools.core.steps.s05_cutting_mesh import CuttingMeshParams
+from moldtools.core.steps.s06_criticality import CriticalityParams
 from moldtools.core.steps.s08_mold_parts import CleanParams
 from moldtools.core.steps.s09_pull import PullParams
-from moldtools.core.steps.s03_tbt_part import TBTParams
-
-REPORT_VERSION = 1
-
-
+from moldtools.core.steps.s11_checks import ChecksParams
+from moldtools.core.steps.s12_core import CoreParams
 
 
 @dataclass
@@ -33,6 +29,7 @@ class DesignParams:
     criticality: CriticalityParams = field(default_factory=CriticalityParams)
     clean: CleanParams = field(default_factory=CleanParams)
     pull: PullParams = field(default_factory=PullParams)
+    core: CoreParams = field(default_factory=CoreParams)
     checks: ChecksParams = field(default_factory=ChecksParams)
     # theta is checked only at centerline edges: a part that still fails (no pull cone, or it
     # comes too close to the cast when pulled) is cut again through where it fails
@@ -48,7 +45,8 @@ class DesignParams:
         if not (isinstance(self.max_extra_cuts, int) and self.max_extra_cuts >= 0):
             raise InputError(f"design parameter max_extra_cuts = {self.max_extra_cuts!r} must be a whole number >= 0",
                              fix="give max_extra_cuts as 0 or more (its default: 10)")
-        for step in (self.wall, self.tbt, self.body, self.cutting, self.criticality, self.clean, self.pull, self.checks):
+        for step in (self.wall, self.tbt, self.body, self.cutting, self.criticality, self.clean, self.pull,
+                     self.core, self.checks):
             step.validate()
 
     def to_dict(self) -> dict:

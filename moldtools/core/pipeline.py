@@ -12,7 +12,8 @@ Paper sections: tree 3.3.1 (the centerline as a tree, Douglas-Peucker), frame 3.
 plane), tbt 2.2 (TBT part), body 3.2.2 (main body), cutting_mesh 3.3.1 (cutting mesh, parts A
 and B), criticality 3.3.1 (theta, Eq. 1), cutting_planes 3.3.1 and Fig. 13 (selective
 planes, ordered), parts 3.3.1 (sub-parts), pulls (the parts' pull directions, and the extra
-cuts where one does not come off), checks (watertight, volumes, walls, demolding).
+cuts where one does not come off), core 3.4 (complete lumen and plate), checks (watertight,
+volumes, walls, demolding, the core against the parts).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islands
 from moldtools.core.geometry.printable import printable
 from moldtools.core.steps.s09_pull import PullResult
+from moldtools.core.steps.s12_core import CoreResult, build_core
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
 from moldtools.core.steps.s03_tbt_part import TBTResult, build_tbt
 from moldtools.core.geometry.tree import CenterlineTree
@@ -69,6 +71,9 @@ class PartsStep:
     tbt: TBTResult
     planes: list[PlaneRecord]
     warnings: list[str]
+    # the theta stage by its planes, and each extra cut by its record and part (see
+    # replay_cuts), for the next run after a plane edit
+    memo: dict = field(default_factory=dict, repr=False)
 
 
 @dataclass
@@ -139,22 +144,29 @@ def _cutting_planes(criticality: ThetaReport, frame, planes: list[PlaneRecord] |
 
 
 def _parts(cutting_mesh: CutStep, cutting_planes: list[PlaneRecord], tbt: TBTResult, body, frame,
-           params: DesignParams) -> PartsStep:
+           params: DesignParams, previous: dict | None) -> PartsStep:
     """Theta planes cut A and B; islands are merged or given to the silicone; then the given
-    extra cuts (refinement, user) are made one by one as the refinement made them."""
+    extra cuts (refinement, user) are made one by one as the refinement made them. What a
+    previous run of the same case cut from the same planes and parts is taken from it."""
+    memo = previous["parts"].memo if previous is not None and "parts" in previous else {}
     theta = [p for p in cutting_planes if p.source == "theta"]
     extra = [p for p in cutting_planes if p.source != "theta"]
-    sub, applied = apply_cuts({"A": cutting_mesh.a, "B": cutting_mesh.b}, theta)
-    warnings = [p.warning for p in applied if p.warning]
-    parts, notes = clean_parts(sub, params.clean)
-    warnings += notes
-    parts, tbt, notes = fill_enclosed_islands(parts, tbt, body, frame)
-    warnings += notes
+    keys = tuple(p.key() for p in theta)
+    done = memo.get("theta")
+    if done is None or done[0] != keys or done[1] is not cutting_mesh or done[2] is not tbt:
+        sub, applied = apply_cuts({"A": cutting_mesh.a, "B": cutting_mesh.b}, theta)
+        warnings = [p.warning for p in applied if p.warning]
+        parts, notes = clean_parts(sub, params.clean)
+        warnings += notes
+        parts, grown, notes = fill_enclosed_islands(parts, tbt, body, frame)
+        memo["theta"] = done = (keys, cutting_mesh, tbt, (parts, grown, applied, warnings + notes))
+    parts, tbt, applied, warnings = done[3]
+    applied, warnings = list(applied), list(warnings)
     if extra:
-        parts, done, notes = replay_cuts(parts, extra, params)
+        parts, done, notes = replay_cuts(parts, extra, params, memo)
         applied += done
         warnings += notes
-    return PartsStep(parts, tbt, applied, warnings)
+    return PartsStep(parts, tbt, applied, warnings, memo)
 
 
 def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, params: DesignParams,
@@ -178,7 +190,14 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
     return PullsStep(mold, tbt, refined.records, demolds, refined.warnings + notes, lumen, cache)
 
 
-def _checks(pulls: PullsStep, body, case: AirwayCase, params: DesignParams, previous: dict | None):
+def _core(pulls: PullsStep, body, tree: TreeStep, params: DesignParams) -> CoreResult:
+    """The core, printable as float32 STL (checked against the parts as it will be written)."""
+    core = build_core(pulls.tbt, body, tree.tree, params.core)
+    mesh = printable("core", core.core)
+    return core if mesh is core.core else replace(core, core=mesh, solid=mesh.to_manifold())
+
+
+def _checks(pulls: PullsStep, core: CoreResult, body, case: AirwayCase, params: DesignParams, previous: dict | None):
     """The self-checks; a part's walls check of the previous run is kept if the part is the same."""
     walled = {}
     if previous is not None and "checks" in previous:
@@ -189,7 +208,7 @@ def _checks(pulls: PullsStep, body, case: AirwayCase, params: DesignParams, prev
                     and np.array_equal(was.faces, part.mesh.faces) and np.array_equal(was.vertices, part.mesh.vertices):
                 walled[part.name] = next(w for w in previous["checks"].walls if w.part == part.name)
     return run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in pulls.parts],
-                      params.checks, params.wall, pulls.lumen_distance, pulls.demolds, walled)
+                      params.checks, params.wall, pulls.lumen_distance, pulls.demolds, walled, core.solid)
 
 
 STEPS: tuple[Step, ...] = (
@@ -200,9 +219,10 @@ STEPS: tuple[Step, ...] = (
     Step("cutting_mesh", ("tree", "frame", "body", "params"), _cutting_mesh),
     Step("criticality", ("cutting_mesh", "tree", "frame", "params"), _criticality),
     Step("cutting_planes", ("criticality", "frame", "planes"), _cutting_planes),
-    Step("parts", ("cutting_mesh", "cutting_planes", "tbt", "body", "frame", "params"), _parts),
+    Step("parts", ("cutting_mesh", "cutting_planes", "tbt", "body", "frame", "params", "previous"), _parts),
     Step("pulls", ("parts", "frame", "tree", "body", "case", "params", "planes", "previous"), _pulls),
-    Step("checks", ("pulls", "body", "case", "params", "previous"), _checks),
+    Step("core", ("pulls", "body", "tree", "params"), _core),
+    Step("checks", ("pulls", "core", "body", "case", "params", "previous"), _checks),
 )
 STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)
 
@@ -215,8 +235,9 @@ def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] 
     depend on them)."""
     if until is not None and until not in STEP_NAMES:
         raise ValueError(f"no step {until!r}; the steps are {', '.join(STEP_NAMES)}")
-    given = {"case": case, "params": params, "planes": planes, "previous": previous}
     same_case = previous is not None and previous.get("case") is case and previous.get("params") is params
+    # a previous run is used only for the same case and parameters
+    given = {"case": case, "params": params, "planes": planes, "previous": previous if same_case else None}
     results: dict[str, Any] = {}
     # plane lists are compared as objects: an edit makes a new list
     changed: set[str] = {"planes"} if previous is None or previous.get("planes") is not planes else set()

@@ -9,7 +9,7 @@ from pathlib import Path
 from moldtools.core.design import DesignResult
 from moldtools.core.errors import GeometryError
 from moldtools.core.geometry.exploded import exploded_view
-from moldtools.core.io.mesh_io import write_stl
+from moldtools.core.io.mesh_io import read_mesh, write_stl
 from moldtools.core.io.staging import staged_output
 from moldtools.core.geometry.printable import as_written
 from moldtools.core.geometry.render import write_png
@@ -19,14 +19,20 @@ REPORT_VERSION = 1
 
 
 
-def write_design(outdir: str | Path, result: DesignResult, picture: bool = True) -> dict[str, Path]:
-    """Write one binary STL per part, `tbt_part.stl`, `report.json` and `exploded.png`.
+# float32 corners move a solid's volume by ~1e-7 of itself; more means the file is not the solid
+_READ_BACK_REL = 1e-5
 
-    Every solid is checked watertight before anything is written; the folder is replaced
-    all-or-nothing. A design that failed its checks is written too (for inspection), with
-    the failures in report.json: callers must look at `result.checks.passed`.
+
+def write_design(outdir: str | Path, result: DesignResult, picture: bool = True) -> dict[str, Path]:
+    """Write one binary STL per part (`part_<name>.stl`), `core.stl`, `tbt_part.stl`,
+    `report.json` and `exploded.png`.
+
+    Every solid is checked watertight before anything is written, and read back and checked
+    again after (watertight, same volume); the folder is replaced all-or-nothing. A design
+    that failed its checks is written too (for inspection), with the failures in report.json:
+    callers must look at `result.checks.passed`.
     """
-    solids = {p.name: p.mesh for p in result.parts} | {"tbt_part": result.tbt.part}
+    solids = {p.name: p.mesh for p in result.parts} | {"core": result.core.core, "tbt_part": result.tbt.part}
     for name, mesh in solids.items():
         if not as_written(mesh).is_watertight():
             raise GeometryError(f"{name} is not watertight once written as STL; nothing written")
@@ -34,8 +40,11 @@ def write_design(outdir: str | Path, result: DesignResult, picture: bool = True)
     with staged_output(outdir) as tmp:
         files = {}
         for name, mesh in solids.items():
-            fname = f"{name}.stl" if name == "tbt_part" else f"part_{name}.stl"
+            fname = f"{name}.stl" if name in ("core", "tbt_part") else f"part_{name}.stl"
             write_stl(tmp / fname, mesh, name=f"MoldTools {name} (mm)")
+            back = read_mesh(tmp / fname)
+            if not back.is_watertight() or abs(back.volume() - mesh.volume()) > _READ_BACK_REL * abs(mesh.volume()):
+                raise GeometryError(f"{fname} does not read back as the solid written; nothing written")
             files[name] = fname
         if picture:
             write_png(tmp / "exploded.png", exploded_view(result))

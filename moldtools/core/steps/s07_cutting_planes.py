@@ -249,6 +249,11 @@ class PlaneRecord:
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         return (np.asarray(points, float).reshape(-1, 3) - self.origin) @ self.normal
 
+    def key(self) -> tuple:
+        """What the cut depends on (not what applying it reported): equal keys, equal cuts."""
+        return (tuple(self.origin), tuple(self.normal), self.side, self.source, self.splits, self.into,
+                tuple(self.into_part), self.enabled)
+
     def to_dict(self) -> dict:
         """The report's form (JSON); `from_dict` reads it back."""
         d = {"origin": self.origin.tolist(), "normal": self.normal.tolist(), "side": self.side,

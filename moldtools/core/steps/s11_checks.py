@@ -427,12 +427,45 @@ def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDi
 
 # --- all checks ----------------------------------------------------------------------
 @dataclass
+class CoreCheck:
+    """(d): the core (complete lumen and plate) shares no volume with any mold part: the mold
+    closes around it. overlaps: mm3 by part, those above the tolerance."""
+
+    passed: bool
+    overlaps: dict[str, float]
+    time_s: float
+
+    def to_dict(self) -> dict:
+        return {"passed": self.passed, "overlaps_mm3": {k: float(f"{v:.3g}") for k, v in self.overlaps.items()},
+                "time_s": round(self.time_s, 4)}
+
+
+# a core and a mold part that only touch share 0 mm3 up to the booleans' rounding (~1e-9 mm3);
+# a real intrusion is at least one printed road (0.5 x 0.25 mm) along a mm: 0.1 mm3
+_CORE_OVERLAP_MM3 = 1e-3
+
+
+def check_core(core, parts: dict[str, TriMesh]) -> CoreCheck:
+    """(d) for the manifold3d core solid and the parts."""
+    t0 = time.perf_counter()
+    overlaps = {}
+    for name, mesh in parts.items():
+        solid = _solid(mesh, f"part {name}")
+        if boxes_touch(core, solid):
+            v = (core ^ solid).volume()
+            if v > _CORE_OVERLAP_MM3:
+                overlaps[name] = v
+    return CoreCheck(not overlaps, overlaps, time.perf_counter() - t0)
+
+
+@dataclass
 class ChecksReport:
     volumes: VolumeCheck
     walls: list[WallCheck]
     demolding: list[DemoldCheck]
     failures: list[str] = field(default_factory=list)
     timings_s: dict[str, float] = field(default_factory=dict)
+    core: CoreCheck | None = None
 
     @property
     def passed(self) -> bool:
@@ -442,14 +475,15 @@ class ChecksReport:
         return {"passed": self.passed, "failures": list(self.failures),
                 "volumes": self.volumes.to_dict(), "walls": [w.to_dict() for w in self.walls],
                 "demolding": [c.to_dict() for c in self.demolding],
+                "core": None if self.core is None else self.core.to_dict(),
                 "timings_s": {k: round(v, 4) for k, v in self.timings_s.items()}}
 
 
 def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.ndarray | None]],
                params: ChecksParams = ChecksParams(), wall: WallParams = WallParams(),
                lumen_distance: LumenDistance | None = None,
-               demolded: dict[str, DemoldCheck] | None = None, walled: dict[str, WallCheck] | None = None
-               ) -> ChecksReport:
+               demolded: dict[str, DemoldCheck] | None = None, walled: dict[str, WallCheck] | None = None,
+               core=None) -> ChecksReport:
     """(a)-(c) for the parts of a design; `body` a BodyResult, `tbt` a TBTResult, parts as
     (name, mesh, pull direction or None: a part without a direction fails (c)).
     `lumen_distance`: the lumen's distance structure if the caller has one; `demolded` and
@@ -482,5 +516,11 @@ def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.nda
             failures.append(f"walls: part {w.part} comes {w.min_distance_mm:.3f} mm from the lumen at "
                             f"{w.location} (limit {wall.wall_mm - params.wall_tol_mm:.2f} mm)")
     failures += [c.message for c in demold if not c.passed]
+    core_check = None if core is None else check_core(core, {n: m for n, m, _ in parts})
+    if core_check is not None and not core_check.passed:
+        failures += [f"core: shares {v:.3g} mm3 with part {n}: the mold cannot close around it"
+                     for n, v in core_check.overlaps.items()]
+    t4 = time.perf_counter()
     return ChecksReport(volumes, walls, demold, failures,
-                        {"volumes": t1 - t0, "walls": t2 - t1, "demolding": t3 - t2, "total": t3 - t0})
+                        {"volumes": t1 - t0, "walls": t2 - t1, "demolding": t3 - t2, "core": t4 - t3,
+                         "total": t4 - t0}, core_check)
