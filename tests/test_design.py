@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from moldtools.core.io.mesh_io import read_mesh
+from moldtools.core.io.threemf import read_3mf
 from moldtools.core.sample import SampleParams, write_sample
 
 from conftest import SHARED
@@ -67,6 +68,12 @@ def test_design_writes_watertight_parts_that_fill_the_body(designed):
     assert report["core"]["file"] == "core.stl" and core.is_watertight()
     assert len(core.to_manifold().decompose()) == 1 and report["checks"]["core"]["passed"]
     assert np.isclose(core.volume(), report["core"]["volume_mm3"], rtol=1e-4)
+    # one 3MF for the printer: every part and the core, by name, as in their STLs
+    printed = read_3mf(out / "mold.3mf")
+    assert sorted(printed) == sorted([p["name"] for p in report["parts"]] + ["core"])
+    for part in report["parts"]:
+        assert printed[part["name"]].is_watertight()
+        assert np.isclose(printed[part["name"]].volume(), part["volume_mm3"], rtol=1e-4)
     # the main plane's normal is a unit vector and the timings are all there
     assert np.isclose(np.linalg.norm(report["main_plane"]["normal"]), 1.0)
     assert report["timings_s"]["total"] > 0

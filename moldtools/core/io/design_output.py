@@ -10,6 +10,7 @@ from moldtools.core.design import DesignResult
 from moldtools.core.errors import GeometryError
 from moldtools.core.geometry.exploded import exploded_view
 from moldtools.core.io.mesh_io import read_mesh, write_stl
+from moldtools.core.io.threemf import read_3mf, write_3mf
 from moldtools.core.io.staging import staged_output
 from moldtools.core.geometry.printable import as_written
 from moldtools.core.geometry.render import write_png
@@ -24,8 +25,8 @@ _READ_BACK_REL = 1e-5
 
 
 def write_design(outdir: str | Path, result: DesignResult, picture: bool = True) -> dict[str, Path]:
-    """Write one binary STL per part (`part_<name>.stl`), `core.stl`, `tbt_part.stl`,
-    `report.json` and `exploded.png`.
+    """Write one binary STL per part (`part_<name>.stl`), `core.stl`, `tbt_part.stl`, one
+    `mold.3mf` with every part and the core (named, mm), `report.json` and `exploded.png`.
 
     Every solid is checked watertight before anything is written, and read back and checked
     again after (watertight, same volume); the folder is replaced all-or-nothing. A design
@@ -46,6 +47,14 @@ def write_design(outdir: str | Path, result: DesignResult, picture: bool = True)
             if not back.is_watertight() or abs(back.volume() - mesh.volume()) > _READ_BACK_REL * abs(mesh.volume()):
                 raise GeometryError(f"{fname} does not read back as the solid written; nothing written")
             files[name] = fname
+        printed = {n: m for n, m in solids.items() if n != "tbt_part"}
+        write_3mf(tmp / "mold.3mf", printed, title="MoldTools mold parts and core")
+        back3 = read_3mf(tmp / "mold.3mf")
+        if list(back3) != list(printed) or any(
+                not m.is_watertight() or abs(m.volume() - printed[n].volume()) > _READ_BACK_REL * abs(printed[n].volume())
+                for n, m in back3.items()):
+            raise GeometryError("mold.3mf does not read back as the solids written; nothing written")
+        files["3mf"] = "mold.3mf"
         if picture:
             write_png(tmp / "exploded.png", exploded_view(result))
             files["picture"] = "exploded.png"

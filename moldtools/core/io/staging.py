@@ -22,7 +22,7 @@ from moldtools.core.errors import InputError
 # written into every output folder: the next run may replace the folder as a whole
 MARKER = ".moldtools-output"
 # what MoldTools writes (a folder of only these, from before the marker existed, is ours too)
-_OWN_FILES = ["part_*.stl", "core.stl", "tbt_part.stl", "report.json", "exploded.png", "lumen.stl", "centerline.csv",
+_OWN_FILES = ["part_*.stl", "core.stl", "tbt_part.stl", "mold.3mf", "report.json", "exploded.png", "lumen.stl", "centerline.csv",
               "centerline.igs", "truth.json", MARKER]
 
 
