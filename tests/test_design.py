@@ -68,6 +68,10 @@ def test_design_writes_watertight_parts_that_fill_the_body(designed):
     assert report["core"]["file"] == "core.stl" and core.is_watertight()
     assert len(core.to_manifold().decompose()) == 1 and report["checks"]["core"]["passed"]
     assert np.isclose(core.volume(), report["core"]["volume_mm3"], rtol=1e-4)
+    # the assembly report names every part once: in the removal order, or as locked
+    assembly = report["assembly"]
+    assert sorted(assembly["order"] + assembly["locked"]) == sorted(p["name"] for p in report["parts"])
+    assert assembly["passed"] == (not assembly["locked"])
     # one 3MF for the printer: every part and the core, by name, as in their STLs
     printed = read_3mf(out / "mold.3mf")
     assert sorted(printed) == sorted([p["name"] for p in report["parts"]] + ["core"])

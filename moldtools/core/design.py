@@ -27,6 +27,7 @@ from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.pipeline import MoldPart, run_steps
 from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.steps.s12_core import CoreResult
+from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.geometry.tree import CenterlineTree
 
 REPORT_VERSION = 1
@@ -48,6 +49,7 @@ class DesignResult:
     cutting_planes: list[PlaneRecord]  # as applied, in order: theta planes, then extra cuts
     parts: list[MoldPart]
     core: CoreResult
+    assembly: AssemblyReport
     checks: ChecksReport
     warnings: list[str]
     timings_s: dict[str, float]
@@ -77,6 +79,7 @@ class DesignResult:
                 for p in self.parts
             ],
             "core": {"file": files.get("core"), **self.core.to_dict()},
+            "assembly": self.assembly.to_dict(),
             "critical_edges": [e.to_dict() for e in self.critical_edges],
             "cutting_planes": [p.to_dict() for p in self.cutting_planes],
             "checks": self.checks.to_dict(),
@@ -103,7 +106,7 @@ def run_design(case: AirwayCase, params: DesignParams | None = None, planes: lis
     timings["total"] = time.perf_counter() - t0
     tree, cut, theta, parts, pulls = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "pulls"))
     warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
-                + pulls.warnings + steps["core"].warnings)
+                + pulls.warnings + steps["core"].warnings + steps["assembly"].report.warnings)
     return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, steps["body"], cut.mesh,
                         theta.critical, parts.planes + pulls.extra_planes, pulls.parts, steps["core"],
-                        steps["checks"], warnings, timings, steps)
+                        steps["assembly"].report, steps["checks"], warnings, timings, steps)

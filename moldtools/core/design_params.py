@@ -14,6 +14,7 @@ from moldtools.core.steps.s08_mold_parts import CleanParams
 from moldtools.core.steps.s09_pull import PullParams
 from moldtools.core.steps.s11_checks import ChecksParams
 from moldtools.core.steps.s12_core import CoreParams
+from moldtools.core.steps.s13_assembly import AssemblyParams
 
 
 @dataclass
@@ -30,6 +31,7 @@ class DesignParams:
     clean: CleanParams = field(default_factory=CleanParams)
     pull: PullParams = field(default_factory=PullParams)
     core: CoreParams = field(default_factory=CoreParams)
+    assembly: AssemblyParams = field(default_factory=AssemblyParams)
     checks: ChecksParams = field(default_factory=ChecksParams)
     # theta is checked only at centerline edges: a part that still fails (no pull cone, or it
     # comes too close to the cast when pulled) is cut again through where it fails
@@ -46,7 +48,7 @@ class DesignParams:
             raise InputError(f"design parameter max_extra_cuts = {self.max_extra_cuts!r} must be a whole number >= 0",
                              fix="give max_extra_cuts as 0 or more (its default: 10)")
         for step in (self.wall, self.tbt, self.body, self.cutting, self.criticality, self.clean, self.pull,
-                     self.core, self.checks):
+                     self.core, self.assembly, self.checks):
             step.validate()
 
     def to_dict(self) -> dict:

@@ -12,8 +12,9 @@ Paper sections: tree 3.3.1 (the centerline as a tree, Douglas-Peucker), frame 3.
 plane), tbt 2.2 (TBT part), body 3.2.2 (main body), cutting_mesh 3.3.1 (cutting mesh, parts A
 and B), criticality 3.3.1 (theta, Eq. 1), cutting_planes 3.3.1 and Fig. 13 (selective
 planes, ordered), parts 3.3.1 (sub-parts), pulls (the parts' pull directions, and the extra
-cuts where one does not come off), core 3.4 (complete lumen and plate), checks (watertight,
-volumes, walls, demolding, the core against the parts).
+cuts where one does not come off), core 3.4 (complete lumen and plate), assembly 3.3.2 (the
+parts' blocking graph and a removal order; reported), checks (watertight, volumes, walls,
+demolding, the core against the parts).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islan
 from moldtools.core.geometry.printable import printable
 from moldtools.core.steps.s09_pull import PullResult
 from moldtools.core.steps.s12_core import CoreResult, build_core
+from moldtools.core.steps.s13_assembly import AssemblyReport, assembly_order
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
 from moldtools.core.steps.s03_tbt_part import TBTResult, build_tbt
 from moldtools.core.geometry.tree import CenterlineTree
@@ -190,25 +192,48 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
     return PullsStep(mold, tbt, refined.records, demolds, refined.warnings + notes, lumen, cache)
 
 
-def _core(pulls: PullsStep, body, tree: TreeStep, params: DesignParams) -> CoreResult:
-    """The core, printable as float32 STL (checked against the parts as it will be written)."""
-    core = build_core(pulls.tbt, body, tree.tree, params.core)
+def _core(tbt: TBTResult, body, tree: TreeStep, params: DesignParams) -> CoreResult:
+    """The core, printable as float32 STL (checked against the parts as it will be written).
+    It depends on the TBT step, not on the parts: a mold island given to the silicone grows
+    the cavity, never the lumen, so a plane edit does not make the core again."""
+    core = build_core(tbt, body, tree.tree, params.core)
     mesh = printable("core", core.core)
     return core if mesh is core.core else replace(core, core=mesh, solid=mesh.to_manifold())
 
 
+@dataclass
+class AssemblyStep:
+    """The assembly report, and each (part, obstacle) pair's blocking by content for reuse."""
+
+    report: AssemblyReport
+    memo: dict = field(default_factory=dict, repr=False)
+
+
+def _assembly(pulls: PullsStep, core: CoreResult, params: DesignParams, previous: dict | None) -> AssemblyStep:
+    memo = previous["assembly"].memo if previous is not None and "assembly" in previous else {}
+    solids = {p.name: p.mesh.to_manifold() for p in pulls.parts}
+    keys = {p.name: AssessmentCache.digest(p.mesh) for p in pulls.parts} | {"core": AssessmentCache.digest(core.core)}
+    report = assembly_order(solids, {p.name: p.pull.direction for p in pulls.parts}, core.solid, params.assembly,
+                            keys, memo)
+    return AssemblyStep(report, memo)
+
+
 def _checks(pulls: PullsStep, core: CoreResult, body, case: AirwayCase, params: DesignParams, previous: dict | None):
-    """The self-checks; a part's walls check of the previous run is kept if the part is the same."""
-    walled = {}
+    """The self-checks; for a part the previous run had exactly so, its walls check and its
+    overlap with the same core are kept."""
+    walled, core_known = {}, {}
     if previous is not None and "checks" in previous:
         old = {p.name: p.mesh for p in previous["pulls"].parts}
+        before = previous["checks"]
         for part in pulls.parts:
             was = old.get(part.name)
             if was is not None and was.faces.shape == part.mesh.faces.shape and was.vertices.shape == part.mesh.vertices.shape \
                     and np.array_equal(was.faces, part.mesh.faces) and np.array_equal(was.vertices, part.mesh.vertices):
-                walled[part.name] = next(w for w in previous["checks"].walls if w.part == part.name)
+                walled[part.name] = next(w for w in before.walls if w.part == part.name)
+                if before.core is not None and previous.get("core") is core:
+                    core_known[part.name] = before.core.overlaps.get(part.name, 0.0)
     return run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in pulls.parts],
-                      params.checks, params.wall, pulls.lumen_distance, pulls.demolds, walled, core.solid)
+                      params.checks, params.wall, pulls.lumen_distance, pulls.demolds, walled, core.solid, core_known)
 
 
 STEPS: tuple[Step, ...] = (
@@ -221,7 +246,8 @@ STEPS: tuple[Step, ...] = (
     Step("cutting_planes", ("criticality", "frame", "planes"), _cutting_planes),
     Step("parts", ("cutting_mesh", "cutting_planes", "tbt", "body", "frame", "params", "previous"), _parts),
     Step("pulls", ("parts", "frame", "tree", "body", "case", "params", "planes", "previous"), _pulls),
-    Step("core", ("pulls", "body", "tree", "params"), _core),
+    Step("core", ("tbt", "body", "tree", "params"), _core),
+    Step("assembly", ("pulls", "core", "params", "previous"), _assembly),
     Step("checks", ("pulls", "core", "body", "case", "params", "previous"), _checks),
 )
 STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)

@@ -445,11 +445,14 @@ class CoreCheck:
 _CORE_OVERLAP_MM3 = 1e-3
 
 
-def check_core(core, parts: dict[str, TriMesh]) -> CoreCheck:
-    """(d) for the manifold3d core solid and the parts."""
+def check_core(core, parts: dict[str, TriMesh], known: dict[str, float] | None = None) -> CoreCheck:
+    """(d) for the manifold3d core solid and the parts (`known`: overlaps already measured
+    on exactly these parts and this core, by name)."""
     t0 = time.perf_counter()
-    overlaps = {}
+    overlaps = {n: v for n, v in (known or {}).items() if v > _CORE_OVERLAP_MM3}
     for name, mesh in parts.items():
+        if name in (known or {}):
+            continue
         solid = _solid(mesh, f"part {name}")
         if boxes_touch(core, solid):
             v = (core ^ solid).volume()
@@ -483,7 +486,7 @@ def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.nda
                params: ChecksParams = ChecksParams(), wall: WallParams = WallParams(),
                lumen_distance: LumenDistance | None = None,
                demolded: dict[str, DemoldCheck] | None = None, walled: dict[str, WallCheck] | None = None,
-               core=None) -> ChecksReport:
+               core=None, core_known: dict[str, float] | None = None) -> ChecksReport:
     """(a)-(c) for the parts of a design; `body` a BodyResult, `tbt` a TBTResult, parts as
     (name, mesh, pull direction or None: a part without a direction fails (c)).
     `lumen_distance`: the lumen's distance structure if the caller has one; `demolded` and
@@ -516,7 +519,7 @@ def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.nda
             failures.append(f"walls: part {w.part} comes {w.min_distance_mm:.3f} mm from the lumen at "
                             f"{w.location} (limit {wall.wall_mm - params.wall_tol_mm:.2f} mm)")
     failures += [c.message for c in demold if not c.passed]
-    core_check = None if core is None else check_core(core, {n: m for n, m, _ in parts})
+    core_check = None if core is None else check_core(core, {n: m for n, m, _ in parts}, core_known)
     if core_check is not None and not core_check.passed:
         failures += [f"core: shares {v:.3g} mm3 with part {n}: the mold cannot close around it"
                      for n, v in core_check.overlaps.items()]

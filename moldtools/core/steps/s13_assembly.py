@@ -100,14 +100,32 @@ def _travels(first: float, end: float) -> list[float]:
     return out + [end] if end > 0 else out
 
 
+def _first_block(solid, d: np.ndarray, box: tuple, other, other_box: tuple, travels: list[float],
+                 overlap_mm3: float) -> tuple[float, float] | None:
+    """(travel, shared mm3) at the first sampled travel where `solid` moved along d runs into
+    `other`, or None."""
+    (lo, hi), (olo, ohi) = box, other_box
+    for t in travels:
+        if np.any(hi + t * d < olo) or np.any(ohi < lo + t * d):
+            continue
+        v = (solid.translate(tuple(float(c) for c in t * d)) ^ other).volume()
+        if v > overlap_mm3:
+            return t, v
+    return None
+
+
 def assembly_order(parts: dict[str, object], pulls: dict[str, np.ndarray | None], core=None,
-                   params: AssemblyParams = AssemblyParams()) -> AssemblyReport:
+                   params: AssemblyParams = AssemblyParams(), keys: dict[str, bytes] | None = None,
+                   memo: dict | None = None) -> AssemblyReport:
     """The blocking graph and removal order of manifold3d part solids along their pulls (a
-    part without a pull is locked); `core` (a manifold3d solid) stays in place throughout."""
+    part without a pull is locked); `core` (a manifold3d solid) stays in place throughout.
+    `keys` (a content digest per solid, "core" included) and `memo` let a later call reuse
+    every pair whose two solids, pull and sampled travels are the same (a plane edit)."""
     import time
 
     params.validate()
     t0 = time.perf_counter()
+    memo = {} if memo is None else memo
     obstacles = dict(parts) | ({"core": core} if core is not None else {})
     boxes = {n: _box(s) for n, s in obstacles.items()}
     blocked_by: dict[str, set[str]] = {}
@@ -118,23 +136,20 @@ def assembly_order(parts: dict[str, object], pulls: dict[str, np.ndarray | None]
             blocked_by[name] = {"(no pull direction)"}
             continue
         d = np.asarray(d, float) / np.linalg.norm(d)
-        lo, hi = boxes[name]
         others = [n for n in obstacles if n != name]
-        end = _apart_travel(lo, hi, d, [boxes[n] for n in others])
+        travels = _travels(params.first_travel_mm, _apart_travel(*boxes[name], d, [boxes[n] for n in others]))
         found: set[str] = set()
-        for t in _travels(params.first_travel_mm, end):
-            moved = solid.translate(tuple(float(v) for v in t * d))
-            mlo, mhi = lo + t * d, hi + t * d
-            for other in others:
-                if other in found:
-                    continue
-                olo, ohi = boxes[other]
-                if np.any(mhi < olo) or np.any(ohi < mlo):
-                    continue
-                v = (moved ^ obstacles[other]).volume()
-                if v > params.overlap_mm3:
-                    found.add(other)
-                    blocking.append(Blocking(name, other, t, v))
+        for other in others:
+            key = None if keys is None else (keys[name], tuple(d), keys[other], tuple(travels), params.overlap_mm3)
+            if key is None or key not in memo:
+                hit = _first_block(solid, d, boxes[name], obstacles[other], boxes[other], travels, params.overlap_mm3)
+                if key is not None:
+                    memo[key] = hit
+            else:
+                hit = memo[key]
+            if hit is not None:
+                found.add(other)
+                blocking.append(Blocking(name, other, *hit))
         blocked_by[name] = found
     order: list[str] = []
     left = set(parts)
