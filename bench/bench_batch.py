@@ -5,7 +5,7 @@ and with 2 workers, through the CLI as a lab would run it.
 
 Each worker count runs the same 4 cases once (wall time of the whole batch); the scaling
 figure is the 1-worker time over the N-worker time. Results go to bench/batch.json and are
-appended to bench/RESULTS.md by `bench_design.py`'s table (this prints its own lines).
+written as the "## Batch" section of bench/RESULTS.md (bench_design.py keeps it).
 """
 
 from __future__ import annotations
@@ -52,10 +52,16 @@ def main() -> int:
     for r in runs:
         r["speedup"] = round(base / r["wall_s"], 3)
     (HERE / "batch.json").write_text(json.dumps({"triangles": args.triangles, "runs": runs}, indent=1))
-    print("| workers | batch wall (s) | speed-up | exit |")
-    print("|---|---|---|---|")
-    for r in runs:
-        print(f"| {r['workers']} | {r['wall_s']:.1f} | {r['speedup']:.2f} | {r['exit']} |")
+    section = ["## Batch (bench/bench_batch.py)", "",
+               f"The 4 sample variants (seeds 0, 1, 2, malacia; {args.triangles:,} triangles) through "
+               "`moldtools batch`, one run per worker count:", "",
+               "| workers | batch wall (s) | speed-up | exit |", "|---|---|---|---|"]
+    section += [f"| {r['workers']} | {r['wall_s']:.1f} | {r['speedup']:.2f} | {r['exit']} |" for r in runs]
+    print("\n".join(section))
+    results = HERE / "RESULTS.md"
+    old = results.read_text() if results.is_file() else ""
+    head = old[:old.index("## Batch")].rstrip() + "\n\n" if "## Batch" in old else old + "\n"
+    results.write_text(head + "\n".join(section) + "\n")
     return 0
 
 

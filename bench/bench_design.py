@@ -39,6 +39,9 @@ def _sample_case(triangles: int, workdir: Path):
     return case, time.perf_counter() - t0
 
 
+BATCH_HEADING = "## Batch"  # the section bench_batch.py writes into RESULTS.md
+
+
 def run_size(triangles: int, runs: int) -> dict:
     """All runs of one size (called in a child process)."""
     from moldtools.core.design import DesignParams, run_design
@@ -141,7 +144,19 @@ def _table(baseline: dict, sizes: list[dict]) -> str:
     lines.append("| peak RSS (MB) | " + " | ".join(f"{s['peak_rss_mb']:.0f}" for s in sizes) + " |")
     lines.append("| parts / critical edges | " + " | ".join(f"{s['parts']} / {s['critical_edges']}" for s in sizes) + " |")
     lines.append("")
-    lines.append(f"Medians of {sizes[0]['runs']} runs per size.")
+    lines.append(f"Medians of {sizes[0]['runs']} runs per size. plane_edit: the last applied cutting plane moved "
+                 "0.5 mm and the design re-run from the previous result (`run_design(case, planes=, previous=)`).")
+    by = {s["triangles"] // 1000: s for s in sizes}
+    lines += ["", "Targets (issue 8) and these figures:", ""]
+    for label, size, key, target in (("200k in process", 200, "total", 2.0), ("1M in process", 1003, "total", 10.0),
+                                     ("plane edit, 50k sample", 50, "plane_edit", 0.5),
+                                     ("plane edit, 200k sample", 200, "plane_edit", 0.5)):
+        if size in by:
+            got = by[size]["median_s"][key]
+            lines.append(f"- {label}: {got:.2f} s against <= {target:g} s ({'met' if got <= target else 'missed'})")
+    if 1003 in by:
+        rss = by[1003]["peak_rss_mb"] / 1024
+        lines.append(f"- 1M peak memory: {rss:.2f} GB against <= 2 GB ({'met' if rss <= 2 else 'missed'})")
     return "\n".join(lines) + "\n"
 
 
@@ -166,7 +181,9 @@ def main() -> int:
         sizes.append(json.loads(out.stdout.strip().splitlines()[-1]))
         print(f"{n}: total {sizes[-1]['median_s']['total']:.3f} s", flush=True)
     (HERE / "results.json").write_text(json.dumps({"baseline": baseline, "sizes": sizes}, indent=1))
-    (HERE / "RESULTS.md").write_text(_table(baseline, sizes))
+    old = (HERE / "RESULTS.md").read_text() if (HERE / "RESULTS.md").is_file() else ""
+    batch = old[old.index(BATCH_HEADING):] if BATCH_HEADING in old else ""  # bench_batch.py's section stays
+    (HERE / "RESULTS.md").write_text(_table(baseline, sizes) + ("\n" + batch if batch else ""))
     print(_table(baseline, sizes))
     return 0
 

@@ -209,12 +209,14 @@ class AssemblyStep:
     memo: dict = field(default_factory=dict, repr=False)
 
 
-def _assembly(pulls: PullsStep, core: CoreResult, params: DesignParams, previous: dict | None) -> AssemblyStep:
+def _assembly(pulls: PullsStep, body, params: DesignParams, previous: dict | None) -> AssemblyStep:
+    """The rigid obstacle of the core is its plate: the rest of the core (the lumen, the loft)
+    lies inside the silicone, which keeps every mold part >= the wall away from it."""
     memo = previous["assembly"].memo if previous is not None and "assembly" in previous else {}
     solids = {p.name: p.mesh.to_manifold() for p in pulls.parts}
-    keys = {p.name: AssessmentCache.digest(p.mesh) for p in pulls.parts} | {"core": AssessmentCache.digest(core.core)}
-    report = assembly_order(solids, {p.name: p.pull.direction for p in pulls.parts}, core.solid, params.assembly,
-                            keys, memo)
+    keys = {p.name: AssessmentCache.digest(p.mesh) for p in pulls.parts} | {"core": AssessmentCache.digest(body.plate_gross)}
+    plate = body.solids.get("plate_gross") or body.plate_gross.to_manifold()
+    report = assembly_order(solids, {p.name: p.pull.direction for p in pulls.parts}, plate, params.assembly, keys, memo)
     return AssemblyStep(report, memo)
 
 
@@ -247,7 +249,7 @@ STEPS: tuple[Step, ...] = (
     Step("parts", ("cutting_mesh", "cutting_planes", "tbt", "body", "frame", "params", "previous"), _parts),
     Step("pulls", ("parts", "frame", "tree", "body", "case", "params", "planes", "previous"), _pulls),
     Step("core", ("tbt", "body", "tree", "params"), _core),
-    Step("assembly", ("pulls", "core", "params", "previous"), _assembly),
+    Step("assembly", ("pulls", "body", "params", "previous"), _assembly),
     Step("checks", ("pulls", "core", "body", "case", "params", "previous"), _checks),
 )
 STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)

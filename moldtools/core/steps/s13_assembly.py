@@ -2,8 +2,9 @@
 come apart"): the blocking graph of the rigid parts along their pulls, and a removal order.
 
 The demolding check (s11) moves each part alone past the compliant silicone. Mold parts are
-rigid against each other and against the core (its plate sits in the body's recess while the
-cast is demolded): a part moved along its pull must not run into anything still in place.
+rigid against each other and against the core's plate (it sits in the body's recess while
+the cast is demolded; the rest of the core is inside the silicone, a wall away from every
+part): a part moved along its pull must not run into anything still in place.
 For each part, moved along its pull to where its box leaves every other box, the overlap with
 each other part and with the core is measured at travels of 0.25 mm doubling up to there
 (and at the end): part j blocks part i if they share more than `overlap_mm3` at one of them.
@@ -118,7 +119,8 @@ def assembly_order(parts: dict[str, object], pulls: dict[str, np.ndarray | None]
                    params: AssemblyParams = AssemblyParams(), keys: dict[str, bytes] | None = None,
                    memo: dict | None = None) -> AssemblyReport:
     """The blocking graph and removal order of manifold3d part solids along their pulls (a
-    part without a pull is locked); `core` (a manifold3d solid) stays in place throughout.
+    part without a pull is locked); `core` (a manifold3d solid: the core's plate, its part
+    the parts can touch) stays in place throughout.
     `keys` (a content digest per solid, "core" included) and `memo` let a later call reuse
     every pair whose two solids, pull and sampled travels are the same (a plane edit)."""
     import time
