@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 
+from moldtools.commands import interrupt
 from moldtools.core.errors import GeometryError, InputError
 
 # Sub-command modules, in the order `--help` lists them.
@@ -30,6 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    interrupt.install()
     try:
         return int(args.run(args) or 0)
     except InputError as exc:

@@ -110,3 +110,36 @@ def test_ctrl_c_inside_compiled_code_counts_as_an_interrupt():
     except SystemError as wrapped:
         assert _interrupted(wrapped)
     assert not _interrupted(SystemError("a real bug"))
+
+
+def test_a_cancelled_design_stops_before_its_next_step(sample):
+    """The flag a swallowed Ctrl-C leaves (moldtools.commands.interrupt) stops the steps."""
+    from moldtools.core.case import load_case
+    from moldtools.core.design_params import DesignParams
+    from moldtools.core.pipeline import run_steps
+
+    case = load_case(sample["lumen.stl"], sample["centerline.csv"])
+    asked = []
+
+    def cancelled() -> bool:
+        asked.append(len(asked))
+        return len(asked) > 2  # after the tree and frame steps
+
+    with pytest.raises(KeyboardInterrupt, match="before the tbt step"):
+        run_steps(case, DesignParams(), cancelled=cancelled)
+    assert len(asked) == 3
+
+
+def test_a_ctrl_c_a_finalizer_swallows_is_kept_and_quiet():
+    """Where Ctrl-C lands in a finalizer, Python drops it: the flag keeps it, with no traceback."""
+    code = ("import gc, signal, sys\n"
+            "from moldtools.commands import interrupt\n"
+            "interrupt.install()\n"
+            "class Freed:\n"
+            "    def __del__(self):\n"
+            "        signal.raise_signal(signal.SIGINT)\n"
+            "Freed(); gc.collect()\n"
+            "print('requested', interrupt.requested())\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0 and proc.stdout.strip() == "requested True"
+    assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr, proc.stderr

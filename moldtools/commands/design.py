@@ -8,6 +8,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from moldtools.commands import interrupt
 from moldtools.core.errors import InputError
 from moldtools.core.io.staging import prepare_output
 
@@ -66,7 +67,9 @@ def design_and_write(case, params, outdir: Path, picture: bool) -> int:
     from moldtools.core.design import run_design
     from moldtools.core.io.design_output import write_design
 
-    result = run_design(case, params)
+    result = run_design(case, params, cancelled=interrupt.requested)
+    if interrupt.requested():  # a Ctrl-C a finalizer swallowed during the last step
+        raise KeyboardInterrupt
     files = write_design(outdir, result, picture=picture)
     t = result.timings_s
     print(f"mold: {len(result.parts)} parts, {len(result.critical_edges)} critical edges, "

@@ -93,16 +93,17 @@ def _r(v: np.ndarray, nd: int = 6) -> list[float]:
 
 
 def run_design(case: AirwayCase, params: DesignParams | None = None, planes: list[PlaneRecord] | None = None,
-               previous: DesignResult | None = None) -> DesignResult:
+               previous: DesignResult | None = None, cancelled=None) -> DesignResult:
     """Mold parts for an airway case. `planes`: cutting-plane records to use instead of those
     found from theta and the refinement (an edited `result.cutting_planes`; the design is the
     one they give, with no extra cut searched). `previous`: an earlier result of the same case
     and parameters, whose unchanged steps are reused. A part that fails its checks is
-    reported in `.checks`, not raised."""
+    reported in `.checks`, not raised. `cancelled()` is asked before each step (see run_steps)."""
     params = params or (previous.params if previous is not None else DesignParams())
     params.validate()
     t0 = time.perf_counter()
-    steps, timings = run_steps(case, params, planes, previous.steps if previous is not None else None)
+    steps, timings = run_steps(case, params, planes, previous.steps if previous is not None else None,
+                               cancelled=cancelled)
     timings["total"] = time.perf_counter() - t0
     tree, cut, theta, parts, pulls = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "pulls"))
     warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings

@@ -255,12 +255,14 @@ STEPS: tuple[Step, ...] = (
 STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)
 
 def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] | None = None,
-              previous: dict | None = None, until: str | None = None) -> tuple[dict, dict[str, float]]:
+              previous: dict | None = None, until: str | None = None,
+              cancelled: Callable[[], bool] | None = None) -> tuple[dict, dict[str, float]]:
     """Run the steps in order (up to and including `until`); returns (results by step name,
     seconds by step name). `previous`: the results of an earlier run of the same case and
     parameters; each step whose inputs are all unchanged is taken from it instead of run
     (the case and params must be the same objects; the planes change only the steps that
-    depend on them)."""
+    depend on them). `cancelled`: asked before each step; KeyboardInterrupt when it says so
+    (a user's Ctrl-C or the workbench's Cancel)."""
     if until is not None and until not in STEP_NAMES:
         raise ValueError(f"no step {until!r}; the steps are {', '.join(STEP_NAMES)}")
     same_case = previous is not None and previous.get("case") is case and previous.get("params") is params
@@ -273,6 +275,8 @@ def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] 
         changed |= {"case", "params"}
     timings: dict[str, float] = {}
     for step in STEPS:
+        if cancelled is not None and cancelled():
+            raise KeyboardInterrupt(f"cancelled before the {step.name} step")
         t0 = time.perf_counter()
         deps = [i for i in step.inputs if i != "previous"]
         if same_case and step.name in previous and not any(d in changed for d in deps):
