@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
             cmd += [f"--root={case['root'].replace(';', ',')}"]
         t0 = time.perf_counter()
         if stop.is_set():
-            return {"name": case["name"], "status": 130, "seconds": 0.0, "error": "not started: interrupted"}
+            return {"name": case["name"], "status": 130, "seconds": 0.0, "errors": ["not started: interrupted"]}
         # own session: Ctrl-C reaches the batch, which stops the cases itself
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 start_new_session=True)
