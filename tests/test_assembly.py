@@ -50,7 +50,8 @@ def test_the_core_stays_and_blocks():
 
 
 def test_a_part_without_a_pull_is_locked_and_reused_pairs_give_the_same_answer():
-    assert assembly_order({"A": _cube(0.0)}, {"A": None}).locked == ["A"]
+    none = assembly_order({"A": _cube(0.0)}, {"A": None})
+    assert none.locked == ["A"] and none.warnings == ["assembly: part A cannot be taken off: it has no pull direction"]
     parts, pulls = {"A": _cube(0.0), "B": _cube(10.0)}, {"A": X, "B": X}
     memo: dict = {}
     keys = {"A": b"a", "B": b"b"}

@@ -23,8 +23,6 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
-import numpy as np
-
 from moldtools.core.steps.s04_main_body import build_main_body
 from moldtools.core.case import AirwayCase
 from moldtools.core.steps.s01_centerline_tree import simplify_tree
@@ -229,8 +227,7 @@ def _checks(pulls: PullsStep, core: CoreResult, body, case: AirwayCase, params: 
         before = previous["checks"]
         for part in pulls.parts:
             was = old.get(part.name)
-            if was is not None and was.faces.shape == part.mesh.faces.shape and was.vertices.shape == part.mesh.vertices.shape \
-                    and np.array_equal(was.faces, part.mesh.faces) and np.array_equal(was.vertices, part.mesh.vertices):
+            if was is not None and AssessmentCache.digest(was) == AssessmentCache.digest(part.mesh):
                 walled[part.name] = next(w for w in before.walls if w.part == part.name)
                 if before.core is not None and previous.get("core") is core:
                     core_known[part.name] = before.core.overlaps.get(part.name, 0.0)

@@ -134,8 +134,7 @@ def assembly_order(parts: dict[str, object], pulls: dict[str, np.ndarray | None]
     blocking: list[Blocking] = []
     for name, solid in parts.items():
         d = pulls.get(name)
-        if d is None:
-            blocked_by[name] = {"(no pull direction)"}
+        if d is None:  # it cannot move at all: locked (the checks report why)
             continue
         d = np.asarray(d, float) / np.linalg.norm(d)
         others = [n for n in obstacles if n != name]
@@ -155,14 +154,15 @@ def assembly_order(parts: dict[str, object], pulls: dict[str, np.ndarray | None]
         blocked_by[name] = found
     order: list[str] = []
     left = set(parts)
-    while left:
-        free = sorted(n for n in left if not (blocked_by[n] & (left | {"core"}) - {n}) and "(no pull direction)" not in blocked_by[n])
+    while True:
+        # free: it can move, and nothing still in place (the other parts left, the core) blocks it
+        free = sorted(n for n in left if n in blocked_by and not blocked_by[n] & ((left - {n}) | {"core"}))
         if not free:
             break
         order += free
         left -= set(free)
     locked = sorted(left)
-    warnings = [f"assembly: part {n} cannot be taken off: it runs into "
-                f"{', '.join(sorted(blocked_by[n] & (left | {'core', '(no pull direction)'}))) or 'a part still in place'}"
-                f" along its pull" for n in locked]
+    warnings = [f"assembly: part {n} cannot be taken off: it has no pull direction" if n not in blocked_by else
+                f"assembly: part {n} cannot be taken off: along its pull it runs into "
+                f"{', '.join(sorted(blocked_by[n] & (left | {'core'})))}" for n in locked]
     return AssemblyReport(order, locked, blocking, time.perf_counter() - t0, warnings)
