@@ -1,5 +1,6 @@
-"""The assembly check: rigid parts moved along their pulls run into what is still in place;
-the removal order follows, or the locked parts are named."""
+"""The removal order: rigid parts get pulls that slide along the faces they share with what is
+still in place, are moved past it, and come off round by round; what cannot is named as locked.
+Real manifold3d solids; the parts here touch no cast (their lumen is far away)."""
 
 from __future__ import annotations
 
@@ -7,62 +8,89 @@ import manifold3d as m3d
 import numpy as np
 import pytest
 
-from moldtools.core.steps.s13_assembly import AssemblyParams, assembly_order
+from moldtools.core.design_params import DesignParams
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.steps.s09_pull import PartCone, PullResult, cone_direction
+from moldtools.core.steps.s11_checks import LumenDistance, check_demold
+from moldtools.core.steps.s13_assembly import AssemblyParams
+from moldtools.core.steps.s13_disassembly import plan_disassembly
 
-X, Y = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
+X, Z = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+PARAMS = DesignParams()
+LUMEN = LumenDistance(TriMesh.from_manifold(m3d.Manifold.cube((2.0, 2.0, 2.0)).translate((500.0, 500.0, 500.0))))
 
 
-def _cube(x0: float, size=(10.0, 10.0, 10.0), y0: float = 0.0):
-    return m3d.Manifold.cube(size).translate((x0, y0, 0.0))
+def _box(lo, hi) -> m3d.Manifold:
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    return m3d.Manifold.cube(tuple(hi - lo)).translate(tuple(lo))
 
 
-def test_parts_pulled_apart_come_off_in_any_order():
-    report = assembly_order({"A": _cube(0.0), "B": _cube(10.0)}, {"A": -X, "B": X})
+def _plan(solids: dict[str, m3d.Manifold], pulls: dict[str, np.ndarray], plate: m3d.Manifold):
+    parts = {n: TriMesh.from_manifold(s) for n, s in solids.items()}
+    empty = np.zeros((0, 3))
+    cones = {n: PartCone(n, pulls[n], empty, empty, np.zeros(0)) for n in parts}
+    refined = {n: cone_direction(empty, empty, np.zeros(0), pulls[n], n) for n in parts}
+    demolds = {n: check_demold(n, parts[n], pulls[n], LUMEN, PARAMS.checks, PARAMS.wall) for n in parts}
+    return plan_disassembly(parts, cones, refined, demolds, TriMesh.from_manifold(plate), LUMEN, PARAMS)
+
+
+FAR_PLATE = _box((100, 100, 100), (110, 110, 105))
+
+
+def test_parts_pulled_apart_keep_their_pulls_and_come_off_at_once():
+    report, removed = _plan({"A": _box((0, 0, 0), (10, 10, 10)), "B": _box((10, 0, 0), (20, 10, 10))},
+                            {"A": -X, "B": X}, FAR_PLATE)
     assert report.passed and report.order == ["A", "B"] and report.blocking == []
+    assert {n: r.round for n, r in removed.items()} == {"A": 1, "B": 1}
+    assert np.allclose(removed["A"].pull.direction, -X) and np.allclose(removed["B"].pull.direction, X)
 
 
-def test_a_part_pulled_into_its_neighbour_waits_for_it():
-    report = assembly_order({"A": _cube(0.0), "B": _cube(10.0)}, {"A": X, "B": X})
-    assert report.order == ["B", "A"] and report.locked == []
-    (block,) = report.blocking
-    assert (block.part, block.by, block.travel_mm) == ("A", "B", 0.25)
-    assert block.overlap_mm3 == pytest.approx(0.25 * 100.0, rel=1e-6)  # 0.25 mm into a 10 x 10 face
+def test_a_pull_into_a_neighbour_is_turned_to_slide_off_it():
+    a, b = _box((0, 0, 0), (10, 10, 10)), _box((10, 0, 0), (20, 10, 10))
+    report, removed = _plan({"A": a, "B": b}, {"A": X, "B": X}, FAR_PLATE)
+    assert report.passed and sorted(report.order) == ["A", "B"]
+    d = removed["A"].pull.direction
+    assert d @ X <= 1e-9  # it no longer presses on B's face
+    for t in (0.25, 1.0, 5.0):  # and moved along it, it never shares volume with B
+        assert (a.translate(tuple(t * d)) ^ b).volume() < 1e-9
 
 
-def test_two_parts_pulled_into_each_other_are_locked():
-    report = assembly_order({"A": _cube(0.0), "B": _cube(10.0)}, {"A": X, "B": -X})
-    assert not report.passed and report.order == [] and report.locked == ["A", "B"]
-    assert len(report.warnings) == 2 and "cannot be taken off" in report.warnings[0]
+def test_a_part_in_its_neighbours_pocket_comes_off_after_it():
+    # B: a block with a pocket open at the top; A fills the pocket; the plate lies on both
+    block = _box((0, 0, 0), (30, 30, 10))
+    pocket = _box((10, 10, 5), (20, 20, 10))
+    plate = _box((5, 5, 10), (25, 25, 12))
+    report, removed = _plan({"A": pocket, "B": block - pocket}, {"A": Z, "B": Z}, plate)
+    assert report.passed and report.order == ["B", "A"]
+    assert removed["B"].round == 1 and removed["A"].round == 2
+    assert removed["B"].pull.direction @ Z < -0.99  # away from the plate, out from under A
+    assert removed["A"].pull.direction @ Z <= 1e-9  # then A, still under the plate, slides off
+    # the answer the other way round would be wrong: A alone cannot leave B's pocket
+    assert all(b.part != "B" or b.by != "A" for b in report.blocking)
 
 
-def test_an_obstacle_further_along_the_pull_is_found():
-    # B lies 3 mm beyond A: A moves freely for 3 mm, then runs into it
-    report = assembly_order({"A": _cube(0.0), "B": _cube(13.0)}, {"A": X, "B": X})
-    (block,) = report.blocking
-    assert block.by == "B" and 3.0 < block.travel_mm <= 8.0 and report.order == ["B", "A"]
+def test_parts_held_between_plates_are_locked_and_named():
+    block = _box((0, 0, 0), (30, 30, 10))
+    pocket = _box((10, 10, 5), (20, 20, 10))
+    plates = _box((-5, -5, 10), (35, 35, 12)) + _box((-5, -5, -2), (35, 35, 0))  # above and below
+    report, removed = _plan({"A": pocket, "B": block - pocket}, {"A": Z, "B": Z}, plates)
+    assert not report.passed and report.order == [] and report.locked == ["A", "B"] and removed == {}
+    assert len(report.warnings) == 2
+    assert "part A cannot be taken off" in report.warnings[0] and "B" in report.warnings[0].split(":")[-1]
 
 
-def test_the_core_stays_and_blocks():
-    core = _cube(0.0, (10.0, 5.0, 10.0), y0=10.0)  # a plate above A
-    report = assembly_order({"A": _cube(0.0)}, {"A": Y}, core=core)
-    assert report.locked == ["A"] and report.blocking[0].by == "core" and "core" in report.warnings[0]
-    assert assembly_order({"A": _cube(0.0)}, {"A": -Y}, core=core).order == ["A"]
-
-
-def test_a_part_without_a_pull_is_locked_and_reused_pairs_give_the_same_answer():
-    none = assembly_order({"A": _cube(0.0)}, {"A": None})
-    assert none.locked == ["A"] and none.warnings == ["assembly: part A cannot be taken off: it has no pull direction"]
-    parts, pulls = {"A": _cube(0.0), "B": _cube(10.0)}, {"A": X, "B": X}
-    memo: dict = {}
-    keys = {"A": b"a", "B": b"b"}
-    first = assembly_order(parts, pulls, keys=keys, memo=memo)
-    assert len(memo) == 2  # one entry per (part, obstacle) pair
-    again = assembly_order(parts, pulls, keys=keys, memo=memo)
-    assert again.order == first.order and [b.to_dict() for b in again.blocking] == [b.to_dict() for b in first.blocking]
+def test_a_rigid_row_is_a_hard_limit_of_the_pull_lp():
+    # a free part pressed from +X and -X may only move across X
+    rigid = np.array([X, -X])
+    empty = np.zeros((0, 3))
+    res = cone_direction(empty, empty, np.zeros(0), X + Z, "P", rigid=rigid)
+    assert res.feasible and abs(res.direction @ X) < 1e-7
+    boxed = cone_direction(empty, empty, np.zeros(0), X, "P", rigid=np.vstack([rigid, Z, -Z, [0, 1, 0], [0, -1, 0]]))
+    assert not boxed.feasible and boxed.direction is None and isinstance(boxed, PullResult)
 
 
 def test_nonsense_parameters_are_refused():
     from moldtools.core.errors import InputError
 
     with pytest.raises(InputError):
-        assembly_order({"A": _cube(0.0)}, {"A": X}, params=AssemblyParams(overlap_mm3=-1.0))
+        AssemblyParams(overlap_mm3=-1.0).validate()

@@ -109,5 +109,5 @@ def run_design(case: AirwayCase, params: DesignParams | None = None, planes: lis
     warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
                 + pulls.warnings + steps["core"].warnings + steps["assembly"].report.warnings)
     return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, steps["body"], cut.mesh,
-                        theta.critical, parts.planes + pulls.extra_planes, pulls.parts, steps["core"],
+                        theta.critical, parts.planes + pulls.extra_planes, steps["assembly"].parts, steps["core"],
                         steps["assembly"].report, steps["checks"], warnings, timings, steps)

@@ -35,9 +35,10 @@ from moldtools.core.steps.s02_main_plane import fit_main_frame
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islands
 from moldtools.core.geometry.printable import printable
-from moldtools.core.steps.s09_pull import PullResult
+from moldtools.core.steps.s09_pull import CavitySurface, PullResult, part_pull_cone
 from moldtools.core.steps.s12_core import CoreResult, build_core
-from moldtools.core.steps.s13_assembly import AssemblyReport, assembly_order
+from moldtools.core.steps.s13_assembly import AssemblyReport
+from moldtools.core.steps.s13_disassembly import PLATE, plan_disassembly
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
 from moldtools.core.steps.s03_tbt_part import TBTResult, build_tbt
 from moldtools.core.geometry.tree import CenterlineTree
@@ -201,38 +202,50 @@ def _core(tbt: TBTResult, body, tree: TreeStep, params: DesignParams) -> CoreRes
 
 @dataclass
 class AssemblyStep:
-    """The assembly report, and each (part, obstacle) pair's blocking by content for reuse."""
+    """The removal order, the final parts with each one's pull as it comes off (the
+    refinement's where no order frees it), their lumen moves, and the answers by content for
+    reuse after a plane edit."""
 
     report: AssemblyReport
+    parts: list[MoldPart]
+    demolds: dict
     memo: dict = field(default_factory=dict, repr=False)
 
 
-def _assembly(pulls: PullsStep, body, params: DesignParams, previous: dict | None) -> AssemblyStep:
+def _assembly(pulls: PullsStep, body, frame, tree: TreeStep, params: DesignParams, previous: dict | None) -> AssemblyStep:
     """The rigid obstacle of the core is its plate: the rest of the core (the lumen, the loft)
     lies inside the silicone, which keeps every mold part >= the wall away from it."""
     memo = previous["assembly"].memo if previous is not None and "assembly" in previous else {}
-    solids = {p.name: p.mesh.to_manifold() for p in pulls.parts}
-    keys = {p.name: AssessmentCache.digest(p.mesh) for p in pulls.parts} | {"core": AssessmentCache.digest(body.plate_gross)}
-    plate = body.solids.get("plate_gross") or body.plate_gross.to_manifold()
-    report = assembly_order(solids, {p.name: p.pull.direction for p in pulls.parts}, plate, params.assembly, keys, memo)
-    return AssemblyStep(report, memo)
+    meshes = {p.name: p.mesh for p in pulls.parts}
+    cavity = memo.get("cavity")
+    if cavity is None or cavity.mesh is not pulls.tbt.gross:
+        cavity = memo["cavity"] = CavitySurface(pulls.tbt.gross)
+    cones = {n: part_pull_cone(n, m, cavity, frame, tree.tree, params.pull, params.wall) for n, m in meshes.items()}
+    keys = {n: AssessmentCache.digest(m) for n, m in meshes.items()} | {PLATE: AssessmentCache.digest(body.plate_gross)}
+    report, removed = plan_disassembly(meshes, cones, {p.name: p.pull for p in pulls.parts}, pulls.demolds,
+                                       body.plate_gross, pulls.lumen_distance, params, keys, memo.setdefault("trials", {}))
+    parts = [MoldPart(p.name, p.mesh, removed[p.name].pull) if p.name in removed else p for p in pulls.parts]
+    demolds = {n: d for n, d in pulls.demolds.items() if n not in removed}
+    demolds.update({n: r.demold for n, r in removed.items() if r.demold is not None})
+    return AssemblyStep(report, parts, demolds, memo)
 
 
-def _checks(pulls: PullsStep, core: CoreResult, body, case: AirwayCase, params: DesignParams, previous: dict | None):
+def _checks(pulls: PullsStep, assembly: AssemblyStep, core: CoreResult, body, case: AirwayCase, params: DesignParams,
+            previous: dict | None):
     """The self-checks; for a part the previous run had exactly so, its walls check and its
     overlap with the same core are kept."""
     walled, core_known = {}, {}
     if previous is not None and "checks" in previous:
-        old = {p.name: p.mesh for p in previous["pulls"].parts}
+        old = {p.name: p.mesh for p in previous["assembly"].parts}
         before = previous["checks"]
-        for part in pulls.parts:
+        for part in assembly.parts:
             was = old.get(part.name)
             if was is not None and AssessmentCache.digest(was) == AssessmentCache.digest(part.mesh):
                 walled[part.name] = next(w for w in before.walls if w.part == part.name)
                 if before.core is not None and previous.get("core") is core:
                     core_known[part.name] = before.core.overlaps.get(part.name, 0.0)
-    return run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in pulls.parts],
-                      params.checks, params.wall, pulls.lumen_distance, pulls.demolds, walled, core.solid, core_known)
+    return run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in assembly.parts],
+                      params.checks, params.wall, pulls.lumen_distance, assembly.demolds, walled, core.solid, core_known)
 
 
 STEPS: tuple[Step, ...] = (
@@ -246,8 +259,8 @@ STEPS: tuple[Step, ...] = (
     Step("parts", ("cutting_mesh", "cutting_planes", "tbt", "body", "frame", "params", "previous"), _parts),
     Step("pulls", ("parts", "frame", "tree", "body", "case", "params", "planes", "previous"), _pulls),
     Step("core", ("tbt", "body", "tree", "params"), _core),
-    Step("assembly", ("pulls", "body", "params", "previous"), _assembly),
-    Step("checks", ("pulls", "core", "body", "case", "params", "previous"), _checks),
+    Step("assembly", ("pulls", "body", "frame", "tree", "params", "previous"), _assembly),
+    Step("checks", ("pulls", "assembly", "core", "body", "case", "params", "previous"), _checks),
 )
 STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)
 

@@ -190,27 +190,39 @@ def smoothed_normals(part: TriMesh, facets: np.ndarray, smoothing_mm: float) -> 
     return n / np.where(length > 0, length, 1.0)
 
 
-def _solve(q: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray | None, int]:
-    """max t s.t. q d + t <= 1, centre . d = 1, |d_k| <= 2: the normalised d (None if the LP
-    fails) and the rows used. Rows are added as they are violated (constraint generation):
-    the few facets that face the motion most bind, the thousands of others never do."""
+_NO_ROWS = np.zeros((0, 3))
+# A given direction slides along rigid faces if it faces none by more than this (a cosine: 6e-4
+# deg, 1 um of interference per 100 mm of pull): the float32 corners of a planar parting face
+# tilt its normal by ~1e-6, the LP's tolerance is 1e-7. The LP itself asks for <= 0: a
+# direction at this tolerance moved along a 100 mm2 face would overlap it measurably.
+RIGID_TOL = 1e-5
+
+
+def _solve(q: np.ndarray, centre: np.ndarray, rigid: np.ndarray = _NO_ROWS) -> tuple[np.ndarray | None, int]:
+    """max t s.t. q d + t <= 1, rigid d <= 0, centre . d = 1, |d_k| <= 2: the normalised d
+    (None if the LP fails, e.g. the rigid rows leave no direction) and the rows used. Rows are
+    added as they are violated (constraint generation): the few facets that face the motion
+    most bind, the thousands of others never do. Rigid rows (faces against rigid neighbours,
+    a few distinct normals) are all in from the start."""
     order = np.argsort(-(q @ centre))
     rows = order[:min(len(q), 64)]
+    a_rigid = np.hstack([rigid, np.zeros((len(rigid), 1))])
     for _ in range(len(q) // 64 + 2):  # each round adds rows, so this bound is never hit
-        a_ub = np.hstack([q[rows], np.ones((len(rows), 1))])
-        res = linprog(c=[0.0, 0.0, 0.0, -1.0], A_ub=a_ub, b_ub=np.ones(len(rows)),
+        a_ub = np.vstack([np.hstack([q[rows], np.ones((len(rows), 1))]), a_rigid])
+        res = linprog(c=[0.0, 0.0, 0.0, -1.0], A_ub=a_ub,
+                      b_ub=np.concatenate([np.ones(len(rows)), np.zeros(len(rigid))]),
                       A_eq=[[*centre, 0.0]], b_eq=[1.0],
                       bounds=[(-2.0, 2.0)] * 3 + [(None, 2.0)], method="highs")
         if res.status != 0:
-            return None, len(rows)
+            return None, len(rows) + len(rigid)
         d, t = res.x[:3], res.x[3]
         # rows violated beyond the solver's own feasibility tolerance and not yet in the LP
         viol = np.setdiff1d(np.flatnonzero(q @ d + t > 1.0 + 1e-7), rows)
         if len(viol) == 0:
-            return d / np.linalg.norm(d), len(rows)
+            return d / np.linalg.norm(d), len(rows) + len(rigid)
         worst = viol[np.argsort(-(q[viol] @ d))[:64]]
         rows = np.union1d(rows, worst)
-    return None, len(rows)
+    return None, len(rows) + len(rigid)
 
 
 @dataclass
@@ -235,8 +247,12 @@ class PartCone:
     normals: np.ndarray
     slack: np.ndarray
 
-    def solve(self, limits: list[ApproachLimit] = ()) -> PullResult:
-        return cone_direction(self.points, self.normals, self.slack, self.nominal, self.name, limits)
+    def solve(self, limits: list[ApproachLimit] = (), rigid: np.ndarray = _NO_ROWS,
+              nominal: np.ndarray | None = None) -> PullResult:
+        """The pull with learnt `limits`, rigid contact normals `rigid`, starting at `nominal`
+        (default: the part's own)."""
+        return cone_direction(self.points, self.normals, self.slack, self.nominal if nominal is None else nominal,
+                              self.name, limits, rigid)
 
 
 def part_cone(part: TriMesh, facets: np.ndarray, nominal: np.ndarray, slack: float | np.ndarray,
@@ -282,15 +298,22 @@ def _binding_points(points: np.ndarray, advance: np.ndarray) -> np.ndarray:
 
 
 def cone_direction(points: np.ndarray, normals: np.ndarray, slack: np.ndarray, nominal: np.ndarray,
-                   name: str = "part", limits: list[ApproachLimit] = ()) -> PullResult:
+                   name: str = "part", limits: list[ApproachLimit] = (), rigid: np.ndarray = _NO_ROWS) -> PullResult:
     """The best pull direction for cavity facets at `points` with unit `normals` and `slack`,
-    plus `limits`, starting from `nominal` (see the module docstring for the LP)."""
+    plus `limits`, starting from `nominal` (see the module docstring for the LP). `rigid`: unit
+    outward normals of the part's faces that touch rigid neighbours (other mold parts, the
+    core plate), which the pull may not face at all (see s13_assembly)."""
     t0 = time.perf_counter()
     nominal = np.asarray(nominal, float).reshape(3)
     nominal = nominal / np.linalg.norm(nominal)
+    rigid = np.asarray(rigid, float).reshape(-1, 3)
     n_facets = len(points)
-    if n_facets == 0:
-        return PullResult(nominal, float("inf"), True, 0, 0, nominal, None, -90.0, 90.0, 0,
+
+    def sliding(d: np.ndarray) -> bool:
+        return not len(rigid) or float((rigid @ d).max()) <= RIGID_TOL
+
+    if n_facets == 0 and sliding(nominal):
+        return PullResult(nominal, float("inf"), True, 0, len(rigid), nominal, None, -90.0, 90.0, 0,
                           time.perf_counter() - t0, f"{name}: touches no cavity facet; nominal direction kept")
     s = slack
     if limits:
@@ -300,17 +323,24 @@ def cone_direction(points: np.ndarray, normals: np.ndarray, slack: np.ndarray, n
     q = normals / s[:, None]
 
     def rel_margin(d: np.ndarray) -> float:
-        return float(1.0 - (q @ d).max())
+        # a direction that runs into a rigid neighbour is worse than any cavity margin
+        if not sliding(d):
+            return -np.inf
+        return float(1.0 - (q @ d).max()) if len(q) else 1.0
 
-    mean_n = normals[:n_facets].mean(axis=0)
+    mean_n = normals[:n_facets].mean(axis=0) if n_facets else np.zeros(3)
     starts = [nominal]
     if np.linalg.norm(mean_n) > 1e-6:
         starts.append(-mean_n / np.linalg.norm(mean_n))
+    if len(rigid):  # away from the rigid neighbours
+        away = -rigid.mean(axis=0)
+        if np.linalg.norm(away) > 1e-6:
+            starts.append(away / np.linalg.norm(away))
     best, best_m, solves, n_rows = nominal, rel_margin(nominal), 0, 0
     for centre in starts:
         d, m = centre, rel_margin(centre)
         for _ in range(8):
-            new, rows = _solve(q, d)
+            new, rows = _solve(q, d, rigid) if len(q) else _solve(np.zeros((1, 3)), d, rigid)
             solves += 1
             n_rows = max(n_rows, rows)
             # re-centre while the true margin of the normalised direction improves
@@ -319,6 +349,15 @@ def cone_direction(points: np.ndarray, normals: np.ndarray, slack: np.ndarray, n
             d, m = new, rel_margin(new)
         if m > best_m:
             best, best_m = d, m
+    if not sliding(best):
+        k = int(np.argmax(rigid @ best))
+        return PullResult(None, -1.0, False, n_facets, n_rows, best, None, 90.0, 0.0, solves,
+                          time.perf_counter() - t0,
+                          f"{name}: no pull direction clears both the cast and the rigid neighbours in place "
+                          f"(a contact face of normal {np.round(rigid[k], 3).tolist()} is in the way)")
+    if n_facets == 0:
+        return PullResult(best, float("inf"), True, 0, n_rows, best, None, -90.0, 90.0, solves,
+                          time.perf_counter() - t0, f"{name}: touches no cavity facet; pull away from its neighbours")
     proj = normals @ best
     k = int(np.argmax(proj - s))
     margin = float((s - proj).min())

@@ -1,22 +1,21 @@
 """Can the mold be taken apart? (paper 3.3.2, made automatic; ARCHITECTURE "Mold parts must
-come apart"): the blocking graph of the rigid parts along their pulls, and a removal order.
+come apart"): the geometry of rigid parts moved past each other, and the assembly report.
+The removal order and the pulls it needs are searched in `s13_disassembly`.
 
 The demolding check (s11) moves each part alone past the compliant silicone. Mold parts are
 rigid against each other and against the core's plate (it sits in the body's recess while
 the cast is demolded; the rest of the core is inside the silicone, a wall away from every
 part): a part moved along its pull must not run into anything still in place.
-For each part, moved along its pull to where its box leaves every other box, the overlap with
-each other part and with the core is measured at travels of 0.25 mm doubling up to there
-(and at the end): part j blocks part i if they share more than `overlap_mm3` at one of them.
+A part moved along its pull to where its box leaves every other box is checked against each
+obstacle at travels of 0.25 mm doubling up to there (and at the end): the obstacle blocks it
+if they share more than `overlap_mm3` at one of them (`first_block`). Where two parts touch,
+the faces that press on a neighbour (`contact_normals`) are rows of the pull LP (s09).
 A thin obstacle wholly between two sampled travels is not seen (a limit of the sampling;
 travels 0.25, 0.5, 1, 2 ... mm catch anything at least as deep as the next gap).
 
-Then the order: remove every part nothing still in place blocks, again and again; the core
-stays to the end. Parts left when nothing more comes free are locked (a cycle, or the core
-in the way): there is no order, and the design needs other cuts or pulls.
-
-This step only reports (`report.json["assembly"]`, and a warning per locked part); it does not
-yet change the cuts or pulls when no order exists.
+Parts left when nothing more comes free are locked (a cycle, or the core in the way): there is
+no order, and the design needs other cuts. Reported (`report.json["assembly"]`, a warning per
+locked part); the cuts are not yet redone where no order exists.
 """
 
 from __future__ import annotations
@@ -73,12 +72,12 @@ class AssemblyReport:
                 "blocking": [b.to_dict() for b in self.blocking], "time_s": round(self.time_s, 3)}
 
 
-def _box(solid) -> tuple[np.ndarray, np.ndarray]:
+def solid_box(solid) -> tuple[np.ndarray, np.ndarray]:
     b = np.asarray(solid.bounding_box(), float)
     return b[:3], b[3:]
 
 
-def _apart_travel(lo: np.ndarray, hi: np.ndarray, d: np.ndarray, others: list[tuple[np.ndarray, np.ndarray]]) -> float:
+def apart_travel(lo: np.ndarray, hi: np.ndarray, d: np.ndarray, others: list[tuple[np.ndarray, np.ndarray]]) -> float:
     """The travel along unit d after which the box [lo, hi] meets none of the other boxes."""
     far = 0.0
     for olo, ohi in others:
@@ -93,7 +92,7 @@ def _apart_travel(lo: np.ndarray, hi: np.ndarray, d: np.ndarray, others: list[tu
     return max(far, 0.0)
 
 
-def _travels(first: float, end: float) -> list[float]:
+def sampled_travels(first: float, end: float) -> list[float]:
     out, t = [], first
     while t < end:
         out.append(t)
@@ -101,7 +100,7 @@ def _travels(first: float, end: float) -> list[float]:
     return out + [end] if end > 0 else out
 
 
-def _first_block(solid, d: np.ndarray, box: tuple, other, other_box: tuple, travels: list[float],
+def first_block(solid, d: np.ndarray, box: tuple, other, other_box: tuple, travels: list[float],
                  overlap_mm3: float) -> tuple[float, float] | None:
     """(travel, shared mm3) at the first sampled travel where `solid` moved along d runs into
     `other`, or None."""
@@ -115,54 +114,35 @@ def _first_block(solid, d: np.ndarray, box: tuple, other, other_box: tuple, trav
     return None
 
 
-def assembly_order(parts: dict[str, object], pulls: dict[str, np.ndarray | None], core=None,
-                   params: AssemblyParams = AssemblyParams(), keys: dict[str, bytes] | None = None,
-                   memo: dict | None = None) -> AssemblyReport:
-    """The blocking graph and removal order of manifold3d part solids along their pulls (a
-    part without a pull is locked); `core` (a manifold3d solid: the core's plate, its part
-    the parts can touch) stays in place throughout.
-    `keys` (a content digest per solid, "core" included) and `memo` let a later call reuse
-    every pair whose two solids, pull and sampled travels are the same (a plane edit)."""
-    import time
+# A face of a part presses on a neighbour if its centroid is this close to the neighbour's
+# surface: both sides of a plane cut come from one boolean (~1e-6 mm apart), but where the
+# cutting mesh and the cleaning meet, faces of two parts lie up to a few 0.01 mm apart, and a
+# printed gap under a layer (the Fortus 450mc's finest is 0.127 mm) is closed in print anyway
+_CONTACT_TOL_MM = 0.1
+# contact faces smaller than this (mm2) are not rows: slivers the float32 snap tilts at random,
+# far below what the printer makes (a 0.03 mm square; the Fortus road is 0.25 mm wide)
+_CONTACT_MIN_AREA_MM2 = 1e-3
 
-    params.validate()
-    t0 = time.perf_counter()
-    memo = {} if memo is None else memo
-    obstacles = dict(parts) | ({"core": core} if core is not None else {})
-    boxes = {n: _box(s) for n, s in obstacles.items()}
-    blocked_by: dict[str, set[str]] = {}
-    blocking: list[Blocking] = []
-    for name, solid in parts.items():
-        d = pulls.get(name)
-        if d is None:  # it cannot move at all: locked (the checks report why)
-            continue
-        d = np.asarray(d, float) / np.linalg.norm(d)
-        others = [n for n in obstacles if n != name]
-        travels = _travels(params.first_travel_mm, _apart_travel(*boxes[name], d, [boxes[n] for n in others]))
-        found: set[str] = set()
-        for other in others:
-            key = None if keys is None else (keys[name], tuple(d), keys[other], tuple(travels), params.overlap_mm3)
-            if key is None or key not in memo:
-                hit = _first_block(solid, d, boxes[name], obstacles[other], boxes[other], travels, params.overlap_mm3)
-                if key is not None:
-                    memo[key] = hit
-            else:
-                hit = memo[key]
-            if hit is not None:
-                found.add(other)
-                blocking.append(Blocking(name, other, *hit))
-        blocked_by[name] = found
-    order: list[str] = []
-    left = set(parts)
-    while True:
-        # free: it can move, and nothing still in place (the other parts left, the core) blocks it
-        free = sorted(n for n in left if n in blocked_by and not blocked_by[n] & ((left - {n}) | {"core"}))
-        if not free:
-            break
-        order += free
-        left -= set(free)
-    locked = sorted(left)
-    warnings = [f"assembly: part {n} cannot be taken off: it has no pull direction" if n not in blocked_by else
-                f"assembly: part {n} cannot be taken off: along its pull it runs into "
-                f"{', '.join(sorted(blocked_by[n] & (left | {'core'})))}" for n in locked]
-    return AssemblyReport(order, locked, blocking, time.perf_counter() - t0, warnings)
+
+def contact_normals(part, obstacle_distance, tol_mm: float = _CONTACT_TOL_MM) -> np.ndarray:
+    """Unit outward normals of `part`'s faces (a TriMesh) that lie on an obstacle's surface
+    (`obstacle_distance`: its MeshDistance) facing it: the faces a rigid neighbour presses on,
+    so the part may not move along any d with n . d > 0. Equal normals (a planar parting
+    face) are one row."""
+    lo, hi = obstacle_distance.mesh.bbox()
+    centroids = part.triangles.mean(axis=1)
+    area = 0.5 * np.linalg.norm(part.face_normals(normalize=False), axis=1)
+    near = np.flatnonzero(np.all((centroids >= lo - tol_mm) & (centroids <= hi + tol_mm), axis=1)
+                          & (area >= _CONTACT_MIN_AREA_MM2))
+    if len(near) == 0:
+        return np.zeros((0, 3))
+    dist, _, face = obstacle_distance.closest_points(centroids[near], upper_bound=tol_mm * 2)
+    on = dist <= tol_mm
+    n_part = part.face_normals()[near[on]]
+    n_obst = obstacle_distance.mesh.face_normals()[face[on]]
+    facing = n_part[np.einsum("ij,ij->i", n_part, n_obst) < -0.5]
+    if len(facing) == 0:
+        return np.zeros((0, 3))
+    # one row per distinct normal (to 1e-4, below RIGID_TOL): a planar face is one row
+    _, first = np.unique(np.round(facing / 1e-4).astype(np.int64), axis=0, return_index=True)
+    return facing[np.sort(first)]

@@ -1,0 +1,170 @@
+"""Pull directions and a removal order found together (paper 3.3.2, made automatic).
+
+The refinement (s10) gives each part a pull that clears the compliant cast, part by part, as
+if the other parts were not there. They are: the mold parts are rigid against each other and
+against the core's plate, which stays in the body's pocket while the cast is demolded. So
+the order is searched round by round: every part still in place gets a pull from its cone LP
+with one more row per face it shares with a rigid neighbour still in place (the part may
+slide along that face, never press into it: `s09_pull` rigid rows), checked by moving it
+past the lumen (s11 demolding, learning a failed approach as in s10) and past everything
+still in place (`s13_assembly.first_block`). Every part that comes off so is removed; then
+the next round. The parts left when none comes off are locked, with what holds them.
+
+Removing a part only takes rows away from the others, so the parts found free in one round
+come off in any order among themselves, and a part is solved again only when a part it
+touched or ran into has come off since (its LP and moves are otherwise the same).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from moldtools.core.design_params import DesignParams
+from moldtools.core.geometry.distance import MeshDistance
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.steps.s09_pull import RIGID_TOL, PartCone, PullResult
+from moldtools.core.steps.s10_refine import _LEARN_ROUNDS, _approach_limit
+from moldtools.core.steps.s11_checks import DemoldCheck, LumenDistance, check_demold
+from moldtools.core.steps.s13_assembly import (AssemblyReport, Blocking, apart_travel, solid_box, first_block,
+                                               sampled_travels, contact_normals)
+
+PLATE = "core"  # the obstacle name of the core's plate in the report (it is the core's rigid part)
+
+
+@dataclass
+class Removal:
+    """How one part comes off: its pull with the parts in place then, and its lumen move."""
+
+    pull: PullResult
+    demold: DemoldCheck | None
+    round: int
+
+
+@dataclass
+class _Trial:
+    """One part's answer for one set of rigid neighbours in place (reused while they stay)."""
+
+    pull: PullResult
+    demold: DemoldCheck | None
+    blockers: set[str]  # what its move ran into (empty: it comes off)
+    touching: set[str]  # the neighbours whose faces gave it rigid rows
+    blocking: list[Blocking] = field(default_factory=list)
+
+
+def _try(name: str, mesh: TriMesh, cone: PartCone, refined: PullResult, known: DemoldCheck | None,
+         rigid_rows: dict[str, np.ndarray], in_place: dict[str, object], boxes: dict, solid, lumen: LumenDistance,
+         params: DesignParams) -> _Trial:
+    """The part's pull with the rigid rows of the neighbours in place (the refinement's own,
+    with its lumen move `known`, where it slides along them all), its lumen move (learning
+    from a failed one, as s10 does) and its move past the obstacles in place."""
+    touching = {n for n in in_place if n in rigid_rows}
+    rigid = np.vstack([rigid_rows[n] for n in sorted(touching)]) if touching else np.zeros((0, 3))
+    pull, demold = refined, known
+    slides = refined.direction is not None and (not len(rigid) or float((rigid @ refined.direction).max()) <= RIGID_TOL)
+    if not (slides and known is not None and known.passed):
+        start = refined.direction if refined.direction is not None else refined.best_direction
+        limits = []
+        for _ in range(_LEARN_ROUNDS + 1):
+            pull = cone.solve(limits, rigid, nominal=start)
+            if pull.direction is None:
+                # held by its rigid neighbours if the cast alone lets it go (the refinement's pull)
+                held = set(touching) if refined.direction is not None and touching else {"cast"}
+                return _Trial(pull, None, held, touching)
+            demold = check_demold(name, mesh, pull.direction, lumen, params.checks, params.wall)
+            if demold.passed:
+                break
+            limits.append(_approach_limit(pull.direction, demold))
+        if not demold.passed:
+            return _Trial(pull, demold, {"cast"}, touching)
+    d = pull.direction
+    others = list(in_place)
+    travels = sampled_travels(params.assembly.first_travel_mm, apart_travel(*boxes[name], d, [boxes[n] for n in others]))
+    blocking = []
+    for other in others:
+        hit = first_block(solid, d, boxes[name], in_place[other], boxes[other], travels, params.assembly.overlap_mm3)
+        if hit is not None:
+            blocking.append(Blocking(name, other, *hit))
+    return _Trial(pull, demold, {b.by for b in blocking}, touching, blocking)
+
+
+def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pulls: dict[str, PullResult],
+                     demolds: dict[str, DemoldCheck], plate: TriMesh, lumen: LumenDistance,
+                     params: DesignParams, keys: dict[str, bytes] | None = None, memo: dict | None = None
+                     ) -> tuple[AssemblyReport, dict[str, Removal]]:
+    """The removal order of `parts` (final meshes) with each part's pull as it comes off;
+    `cones` their pull LPs, `pulls`/`demolds` the refinement's (the start direction, and its
+    move reused when the direction stays), `plate` the core's plate, in place throughout.
+    `keys` (a content digest per part and for PLATE) and `memo` let a later call (a plane
+    edit) reuse each part's answer for the same part among the same neighbours."""
+    memo = {} if memo is None else memo
+    t0 = time.perf_counter()
+    solids = {n: m.to_manifold() for n, m in parts.items()} | {PLATE: plate.to_manifold()}
+    boxes = {n: solid_box(s) for n, s in solids.items()}
+    distance = {n: MeshDistance(m) for n, m in parts.items()} | {PLATE: MeshDistance(plate)}
+    # faces each part shares with each neighbour, found once (their union changes per round)
+    rows: dict[str, dict[str, np.ndarray]] = {}
+    for name, mesh in parts.items():
+        rows[name] = {}
+        for other, dist in distance.items():
+            if other != name and _boxes_near(boxes[name], boxes[other]):
+                found = contact_normals(mesh, dist)
+                if len(found):
+                    rows[name][other] = found
+    left = set(parts)
+    order: list[str] = []
+    removed: dict[str, Removal] = {}
+    trials: dict[str, _Trial] = {}
+    gone_since: dict[str, set[str]] = {n: set() for n in parts}
+    blocking: list[Blocking] = []
+    round_no = 0
+    while left:
+        round_no += 1
+        free = []
+        for name in sorted(left):
+            old = trials.get(name)
+            if old is None or gone_since[name] & (old.touching | old.blockers):
+                in_place = {n: solids[n] for n in (left - {name}) | {PLATE}}
+                key = None if keys is None else (keys[name], frozenset(keys[n] for n in in_place))
+                trial = memo.get(key) if key is not None else None
+                if trial is None:
+                    trial = _try(name, parts[name], cones[name], pulls[name], demolds.get(name), rows[name],
+                                 in_place, boxes, solids[name], lumen, params)
+                    if key is not None:
+                        memo[key] = trial
+                trials[name] = trial
+                gone_since[name] = set()
+            if not trials[name].blockers:
+                free.append(name)
+        if not free:
+            break
+        for name in free:
+            t = trials[name]
+            removed[name] = Removal(t.pull, t.demold, round_no)
+            blocking += t.blocking
+        order += free
+        left -= set(free)
+        for name in left:
+            gone_since[name] |= set(free)
+    locked = sorted(left)
+    warnings = []
+    for name in locked:
+        t = trials[name]
+        blocking += t.blocking
+        held = sorted(t.blockers - {"cast"})
+        if t.pull.direction is not None:
+            why = f"along its pull it runs into {', '.join(held)}"
+        elif held:
+            why = f"no pull slides clear of {', '.join(held)} (in place) and the cast"
+        else:
+            why = "no pull clears the cast"
+        warnings.append(f"assembly: part {name} cannot be taken off: {why}")
+    report = AssemblyReport(order, locked, blocking, time.perf_counter() - t0, warnings)
+    return report, removed
+
+
+def _boxes_near(a: tuple, b: tuple, tol: float = 1e-2) -> bool:
+    return bool(np.all(a[0] <= b[1] + tol) and np.all(b[0] <= a[1] + tol))
+
