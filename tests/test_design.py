@@ -68,6 +68,11 @@ def test_design_writes_watertight_parts_that_fill_the_body(designed):
     assert report["core"]["file"] == "core.stl" and core.is_watertight()
     assert len(core.to_manifold().decompose()) == 1 and report["checks"]["core"]["passed"]
     assert np.isclose(core.volume(), report["core"]["volume_mm3"], rtol=1e-4)
+    # the plate's pouring basin (a C around the loft) and its bolts, each into a part below
+    basin = report["basin"]
+    assert 0 < basin["inner_radius_mm"] < basin["outer_radius_mm"] and basin["area_mm2"] > 100.0
+    names = {p["name"] for p in report["parts"]}
+    assert len(report["bolts"]) >= 2 and all(b["parts"] and set(b["parts"]) <= names for b in report["bolts"])
     # the assembly report names every part once: in the removal order, or as locked
     assembly = report["assembly"]
     assert sorted(assembly["order"] + assembly["locked"]) == sorted(p["name"] for p in report["parts"])

@@ -27,6 +27,7 @@ from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.pipeline import MoldPart, run_steps
 from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.steps.s12_core import CoreResult
+from moldtools.core.steps.s12_plate_features import Bolt
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.geometry.tree import CenterlineTree
 
@@ -43,13 +44,14 @@ class DesignResult:
     simplify_report: dict
     frame: MainFrame
     tbt: TBTResult
-    body: BodyResult
+    body: BodyResult  # less the bolts' holes: what the parts and the cavity fill
     cutting: CuttingMesh
     critical_edges: list[CriticalEdge]
     cutting_planes: list[PlaneRecord]  # as applied, in order: theta planes, then extra cuts
     parts: list[MoldPart]
     core: CoreResult
     assembly: AssemblyReport
+    bolts: list[Bolt]  # with the parts each enters
     checks: ChecksReport
     warnings: list[str]
     timings_s: dict[str, float]
@@ -79,6 +81,8 @@ class DesignResult:
                 for p in self.parts
             ],
             "core": {"file": files.get("core"), **self.core.to_dict()},
+            "basin": self.core.features.basin_dict() if self.core.features is not None else None,
+            "bolts": [b.to_dict() for b in self.bolts],
             "assembly": self.assembly.to_dict(),
             "critical_edges": [e.to_dict() for e in self.critical_edges],
             "cutting_planes": [p.to_dict() for p in self.cutting_planes],
@@ -108,6 +112,6 @@ def run_design(case: AirwayCase, params: DesignParams | None = None, planes: lis
     tree, cut, theta, parts, pulls = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "pulls"))
     warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
                 + pulls.warnings + steps["core"].warnings + steps["assembly"].report.warnings)
-    return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, steps["body"], cut.mesh,
+    return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, steps["bolts"].body, cut.mesh,
                         theta.critical, parts.planes + pulls.extra_planes, steps["assembly"].parts, steps["core"],
-                        steps["assembly"].report, steps["checks"], warnings, timings, steps)
+                        steps["assembly"].report, steps["bolts"].bolts, steps["checks"], warnings, timings, steps)

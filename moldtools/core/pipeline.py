@@ -12,8 +12,9 @@ Paper sections: tree 3.3.1 (the centerline as a tree, Douglas-Peucker), frame 3.
 plane), tbt 2.2 (TBT part), body 3.2.2 (main body), cutting_mesh 3.3.1 (cutting mesh, parts A
 and B), criticality 3.3.1 (theta, Eq. 1), cutting_planes 3.3.1 and Fig. 13 (selective
 planes, ordered), parts 3.3.1 (sub-parts), pulls (the parts' pull directions, and the extra
-cuts where one does not come off), core 3.4 (complete lumen and plate), assembly 3.3.2 (the
-parts' blocking graph and a removal order; reported), checks (watertight, volumes, walls,
+cuts where one does not come off), core 3.4 (complete lumen and plate, with the pouring basin
+and the bolts' holes), bolts (their tapped holes in the parts below the plate), assembly 3.3.2
+(pulls and a removal order found together; reported), checks (watertight, volumes, walls,
 demolding, the core against the parts).
 """
 
@@ -23,7 +24,7 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
-from moldtools.core.steps.s04_main_body import build_main_body
+from moldtools.core.steps.s04_main_body import BodyResult, body_without, build_main_body
 from moldtools.core.case import AirwayCase
 from moldtools.core.steps.s01_centerline_tree import simplify_tree
 from moldtools.core.steps.s11_checks import LumenDistance, run_checks
@@ -37,6 +38,7 @@ from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islan
 from moldtools.core.geometry.printable import printable
 from moldtools.core.steps.s09_pull import CavitySurface, PullResult, part_pull_cone
 from moldtools.core.steps.s12_core import CoreResult, build_core
+from moldtools.core.steps.s12_plate_features import Bolt, drill_parts
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s13_disassembly import PLATE, plan_disassembly
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
@@ -191,13 +193,33 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
     return PullsStep(mold, tbt, refined.records, demolds, refined.warnings + notes, lumen, cache)
 
 
-def _core(tbt: TBTResult, body, tree: TreeStep, params: DesignParams) -> CoreResult:
+def _core(tbt: TBTResult, body, tree: TreeStep, frame, params: DesignParams) -> CoreResult:
     """The core, printable as float32 STL (checked against the parts as it will be written).
     It depends on the TBT step, not on the parts: a mold island given to the silicone grows
     the cavity, never the lumen, so a plane edit does not make the core again."""
-    core = build_core(tbt, body, tree.tree, params.core)
+    core = build_core(tbt, body, tree.tree, frame, params.core)
     mesh = printable("core", core.core)
     return core if mesh is core.core else replace(core, core=mesh, solid=mesh.to_manifold())
+
+
+@dataclass
+class BoltsStep:
+    """The final parts with the bolts' tapped holes (and the main body less them, for the
+    volume check), and each bolt with the parts it enters."""
+
+    pulls: PullsStep
+    body: BodyResult
+    bolts: list[Bolt]
+
+
+def _bolts(pulls: PullsStep, core: CoreResult, body) -> BoltsStep:
+    """A drilled part's lumen move is checked again (its surface changed); the others keep theirs."""
+    meshes = {p.name: p.mesh for p in pulls.parts}
+    drilled, bolts = drill_parts(meshes, core.features)
+    parts = [p if drilled[p.name] is p.mesh else replace(p, mesh=printable(p.name, drilled[p.name]))
+             for p in pulls.parts]
+    demolds = {n: d for n, d in pulls.demolds.items() if drilled[n] is meshes[n]}
+    return BoltsStep(replace(pulls, parts=parts, demolds=demolds), body_without(body, core.features.tap_holes), bolts)
 
 
 @dataclass
@@ -212,9 +234,11 @@ class AssemblyStep:
     memo: dict = field(default_factory=dict, repr=False)
 
 
-def _assembly(pulls: PullsStep, body, frame, tree: TreeStep, params: DesignParams, previous: dict | None) -> AssemblyStep:
+def _assembly(bolts: BoltsStep, body, frame, tree: TreeStep, params: DesignParams, previous: dict | None) -> AssemblyStep:
     """The rigid obstacle of the core is its plate: the rest of the core (the lumen, the loft)
-    lies inside the silicone, which keeps every mold part >= the wall away from it."""
+    lies inside the silicone, which keeps every mold part >= the wall away from it. The bolts
+    are out before the mold is opened."""
+    pulls = bolts.pulls
     memo = previous["assembly"].memo if previous is not None and "assembly" in previous else {}
     meshes = {p.name: p.mesh for p in pulls.parts}
     cavity = memo.get("cavity")
@@ -230,10 +254,11 @@ def _assembly(pulls: PullsStep, body, frame, tree: TreeStep, params: DesignParam
     return AssemblyStep(report, parts, demolds, memo)
 
 
-def _checks(pulls: PullsStep, assembly: AssemblyStep, core: CoreResult, body, case: AirwayCase, params: DesignParams,
+def _checks(bolts: BoltsStep, assembly: AssemblyStep, core: CoreResult, case: AirwayCase, params: DesignParams,
             previous: dict | None):
-    """The self-checks; for a part the previous run had exactly so, its walls check and its
-    overlap with the same core are kept."""
+    """The self-checks (of the drilled parts, against the body less the holes); for a part the
+    previous run had exactly so, its walls check and its overlap with the same core are kept."""
+    pulls, body = bolts.pulls, bolts.body
     walled, core_known = {}, {}
     if previous is not None and "checks" in previous:
         old = {p.name: p.mesh for p in previous["assembly"].parts}
@@ -258,9 +283,10 @@ STEPS: tuple[Step, ...] = (
     Step("cutting_planes", ("criticality", "frame", "planes"), _cutting_planes),
     Step("parts", ("cutting_mesh", "cutting_planes", "tbt", "body", "frame", "params", "previous"), _parts),
     Step("pulls", ("parts", "frame", "tree", "body", "case", "params", "planes", "previous"), _pulls),
-    Step("core", ("tbt", "body", "tree", "params"), _core),
-    Step("assembly", ("pulls", "body", "frame", "tree", "params", "previous"), _assembly),
-    Step("checks", ("pulls", "assembly", "core", "body", "case", "params", "previous"), _checks),
+    Step("core", ("tbt", "body", "tree", "frame", "params"), _core),
+    Step("bolts", ("pulls", "core", "body"), _bolts),
+    Step("assembly", ("bolts", "body", "frame", "tree", "params", "previous"), _assembly),
+    Step("checks", ("bolts", "assembly", "core", "case", "params", "previous"), _checks),
 )
 STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)
 

@@ -19,7 +19,7 @@ body = box − plate gross shape − TBT gross shape.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import manifold3d as m3d
 import numpy as np
@@ -61,6 +61,19 @@ class BodyResult:
     local_max: np.ndarray  # (3,)
     # the same solids as double-precision manifold3d objects (see TBTResult.solids)
     solids: dict[str, m3d.Manifold] = field(default_factory=dict, repr=False, compare=False)
+
+
+def body_without(body: BodyResult, cutters: list[m3d.Manifold]) -> BodyResult:
+    """The main body with holes made in the mold after the split (bolt holes, vents) taken out
+    of its box and of the body solid, so that parts + cavity still fill it (check (a))."""
+    if not cutters:
+        return body
+    cut = m3d.Manifold.batch_boolean(cutters, m3d.OpType.Add)
+    solids = {"box": body.solids.get("box") or body.box.to_manifold(),
+              "body": body.solids.get("body") or body.body.to_manifold()}
+    solids = {name: solid - cut for name, solid in solids.items()}
+    return replace(body, box=TriMesh.from_manifold(solids["box"]), body=TriMesh.from_manifold(solids["body"]),
+                   solids={**body.solids, **solids})
 
 
 def _local_box(lo: np.ndarray, hi: np.ndarray, to_world: np.ndarray) -> m3d.Manifold:
