@@ -41,11 +41,13 @@ def test_sample_checks_volumes_walls_and_demolding(design):
     assert vol.parts_mm3 == pytest.approx(sum(p.mesh.volume() for p in design.parts), rel=1e-9)
     assert len(checks.walls) == len(design.parts)
     for w in checks.walls:
-        assert w.passed and 1.95 <= w.min_distance_mm <= 2.05  # the cavity is the 2 mm offset
+        assert w.passed and w.min_distance_mm >= 1.95
+        if not w.part.endswith("_rim"):  # the rims meet only the disk, 10 mm out from the lumen
+            assert w.min_distance_mm <= 2.05  # the cavity is the 2 mm offset
     with_pull = [p.name for p in design.parts if p.pull.direction is not None]
     assert [c.part for c in checks.demolding] == with_pull
     for c in checks.demolding:
-        assert c.min_clearance_mm <= 2.05  # the part starts at the wall
+        assert c.min_clearance_mm <= 2.05 or c.part.endswith("_rim")  # the part starts at the wall
         if not c.passed:
             assert c.min_clearance_mm < 0.75 and c.message in checks.failures and len(c.location) == 3
     assert checks.passed == (not checks.failures)

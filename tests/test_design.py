@@ -110,8 +110,9 @@ def test_exit_status_and_messages_follow_the_checks(designed):
         d = part["pull_direction"]
         if d is not None:
             assert np.isclose(np.linalg.norm(d), 1.0, atol=1e-5)
-    # every part comes from the A/B split or a recorded cut (or is an island of one)
-    made = {"A", "B"} | {n for p in report["cutting_planes"] if p["splits"] for n in p["splits"]["into"]}
+    # every part comes from the A/B split, the pocket's rim or a recorded cut (or is an island of one)
+    assert {"A_rim", "B_rim"} <= {p["name"] for p in report["parts"]}
+    made = {"A", "B", "A_rim", "B_rim"} | {n for p in report["cutting_planes"] if p["splits"] for n in p["splits"]["into"]}
     for part in report["parts"]:
         assert part["name"].split("_island")[0] in made, part["name"]
 

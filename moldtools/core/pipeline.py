@@ -34,7 +34,7 @@ from moldtools.core.steps.s07_cutting_planes import PlaneRecord, apply_cuts, pla
 from moldtools.core.design_params import DesignParams
 from moldtools.core.steps.s02_main_plane import fit_main_frame
 from moldtools.core.geometry.mesh import TriMesh
-from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islands
+from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islands, split_rims
 from moldtools.core.geometry.printable import printable
 from moldtools.core.steps.s09_pull import CavitySurface, PullResult, part_pull_cone
 from moldtools.core.steps.s12_core import CoreResult, build_core
@@ -157,7 +157,9 @@ def _parts(cutting_mesh: CutStep, cutting_planes: list[PlaneRecord], tbt: TBTRes
     keys = tuple(p.key() for p in theta)
     done = memo.get("theta")
     if done is None or done[0] != keys or done[1] is not cutting_mesh or done[2] is not tbt:
-        sub, applied = apply_cuts({"A": cutting_mesh.a, "B": cutting_mesh.b}, theta)
+        halves = split_rims({"A": cutting_mesh.a, "B": cutting_mesh.b}, body, frame, params.body.plate_thickness_mm,
+                            params.body.rim_depth_mm)
+        sub, applied = apply_cuts(halves, theta)
         warnings = [p.warning for p in applied if p.warning]
         parts, notes = clean_parts(sub, params.clean)
         warnings += notes

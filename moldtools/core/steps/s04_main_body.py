@@ -45,9 +45,18 @@ class BodyParams:
     margin_mm: float = 5.0
     plate_thickness_mm: float = 5.0
     plate_inset_mm: float = 5.0
+    # the pocket's rim is a mold part of its own (s08 `split_rims`), cut this far under the
+    # pocket's floor: as thick as the silicone's wall, the thinnest layer the design prints
+    # anyway, so the rim's floor under the plate is not the weakest place of the mold
+    rim_depth_mm: float = 2.0
 
     def validate(self) -> None:
-        check_numbers(self, "main body", positive=("margin_mm", "plate_thickness_mm", "plate_inset_mm"))
+        check_numbers(self, "main body", positive=("margin_mm", "plate_thickness_mm", "plate_inset_mm",
+                                                    "rim_depth_mm"))
+
+
+# the name suffix of the parts cut off as the rim of the plate's pocket ("A_rim", "B_rim")
+RIM = "_rim"
 
 
 @dataclass

@@ -26,6 +26,7 @@ import numpy as np
 from moldtools.core.steps.s06_criticality import CriticalEdge
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.steps.s04_main_body import RIM
 from moldtools.core.geometry.mesh import TriMesh
 
 
@@ -304,7 +305,8 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord | CuttingPlan
         if not rec.enabled:
             rec.note = "disabled"
             continue
-        names = sorted(n for n in solids if n.startswith(side))
+        # a theta plane cuts a part around the tree, never the pocket's rim (s08 split_rims)
+        names = sorted(n for n in solids if n.startswith(side) and RIM not in n)
         if rec.splits is not None:
             if rec.splits not in solids:
                 rec.note = f"part {rec.splits} does not exist (an earlier plane was moved or disabled)"
@@ -330,7 +332,7 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord | CuttingPlan
             into = (f"{side}1", f"{side}2")
         else:
             used = [int(n[len(side):]) for n in solids if n.startswith(side) and n[len(side):].isdigit()]
-            into = (holder, f"{side}{max(used) + 1}")
+            into = (holder, f"{side}{max(used, default=0) + 1}")
         if any(n in solids and n != holder for n in into):
             raise InputError(f"cutting plane of part {holder} names its halves {list(into)}, but a part of that "
                              "name exists already", fix="give the halves names no other part has")

@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from moldtools.core.errors import GeometryError
-from moldtools.core.steps.s04_main_body import BodyResult
+from moldtools.core.steps.s04_main_body import RIM, BodyResult
 from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.params import check_numbers
@@ -184,3 +184,29 @@ def fill_enclosed_islands(parts: dict[str, TriMesh], tbt: TBTResult, body: BodyR
     return {n: m for n, m in parts.items() if n not in enclosed}, tbt, notes
 
 
+
+
+def split_rims(parts: dict[str, TriMesh], body: BodyResult, frame: MainFrame, plate_thickness_mm: float,
+               rim_depth_mm: float) -> dict[str, TriMesh]:
+    """A and B with the rim of the core plate's pocket cut off each as a part of its own
+    ("A_rim", "B_rim"): everything above `rim_depth_mm` below the pocket's floor.
+
+    Why: the plate stays in its pocket while the cast is demolded (it is the core's, and the
+    core is in the cast). A part holding both end walls of the pocket can only move straight
+    across it, and the cast seldom lets the part under the plate go that way: on the sample
+    the two largest parts were locked by the plate alone. Cut off, the rim (the pocket's walls
+    and a layer under its floor, around the disk) comes off first, sliding across the plate
+    along the main plane's normal, and the parts below it touch the plate no more."""
+    axis = frame.axis(2)
+    cut = float(body.local_max[2]) - plate_thickness_mm - rim_depth_mm  # local height of the cut
+    offset = float(axis @ frame.to_world(np.array([0.0, 0.0, cut])))
+    out: dict[str, TriMesh] = {}
+    for name, mesh in parts.items():
+        above, below = mesh.to_manifold().split_by_plane(tuple(float(c) for c in axis), offset)
+        if above.is_empty() or below.is_empty():
+            raise GeometryError(f"the pocket's rim ({rim_depth_mm:g} mm under its floor) does not cut part {name}",
+                                fix="give a rim_depth_mm smaller than the body below the plate")
+        # a piece of either that is not connected is cleaned with the others (`clean_parts`)
+        out[name] = TriMesh.from_manifold(below)
+        out[name + RIM] = TriMesh.from_manifold(above)
+    return out
