@@ -94,3 +94,23 @@ def test_nonsense_parameters_are_refused():
 
     with pytest.raises(InputError):
         AssemblyParams(overlap_mm3=-1.0).validate()
+
+
+def test_a_shared_layer_thinner_than_the_printer_makes_does_not_block():
+    from moldtools.core.steps.s13_assembly import first_block, sampled_travels, solid_box
+
+    def ridged(height: float):
+        # B has a ridge `height` mm into A's side, A the matching notch
+        bump = _box((10.0 - height, 4.0, 0.0), (10.0, 6.0, 10.0))
+        return _box((0, 0, 0), (10, 10, 10)) - bump, _box((10, 0, 0), (20, 10, 10)) + bump
+
+    y = np.array([0.0, 1.0, 0.0])  # A slides along +Y past the ridge
+    travels = sampled_travels(0.25, 10.0)
+    a, b = ridged(0.05)
+    assert first_block(a, y, solid_box(a), b, solid_box(b), travels, AssemblyParams()) is None
+    # a layer as thin is seen when asked to
+    assert first_block(a, y, solid_box(a), b, solid_box(b), travels, AssemblyParams(interference_mm=0.01)) is not None
+    # the same ridge 1 mm high is a wall A runs into at once
+    a, b = ridged(1.0)
+    hit = first_block(a, y, solid_box(a), b, solid_box(b), travels, AssemblyParams())
+    assert hit is not None and hit[0] == 0.25 and hit[1] == pytest.approx(0.25 * 1.0 * 10.0, rel=1e-6)

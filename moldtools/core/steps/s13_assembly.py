@@ -29,15 +29,19 @@ from moldtools.core.params import check_numbers
 
 @dataclass
 class AssemblyParams:
-    """overlap_mm3: the shared volume that counts as running into a rigid neighbour: well
+    """overlap_mm3: the least shared volume that counts as running into a rigid neighbour: well
     above the booleans' rounding (~1e-9 mm3) and below the least real interference (a 0.1 mm
     sliver of a 1 mm2 contact); first_travel_mm: the first travel sampled (then doubled)."""
 
     overlap_mm3: float = 0.01
     first_travel_mm: float = 0.25
+    # interference_mm: a shared layer thinner than this is not running into the other part:
+    # the pin allowance the issue gives for the Fortus 450mc (0.1 mm), within the printer's own
+    # accuracy (+-0.127 mm)
+    interference_mm: float = 0.1
 
     def validate(self) -> None:
-        check_numbers(self, "assembly", positive=("overlap_mm3", "first_travel_mm"))
+        check_numbers(self, "assembly", positive=("overlap_mm3", "first_travel_mm", "interference_mm"))
 
 
 @dataclass
@@ -101,15 +105,19 @@ def sampled_travels(first: float, end: float) -> list[float]:
 
 
 def first_block(solid, d: np.ndarray, box: tuple, other, other_box: tuple, travels: list[float],
-                 overlap_mm3: float) -> tuple[float, float] | None:
+                params: "AssemblyParams") -> tuple[float, float] | None:
     """(travel, shared mm3) at the first sampled travel where `solid` moved along d runs into
-    `other`, or None."""
+    `other`, or None. Running into means sharing more than `overlap_mm3`, in a layer thicker
+    than `interference_mm` (twice the shared volume over its surface area: the thickness of a
+    thin layer): a face pressed into the other grows a layer as the travel grows, a texture of
+    the surface (a fold of the parting surface a few 0.01 mm high) does not."""
     (lo, hi), (olo, ohi) = box, other_box
     for t in travels:
         if np.any(hi + t * d < olo) or np.any(ohi < lo + t * d):
             continue
-        v = (solid.translate(tuple(float(c) for c in t * d)) ^ other).volume()
-        if v > overlap_mm3:
+        shared = solid.translate(tuple(float(c) for c in t * d)) ^ other
+        v = shared.volume()
+        if v > params.overlap_mm3 and 2.0 * v / max(shared.surface_area(), 1e-300) > params.interference_mm:
             return t, v
     return None
 
@@ -128,7 +136,9 @@ def contact_normals(part, obstacle_distance, tol_mm: float = _CONTACT_TOL_MM) ->
     """Unit outward normals of `part`'s faces (a TriMesh) that lie on an obstacle's surface
     (`obstacle_distance`: its MeshDistance) facing it: the faces a rigid neighbour presses on,
     so the part may not move along any d with n . d > 0. Equal normals (a planar parting
-    face) are one row."""
+    face) are one row. Not smoothed, unlike the cavity facets (s09): averaging blends a planar
+    parting face into its curved neighbour's normals at their edge, rows no motion clears (on
+    the sample at 60k, 0.3-1 mm of smoothing left 9-10 parts locked instead of 5)."""
     lo, hi = obstacle_distance.mesh.bbox()
     centroids = part.triangles.mean(axis=1)
     area = 0.5 * np.linalg.norm(part.face_normals(normalize=False), axis=1)

@@ -84,7 +84,7 @@ def _try(name: str, mesh: TriMesh, cone: PartCone, refined: PullResult, known: D
     travels = sampled_travels(params.assembly.first_travel_mm, apart_travel(*boxes[name], d, [boxes[n] for n in others]))
     blocking = []
     for other in others:
-        hit = first_block(solid, d, boxes[name], in_place[other], boxes[other], travels, params.assembly.overlap_mm3)
+        hit = first_block(solid, d, boxes[name], in_place[other], boxes[other], travels, params.assembly)
         if hit is not None:
             blocking.append(Blocking(name, other, *hit))
     return _Trial(pull, demold, {b.by for b in blocking}, touching, blocking)
