@@ -105,6 +105,13 @@ def run_design(case: AirwayCase, params: DesignParams | None = None, planes: lis
     steps, timings = run_steps(case, params, planes, previous.steps if previous is not None else None,
                                cancelled=cancelled)
     timings["total"] = time.perf_counter() - t0
+    return design_result(steps, timings)
+
+
+def design_result(steps: dict, timings: dict[str, float]) -> DesignResult:
+    """The DesignResult of a complete set of step results (`run_steps`' first value, or the
+    FreeCAD document's, which runs the steps one object at a time)."""
+    params = steps["params"]
     tree, cut, theta, parts, pulls = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "pulls"))
     warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
                 + pulls.warnings + steps["core"].warnings + steps["assembly"].report.warnings)

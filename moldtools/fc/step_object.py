@@ -1,0 +1,96 @@
+"""The document object of one pipeline step (`moldtools.core.pipeline.STEPS`), by its name.
+
+Its properties: the parameters the step is the first to read (`step_params`, editable,
+grouped, with tooltips), links to the objects of its inputs (`Inputs`; `Planes` for the
+step that cuts with the CuttingPlanes), and what `step_views` shows of the result. Its
+`execute` runs the step on its inputs' results (`session.run`) and writes the view, so
+FreeCAD's touched states and recompute re-run exactly the steps an edit reaches. An error
+of the design (InputError, GeometryError) is reported as its one-line message in `Status`
+and the Report view, and the recompute stops at this object. Module path saved in files:
+keep it.
+"""
+
+from __future__ import annotations
+
+from moldtools.core.errors import GeometryError, InputError
+from moldtools.fc import session
+from moldtools.fc.properties import Prop, Stateless, ensure_properties
+from moldtools.fc.step_params import fields_of
+from moldtools.fc.step_views import view_of
+
+BASE_PROPS = (
+    Prop("App::PropertyString", "ObjectType", "Base", "MoldTools object type", read_only=True, hidden=True),
+    Prop("App::PropertyString", "StepName", "Base", "Pipeline step this object runs", read_only=True),
+    Prop("App::PropertyLinkList", "Inputs", "Base", "Objects whose results this step uses", read_only=True),
+    Prop("App::PropertyString", "ResultStamp", "Base", "Identity of the last result", read_only=True, hidden=True),
+    Prop("App::PropertyFloat", "Seconds", "Base", "Time of the step's last run (s)", read_only=True),
+    Prop("App::PropertyString", "Status", "Base", "Error of the last run, if it failed", read_only=True),
+    Prop("App::PropertyStringList", "Warnings", "Base", "Warnings of the last run", read_only=True),
+)
+PLANES_PROP = Prop("App::PropertyLinkList", "Planes", "Base", "The cutting planes, in the order they cut",
+                   read_only=False, hidden=False)
+
+
+class StepError(RuntimeError):
+    """A step failed on bad input or geometry: its message is what the user reads."""
+
+
+def step_props(step_name: str) -> tuple[Prop, ...]:
+    step = session.STEP_BY_NAME.get(step_name)
+    planes = (PLANES_PROP,) if step is not None and session.PLANE_STEP in step.inputs else ()
+    params = tuple(q for p in fields_of(step_name) for q in p.props())
+    return BASE_PROPS + planes + params + view_of(step_name).props
+
+
+def _warnings(result) -> list[str]:
+    for holder in (result, getattr(result, "report", None)):
+        w = getattr(holder, "warnings", None)
+        if isinstance(w, list):
+            return [str(x) for x in w]
+    return []
+
+
+class StepProxy(Stateless):
+    """Proxy of every step object; which step it runs is its `StepName` property."""
+
+    TYPE = "MoldTools::Step"
+
+    def __init__(self, obj, step_name: str) -> None:
+        obj.Proxy = self
+        ensure_properties(obj, step_props(step_name))
+        obj.ObjectType = self.TYPE
+        obj.StepName = step_name
+        # Planes are edited through the CuttingPlane objects, never by hand
+        if "Planes" in obj.PropertiesList:
+            obj.setEditorMode("Planes", 1)
+
+    def onDocumentRestored(self, obj) -> None:
+        ensure_properties(obj, step_props(obj.StepName))
+
+    def execute(self, obj) -> None:
+        import FreeCAD
+
+        project = obj.getParentGroup()
+        stamp = session.new_stamp()
+        try:
+            entry = session.run(project, obj.StepName, stamp)
+            view_of(obj.StepName).write(obj, entry.result, project)
+        except (InputError, GeometryError) as exc:
+            text = exc.message() if isinstance(exc, InputError) else str(exc)
+            obj.Status = text
+            FreeCAD.Console.PrintError(f"MoldTools {obj.Label}: {text}\n")
+            raise StepError(text) from None
+        obj.ResultStamp = stamp
+        obj.Seconds = entry.seconds
+        obj.Status = ""
+        obj.Warnings = _warnings(entry.result)
+
+
+def make_step(doc, project, step_name: str, inputs: list):
+    """Add the object of `step_name` to `doc` and `project`, linked to `inputs`."""
+    view = view_of(step_name)
+    obj = doc.addObject(view.type, view.name)
+    StepProxy(obj, step_name)
+    obj.Inputs = inputs
+    project.addObject(obj)
+    return obj

@@ -1,0 +1,147 @@
+"""freecadcmd: a MoldProject built from the sample and recomputed; one plane moved; saved,
+closed, reopened and recomputed; the wall changed; exported. Records which objects each
+recompute ran (a document observer) and what the parts are after each stage."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import harness
+
+
+class Recomputed:
+    """Names of the objects FreeCAD recomputed (DocumentObserver.slotRecomputedObject)."""
+
+    def __init__(self) -> None:
+        self.names: list[str] = []
+
+    def slotRecomputedObject(self, obj) -> None:
+        self.names.append(obj.Name)
+
+
+def parts(project) -> dict:
+    from moldtools.fc.mesh_bridge import from_fc_mesh
+    from moldtools.fc.mold_part import part_objects
+
+    out = {}
+    for o in part_objects(project):
+        mesh = from_fc_mesh(o.Mesh)
+        out[o.PartName] = {"name": o.Name, "volume": o.Volume.Value, "mesh_volume": mesh.volume(),
+                           "watertight": mesh.is_watertight(), "fc_solid": o.Mesh.isSolid(),
+                           "fc_nonmanifold": o.Mesh.hasNonManifolds(), "digest": o.Digest,
+                           "triangles": o.Mesh.CountFacets, "has_pull": o.HasPull,
+                           "pull": list(o.PullDirection), "order": o.RemovalOrder}
+    return out
+
+
+def state(doc, project) -> dict:
+    from moldtools.fc import session
+    from moldtools.fc.mesh_bridge import from_fc_mesh
+
+    steps = session.step_objects(project)
+    planes = [o for o in steps["parts"].Planes]
+    out = {
+        "parts": parts(project),
+        "steps": {k: {"name": o.Name, "type": o.TypeId, "status": o.Status, "seconds": o.Seconds,
+                      "stamp": o.ResultStamp, "touched": "Touched" in o.State or "Invalid" in o.State}
+                  for k, o in steps.items()},
+        "planes": [{"name": o.Name, "source": o.Source, "side": o.Side, "splits": o.Splits, "into": list(o.Into),
+                    "note": o.Note, "normal": list(o.Normal), "origin": list(o.Origin),
+                    "shape_area": o.Shape.Area, "shape_valid": o.Shape.isValid(),
+                    "edge_start": list(o.EdgeStart), "edge_end": list(o.EdgeEnd)} for o in planes],
+        "checks_passed": steps["checks"].Passed, "failures": list(steps["checks"].Failures),
+        "critical_edges": steps["criticality"].CriticalEdges,
+        "criticality_edges": len(steps["criticality"].Shape.Edges),
+        "assembly_order": list(steps["assembly"].Order),
+        "core": {"volume": steps["core"].Volume.Value, "watertight": from_fc_mesh(steps["core"].Mesh).is_watertight()},
+        "tbt": {"volume": steps["tbt"].Volume.Value, "watertight": steps["tbt"].Watertight},
+        "body_volume": steps["body"].Volume.Value,
+        "touched": sorted(o.Name for o in doc.Objects if "Touched" in o.State),
+        "invalid": sorted(o.Name for o in doc.Objects if "Invalid" in o.State),
+        "group": [o.Name for o in project.Group],
+    }
+    return out
+
+
+def recompute(doc, watch: Recomputed) -> dict:
+    watch.names.clear()
+    t = time.perf_counter()
+    doc.recompute()
+    return {"seconds": time.perf_counter() - t, "recomputed": list(watch.names)}
+
+
+def main(args: dict) -> dict:
+    import FreeCAD as App
+
+    from moldtools.core.errors import InputError
+    from moldtools.fc import make_project, session
+    from moldtools.fc.project import export_project, projects
+
+    watch = Recomputed()
+    App.addDocumentObserver(watch)
+    out: dict = {"freecad_version": App.Version()[:3]}
+    doc = App.newDocument("Mold")
+    try:
+        make_project(doc, args["lumen"], args["centerline"], wall_mm=-1.0)
+        out["bad_param"] = None
+    except InputError as exc:
+        out["bad_param"] = exc.message()
+    out["objects_after_bad_param"] = len(doc.Objects)
+
+    t = time.perf_counter()
+    project = make_project(doc, args["lumen"], args["centerline"])
+    out["make_s"] = time.perf_counter() - t
+    out["build"] = recompute(doc, watch)
+    out["built"] = state(doc, project)
+
+    # one theta plane moved 1.5 mm along its normal
+    steps = session.step_objects(project)
+    plane = next(p for p in steps["parts"].Planes if p.Source == "theta" and p.Splits)
+    out["moved_plane"] = {"name": plane.Name, "side": plane.Side, "splits": plane.Splits, "into": list(plane.Into)}
+    plane.Offset = args["offset_mm"]
+    out["edit"] = recompute(doc, watch)
+    out["edited"] = state(doc, project)
+
+    path = f"{args['tmp']}/mold.FCStd"
+    doc.saveAs(path)
+    names = {"project": project.Name}
+    App.closeDocument(doc.Name)
+    out["sessions_after_close"] = len(session._SESSIONS)
+    t = time.perf_counter()
+    doc = App.openDocument(path)
+    out["reopen_s"] = time.perf_counter() - t
+    project = doc.getObject(names["project"])
+    out["reopened"] = state(doc, project)
+    for obj in session.step_objects(project).values():
+        obj.touch()
+    out["recompute_reopened"] = recompute(doc, watch)
+    out["recomputed_after_reopen"] = state(doc, project)
+
+    steps = session.step_objects(project)
+    steps["tbt"].Wall = args["wall_mm"]
+    out["wall"] = recompute(doc, watch)
+    out["walled"] = state(doc, project)
+
+    t = time.perf_counter()
+    files = export_project(projects(doc)[0], f"{args['tmp']}/export", picture=False)
+    out["export_s"] = time.perf_counter() - t
+    out["export"] = {k: str(v) for k, v in files.items()}
+    report = json.loads((files["report"] if "report" in files else next(p for p in files.values()
+                                                                       if str(p).endswith("report.json"))).read_text())
+    out["report"] = {"parts": {p["name"]: p["volume_mm3"] for p in report["parts"]},
+                     "params_wall": report["params"]["wall"]["wall_mm"], "planes": len(report["cutting_planes"])}
+    # the same design headless (what `moldtools design --wall-mm` computes)
+    from moldtools.core.case import load_case
+    from moldtools.core.design import run_design
+    from moldtools.fc.step_params import build_params
+
+    t = time.perf_counter()
+    headless = run_design(load_case(args["lumen"], args["centerline"]),
+                          build_params({("wall", "wall_mm"): args["wall_mm"]}))
+    out["headless_s"] = time.perf_counter() - t
+    out["headless"] = {p.name: p.mesh.volume() for p in headless.parts}
+    return out
+
+
+harness.run(main)
