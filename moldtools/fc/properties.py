@@ -58,13 +58,17 @@ class Stateless:
 
 
 class StatelessProxy(Stateless):
-    """App proxy base: declares `PROPERTIES`, adds them on creation and on restore."""
+    """App proxy base: declares `PROPERTIES`, adds them on creation and on restore. The
+    Placement of an object with one is read-only: the design is made in the inputs' own
+    coordinates, and a moved lumen or centerline would silently leave it behind."""
 
     PROPERTIES: tuple[Prop, ...] = ()
 
     def __init__(self, obj) -> None:
         obj.Proxy = self
-        ensure_properties(obj, self.PROPERTIES)
+        self.onDocumentRestored(obj)
 
     def onDocumentRestored(self, obj) -> None:
         ensure_properties(obj, self.PROPERTIES)
+        if "Placement" in obj.PropertiesList:
+            obj.setEditorMode("Placement", 1)

@@ -58,6 +58,8 @@ class StepProxy(Stateless):
     def __init__(self, obj, step_name: str) -> None:
         obj.Proxy = self
         ensure_properties(obj, step_props(step_name))
+        if "Placement" in obj.PropertiesList:
+            obj.setEditorMode("Placement", 1)  # see StatelessProxy
         obj.ObjectType = self.TYPE
         obj.StepName = step_name
         # Planes are edited through the CuttingPlane objects, never by hand
@@ -66,6 +68,8 @@ class StepProxy(Stateless):
 
     def onDocumentRestored(self, obj) -> None:
         ensure_properties(obj, step_props(obj.StepName))
+        if "Placement" in obj.PropertiesList:
+            obj.setEditorMode("Placement", 1)  # see StatelessProxy
 
     def execute(self, obj) -> None:
         import FreeCAD

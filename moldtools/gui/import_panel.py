@@ -14,6 +14,7 @@ from PySide import QtCore, QtGui
 from moldtools.core.errors import GeometryError, InputError
 
 LUMEN_FILTER = "Lumen meshes (*.stl *.obj *.ply *.stl.gz *.obj.gz *.ply.gz);;All files (*)"
+PANEL_WIDTH = 250  # FreeCAD's default combo view is 264 px wide, margins included
 CENTERLINE_FILTER = ("Centerlines (*.igs *.iges *.vtk *.vtp *.json *.csv);;All files (*)")
 # Shown text -> units argument of load_case (None: millimetres, refusing cm/m-sized meshes).
 UNIT_CHOICES = (("mm (check size)", None), ("mm", "mm"), ("cm", "cm"), ("m", "m"))
@@ -23,9 +24,10 @@ class ImportAirwayPanel:
     """The task panel; `form` is what FreeCAD shows."""
 
     def __init__(self) -> None:
+        # one column (labels above their fields): fits FreeCAD's default 264 px combo view
         self.form = QtGui.QWidget()
         self.form.setWindowTitle("Import airway")
-        layout = QtGui.QFormLayout(self.form)
+        layout = QtGui.QVBoxLayout(self.form)
         self.lumen_edit = self._file_row(layout, "Lumen mesh", "LumenFile", LUMEN_FILTER)
         self.centerline_edit = self._file_row(layout, "Centerline", "CenterlineFile", CENTERLINE_FILTER)
         self.units_combo = QtGui.QComboBox()
@@ -33,12 +35,14 @@ class ImportAirwayPanel:
         for text, _ in UNIT_CHOICES:
             self.units_combo.addItem(text)
         self.units_combo.setToolTip("Unit of the lumen file; a CSV or VTK centerline (no unit of its own) follows it")
-        layout.addRow("Units", self.units_combo)
-        self.root_check = QtGui.QCheckBox("Set the root (upper end of the trachea) by hand")
+        units = QtGui.QFormLayout()
+        units.addRow("Units", self.units_combo)
+        layout.addLayout(units)
+        self.root_check = QtGui.QCheckBox("Root (trachea's upper end) by hand")
         self.root_check.setObjectName("MoldTools_RootByHand")
-        layout.addRow(self.root_check)
+        layout.addWidget(self.root_check)
         self.root_spins = []
-        row = QtGui.QHBoxLayout()
+        root = QtGui.QFormLayout()
         for axis in "xyz":
             spin = QtGui.QDoubleSpinBox()
             spin.setRange(-1e5, 1e5)
@@ -49,14 +53,16 @@ class ImportAirwayPanel:
             spin.setObjectName(f"MoldTools_Root{axis.upper()}")
             self.root_check.toggled.connect(spin.setEnabled)
             self.root_spins.append(spin)
-            row.addWidget(spin)
-        layout.addRow("Root", row)
+            root.addRow(axis.upper(), spin)
+        layout.addLayout(root)
+        self.form.setMaximumWidth(PANEL_WIDTH)
 
     def _file_row(self, layout, label: str, name: str, file_filter: str):
-        """A line edit with a browse button; the edit is named MoldTools_<name>."""
+        """A label, then a line edit with a browse button; the edit is named MoldTools_<name>."""
         edit = QtGui.QLineEdit()
         edit.setObjectName(f"MoldTools_{name}")
         button = QtGui.QPushButton("...")
+        button.setMaximumWidth(30)
         button.setToolTip(f"Choose the {label.lower()} file")
 
         def browse() -> None:
@@ -68,7 +74,8 @@ class ImportAirwayPanel:
         row = QtGui.QHBoxLayout()
         row.addWidget(edit)
         row.addWidget(button)
-        layout.addRow(label, row)
+        layout.addWidget(QtGui.QLabel(label))
+        layout.addLayout(row)
         return edit
 
     # --- values -------------------------------------------------------------------------

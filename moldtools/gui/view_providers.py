@@ -39,6 +39,20 @@ def edge_colours(obj) -> list[tuple[float, float, float]]:
     return colours
 
 
+class _LockedPlacement:
+    """Inputs stay where the design put them: no Transform dragger (double-click or the
+    Transform command), so a lumen or centerline cannot drift away from the other."""
+
+    def doubleClicked(self, vobj) -> bool:
+        return True  # handled: nothing to edit in the view
+
+    def setEdit(self, vobj, mode: int = 0) -> bool:
+        return False  # refused, whatever the mode (1 is FreeCAD's Transform)
+
+    def unsetEdit(self, vobj, mode: int = 0) -> bool:
+        return False
+
+
 class _StatelessViewProvider(Stateless):
     ICON = "MoldTools"
 
@@ -49,13 +63,13 @@ class _StatelessViewProvider(Stateless):
         return icon_path(self.ICON)
 
 
-class ViewProviderLumen(_StatelessViewProvider):
+class ViewProviderLumen(_LockedPlacement, _StatelessViewProvider):
     """Lumen mesh: its icon; colour and transparency are set once by the import command."""
 
     ICON = "Lumen"
 
 
-class ViewProviderCenterline(_StatelessViewProvider):
+class ViewProviderCenterline(_LockedPlacement, _StatelessViewProvider):
     """Centerline polylines coloured by generation (per-edge LineColorArray, in 0.20 and 1.0)."""
 
     ICON = "Centerline"
@@ -66,6 +80,12 @@ class ViewProviderCenterline(_StatelessViewProvider):
         super().__init__(vobj)
 
     def attach(self, vobj) -> None:
+        from pivy import coin
+
+        # drawn over the 60 % transparent lumen, not faintly through it
+        on_top = coin.SoDepthBuffer()
+        on_top.function = coin.SoDepthBuffer.ALWAYS
+        vobj.RootNode.insertChild(on_top, 0)
         self._colour(vobj)
 
     def updateData(self, obj, prop: str) -> None:
@@ -80,3 +100,162 @@ class ViewProviderCenterline(_StatelessViewProvider):
         colours = edge_colours(obj)
         if colours:
             vobj.LineColorArray = colours
+
+
+class ViewProviderStep(_LockedPlacement, _StatelessViewProvider):
+    """A step object: the icon of its procedure step."""
+
+    def getIcon(self) -> str:
+        from moldtools.gui.icons import ICON_DIR
+
+        obj = getattr(self, "_obj", None)
+        name = obj.Name.rstrip("0123456789") if obj is not None else "Step"
+        return icon_path(name if (ICON_DIR / f"{name}.svg").is_file() else "Step")
+
+    def attach(self, vobj) -> None:
+        self._obj = vobj.Object
+
+
+class ViewProviderCriticality(ViewProviderStep):
+    """Critical edges drawn red and thick, each labelled with its theta and threshold."""
+
+    def attach(self, vobj) -> None:
+        super().attach(vobj)
+        from pivy import coin
+
+        self._labels = coin.SoSeparator()
+        vobj.RootNode.addChild(self._labels)
+        self.updateData(vobj.Object, "Shape")
+
+    def updateData(self, obj, prop: str) -> None:
+        labels = getattr(self, "_labels", None)
+        if prop != "Shape" or labels is None or obj.ViewObject is None:
+            return
+        from pivy import coin
+
+        obj.ViewObject.LineColor = (1.0, 0.0, 0.0)
+        obj.ViewObject.LineWidth = 6.0
+        labels.removeAllChildren()
+        colour = coin.SoBaseColor()
+        colour.rgb = (0.8, 0.0, 0.0)
+        labels.addChild(colour)
+        for edge, text in zip(obj.Shape.Edges, obj.EdgeLabels):
+            node = coin.SoSeparator()
+            at = coin.SoTranslation()
+            at.translation = tuple(edge.CenterOfMass)
+            label = coin.SoText2()
+            label.string = text.split(": ", 1)[-1]
+            node.addChild(at)
+            node.addChild(label)
+            labels.addChild(node)
+
+
+class ViewProviderCuttingPlane(_StatelessViewProvider):
+    """A cutting plane: a translucent square, red while enabled, grey when disabled."""
+
+    ICON = "CuttingPlane"
+
+    def attach(self, vobj) -> None:
+        vobj.Transparency = 60
+
+    def updateData(self, obj, prop: str) -> None:
+        if prop in ("Shape", "Enabled") and obj.ViewObject is not None:
+            obj.ViewObject.ShapeColor = (0.9, 0.2, 0.2) if obj.Enabled else (0.6, 0.6, 0.6)
+
+
+# one colour per part, in the order the parts come
+PART_COLOURS = ((0.55, 0.75, 0.9), (0.95, 0.75, 0.45), (0.6, 0.85, 0.6), (0.85, 0.6, 0.85), (0.95, 0.9, 0.5),
+                (0.6, 0.8, 0.8), (0.9, 0.6, 0.6), (0.75, 0.75, 0.55))
+
+
+class ViewProviderMoldPart(_LockedPlacement, _StatelessViewProvider):
+    """A mold part with its pull direction drawn as an arrow from its centre; `explode`
+    moves it (in the view only) along that direction."""
+
+    ICON = "MoldPart"
+
+    def attach(self, vobj) -> None:
+        from pivy import coin
+
+        self._shift = coin.SoTransform()
+        vobj.RootNode.insertChild(self._shift, 0)
+        self._arrow = coin.SoSeparator()
+        vobj.RootNode.addChild(self._arrow)
+        self.updateData(vobj.Object, "PullDirection")
+
+    def updateData(self, obj, prop: str) -> None:
+        if prop not in ("PullDirection", "Mesh") or getattr(self, "_arrow", None) is None:
+            return
+        from pivy import coin
+
+        self._arrow.removeAllChildren()
+        if not obj.HasPull or obj.Mesh.CountFacets == 0:
+            return
+        box = obj.Mesh.BoundBox
+        length = 0.6 * max(box.XLength, box.YLength, box.ZLength)
+        d = obj.PullDirection
+        c = box.Center
+        tip = c + d * length
+        colour = coin.SoBaseColor()
+        colour.rgb = (0.1, 0.1, 0.1)
+        style = coin.SoDrawStyle()
+        style.lineWidth = 4
+        coords = coin.SoCoordinate3()
+        coords.point.setValues(0, 2, [tuple(c), tuple(tip)])
+        line = coin.SoLineSet()
+        line.numVertices.setValue(2)
+        head = coin.SoSeparator()
+        move = coin.SoTransform()
+        move.translation = tuple(tip)
+        move.rotation = coin.SbRotation(coin.SbVec3f(0, 1, 0), coin.SbVec3f(d.x, d.y, d.z))
+        cone = coin.SoCone()
+        cone.bottomRadius = 0.08 * length
+        cone.height = 0.2 * length
+        head.addChild(move)
+        head.addChild(cone)
+        for node in (colour, style, coords, line, head):
+            self._arrow.addChild(node)
+
+    def explode(self, vobj, offset) -> None:
+        """Move the drawn part by `offset` (a FreeCAD.Vector); the object is not changed."""
+        self._shift.translation = (offset.x, offset.y, offset.z)
+
+    def exploded(self) -> tuple[float, float, float]:
+        return tuple(self._shift.translation.getValue())
+
+
+def attach_object(obj) -> None:
+    """Give a MoldTools object of a project its view provider and look."""
+    vobj = obj.ViewObject
+    if vobj is None or isinstance(vobj.Proxy, _StatelessViewProvider):
+        return
+    kind = getattr(obj, "ObjectType", "")
+    if kind == "MoldTools::CuttingPlane":
+        ViewProviderCuttingPlane(vobj)
+    elif kind == "MoldTools::MoldPart":
+        ViewProviderMoldPart(vobj)
+        parts = [o for o in obj.Document.Objects if getattr(o, "ObjectType", "") == kind]
+        vobj.ShapeColor = PART_COLOURS[parts.index(obj) % len(PART_COLOURS)]
+    elif kind == "MoldTools::Step":
+        (ViewProviderCriticality if obj.StepName == "criticality" else ViewProviderStep)(vobj)
+        if obj.StepName in ("body", "cutting_mesh", "frame", "tbt", "core"):
+            vobj.Transparency = 70  # context, not the result to look at
+        if obj.StepName in ("body", "cutting_mesh", "tree", "frame"):
+            vobj.Visibility = False  # shown by their step's command
+    elif kind == "MoldTools::Project":
+        _StatelessViewProvider(vobj)
+
+
+def attach_project(project) -> None:
+    """View providers for every object of a new project."""
+    attach_object(project)
+    for obj in project.Group:
+        attach_object(obj)
+
+
+def register() -> None:
+    """Objects that steps make during a recompute get their view provider here."""
+    from moldtools.fc.view_hooks import register as hook
+
+    for kind in ("MoldTools::CuttingPlane", "MoldTools::MoldPart"):
+        hook(kind, lambda vobj: attach_object(vobj.Object))

@@ -15,11 +15,11 @@ class MoldToolsWorkbench(Gui.Workbench):
     Icon = icon_path("MoldTools")
 
     def Initialize(self) -> None:
-        from moldtools.gui.commands import COMMAND_NAMES, register_commands
+        from moldtools.gui.commands import command_names, register_commands
 
         register_commands()
-        self.appendToolbar("MoldTools", list(COMMAND_NAMES))
-        self.appendMenu("MoldTools", list(COMMAND_NAMES))
+        self.appendToolbar("MoldTools", command_names())
+        self.appendMenu("MoldTools", command_names())
 
     def GetClassName(self) -> str:
         return "Gui::PythonWorkbench"

@@ -127,8 +127,7 @@ def main(args: dict) -> dict:
     files = export_project(projects(doc)[0], f"{args['tmp']}/export", picture=False)
     out["export_s"] = time.perf_counter() - t
     out["export"] = {k: str(v) for k, v in files.items()}
-    report = json.loads((files["report"] if "report" in files else next(p for p in files.values()
-                                                                       if str(p).endswith("report.json"))).read_text())
+    report = json.loads(files["report"].read_text())
     out["report"] = {"parts": {p["name"]: p["volume_mm3"] for p in report["parts"]},
                      "params_wall": report["params"]["wall"]["wall_mm"], "planes": len(report["cutting_planes"])}
     # the same design headless (what `moldtools design --wall-mm` computes)

@@ -1,0 +1,142 @@
+"""The MoldProject in real freecadcmd, on the sample (60k triangles): build and recompute,
+move one cutting plane, save/close/reopen/recompute, change the wall, export; what each
+recompute ran, and the parts against the headless design (run_design)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from fc.freecad_process import run_freecad
+from moldtools.core.io.mesh_io import read_mesh
+
+pytestmark = [pytest.mark.freecad, pytest.mark.slow]
+OFFSET_MM = 1.5
+WALL_MM = 2.5
+# objects before the cutting planes: an edit of a plane must not recompute them
+UPSTREAM = {"Lumen", "Centerline", "SimplifiedCenterline", "MainPlane", "TBTPart", "MainBody", "CuttingMesh",
+            "Criticality", "CuttingPlanes", "Core"}
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    from moldtools.core.sample import SampleParams, write_sample
+
+    files = write_sample(tmp_path_factory.mktemp("sample"), SampleParams(target_triangles=60_000))
+    args = {"lumen": str(files["lumen.stl"]), "centerline": str(files["centerline.csv"]),
+            "offset_mm": OFFSET_MM, "wall_mm": WALL_MM}
+    return run_freecad("app_project.py", args, tmp_path_factory.mktemp("fc-project"), timeout_s=900).result
+
+
+def test_bad_parameter_refused_before_anything_is_added(run):
+    assert "wall_mm" in run["bad_param"] and "fix" in run["bad_param"]
+    assert run["objects_after_bad_param"] == 0
+
+
+def test_one_object_per_step(run):
+    steps = run["built"]["steps"]
+    from moldtools.core.pipeline import STEP_NAMES
+
+    assert list(steps) == list(STEP_NAMES)
+    names = {k: v["name"] for k, v in steps.items()}
+    assert names["frame"] == "MainPlane" and names["tbt"] == "TBTPart" and names["body"] == "MainBody"
+    assert names["assembly"] == "AssemblyCheck" and names["core"] == "Core"
+    for step in ("tbt", "body", "cutting_mesh", "core"):
+        assert steps[step]["type"] == "Mesh::FeaturePython", step
+    for step in ("frame", "criticality", "tree"):
+        assert steps[step]["type"] == "Part::FeaturePython", step
+    assert all(v["status"] == "" and not v["touched"] for v in steps.values())
+    assert run["built"]["touched"] == [] and run["built"]["invalid"] == []
+
+
+def test_build_makes_watertight_parts(run):
+    b = run["built"]
+    parts = b["parts"]
+    assert len(parts) >= 4
+    for name, p in parts.items():
+        assert p["watertight"] and p["fc_solid"] and not p["fc_nonmanifold"], name
+        assert p["volume"] == pytest.approx(p["mesh_volume"], rel=1e-6) and p["volume"] > 0
+    # the parts fill the body (the checks' volume balance, through the document objects)
+    assert sum(p["volume"] for p in parts.values()) == pytest.approx(b["body_volume"], rel=1e-3)
+    assert b["core"]["watertight"] and b["core"]["volume"] > 0 and b["tbt"]["watertight"]
+    assert b["critical_edges"] == b["criticality_edges"] >= 1
+
+
+def test_planes_are_objects_with_faces(run):
+    planes = run["built"]["planes"]
+    theta = [p for p in planes if p["source"] == "theta"]
+    assert theta and len(theta) <= run["built"]["critical_edges"]
+    for p in planes:
+        assert p["shape_valid"] and p["shape_area"] > 0
+        assert p["splits"] and len(p["into"]) == 2 and p["note"] == ""
+    for p in theta:
+        assert p["edge_start"] != p["edge_end"]  # the critical edge, the tilt axis
+
+
+def test_plane_edit_recomputes_only_downstream(run):
+    recomputed = set(run["edit"]["recomputed"])
+    moved = run["moved_plane"]["name"]
+    assert {moved, "SubParts", "MoldParts", "AssemblyCheck", "Checks"} <= recomputed
+    assert not recomputed & UPSTREAM
+    others = {p["name"] for p in run["built"]["planes"]} - {moved}
+    assert not recomputed & others
+
+
+def test_plane_edit_changes_only_its_side(run):
+    side = run["moved_plane"]["side"]
+    before, after = run["built"]["parts"], run["edited"]["parts"]
+    assert set(before) == set(after)
+    changed = {n for n in before if before[n]["digest"] != after[n]["digest"]}
+    assert run["moved_plane"]["into"][0] in changed  # the half it cut is not what it was
+    assert all(n.startswith(side) for n in changed), changed  # the other side's parts are untouched
+    assert sum(p["volume"] for p in after.values()) == pytest.approx(run["built"]["body_volume"], rel=1e-3)
+    moved = next(p for p in run["edited"]["planes"] if p["name"] == run["moved_plane"]["name"])
+    base = next(p for p in run["built"]["planes"] if p["name"] == run["moved_plane"]["name"])
+    shift = sum((a - b) * n for a, b, n in zip(moved["origin"], base["origin"], base["normal"]))
+    assert shift == pytest.approx(OFFSET_MM, abs=1e-9)
+
+
+def test_save_reopen_recompute_same_parts(run):
+    edited, reopened, again = run["edited"]["parts"], run["reopened"]["parts"], run["recomputed_after_reopen"]["parts"]
+    assert set(reopened) == set(again) == set(edited)
+    for name in edited:
+        assert reopened[name]["volume"] == pytest.approx(edited[name]["volume"], rel=1e-6), name
+        assert again[name]["volume"] == pytest.approx(edited[name]["volume"], rel=1e-6), name
+        assert again[name]["watertight"]
+    assert run["sessions_after_close"] == 0  # closing the document dropped its results
+    # every step ran again from the file's inputs alone
+    assert {"SimplifiedCenterline", "TBTPart", "SubParts", "MoldParts", "Checks"} <= set(run["recompute_reopened"]["recomputed"])
+
+
+def test_wall_change_recomputes_from_the_tbt_part(run):
+    recomputed = set(run["wall"]["recomputed"])
+    assert {"TBTPart", "MainBody", "CuttingMesh", "Criticality", "SubParts", "MoldParts", "Core", "Checks"} <= recomputed
+    assert not recomputed & {"Lumen", "Centerline", "SimplifiedCenterline", "MainPlane"}
+    w = run["walled"]
+    assert w["tbt"]["volume"] > run["built"]["tbt"]["volume"]  # a thicker wall, more silicone
+    assert w["touched"] == [] and w["invalid"] == []
+
+
+def test_wall_change_gives_the_headless_design(run):
+    """The planes are planned again for the new wall (the edit is dropped): the document's
+    parts are those of run_design with that wall."""
+    doc = {n: p["volume"] for n, p in run["walled"]["parts"].items()}
+    assert set(doc) == set(run["headless"])
+    for name, v in run["headless"].items():
+        assert doc[name] == pytest.approx(v, rel=1e-6), name
+
+
+def test_export_writes_the_document_design(run):
+    files = {k: Path(v) for k, v in run["export"].items()}
+    assert files["3mf"].name == "mold.3mf" and files["3mf"].stat().st_size > 0
+    report = json.loads(files["report"].read_text())
+    assert report["params"]["wall"]["wall_mm"] == WALL_MM
+    walled = run["walled"]["parts"]
+    assert {p["name"] for p in report["parts"]} == set(walled)
+    for part in report["parts"]:
+        stl = files[part["name"]]
+        mesh = read_mesh(stl)
+        assert mesh.is_watertight()
+        assert mesh.volume() == pytest.approx(walled[part["name"]]["volume"], rel=1e-6)
