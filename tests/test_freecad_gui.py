@@ -49,9 +49,12 @@ def test_venv_packages_in_gui(gui):
 def test_workbench_toolbar_menu(gui):
     r = gui.result
     assert r["workbench"] == "MoldToolsWorkbench"
-    assert r["commands"] == ["MoldTools_ImportAirway"]
-    assert r["toolbar"] == {"visible": True, "actions": ["Import airway"], "icons": [True]}
-    assert r["menu"] == ["Import airway"]
+    # the whole procedure's commands (tests/test_freecad_workbench.py drives them)
+    assert "MoldTools_ImportAirway" in r["commands"] and len(r["commands"]) >= 10
+    toolbar = r["toolbar"]
+    assert toolbar["visible"] and toolbar["actions"][0] == "Import airway" and all(toolbar["icons"])
+    assert len(toolbar["actions"]) == len(r["commands"])
+    assert r["menu"] == toolbar["actions"]
     assert r["dialog_open"] and r["command_active_with_dialog"] is False  # IsActive: one panel at a time
 
 

@@ -6,7 +6,8 @@ step that cuts with the CuttingPlanes), and what `step_views` shows of the resul
 `execute` runs the step on its inputs' results (`session.run`) and writes the view, so
 FreeCAD's touched states and recompute re-run exactly the steps an edit reaches. An error
 of the design (InputError, GeometryError) is reported as its one-line message in `Status`
-and the Report view, and the recompute stops at this object. Module path saved in files:
+and the Report view (no traceback: it is the user's to fix); the steps after it wait
+(`Status` "waiting for ...") and keep no result. Module path saved in files:
 keep it.
 """
 
@@ -29,10 +30,6 @@ BASE_PROPS = (
 )
 PLANES_PROP = Prop("App::PropertyLinkList", "Planes", "Base", "The cutting planes, in the order they cut",
                    read_only=False, hidden=False)
-
-
-class StepError(RuntimeError):
-    """A step failed on bad input or geometry: its message is what the user reads."""
 
 
 def step_props(step_name: str) -> tuple[Prop, ...]:
@@ -75,15 +72,20 @@ class StepProxy(Stateless):
         import FreeCAD
 
         project = obj.getParentGroup()
+        blocked = [o for o in obj.Inputs if getattr(o, "Status", "")]
+        if blocked:  # the error is reported once, by the step that failed
+            obj.Status, obj.ResultStamp = f"waiting for {blocked[0].Label}", ""
+            return
         stamp = session.new_stamp()
         try:
             entry = session.run(project, obj.StepName, stamp)
             view_of(obj.StepName).write(obj, entry.result, project)
         except (InputError, GeometryError) as exc:
-            text = exc.message() if isinstance(exc, InputError) else str(exc)
-            obj.Status = text
-            FreeCAD.Console.PrintError(f"MoldTools {obj.Label}: {text}\n")
-            raise StepError(text) from None
+            # no exception to FreeCAD: it would print a traceback for what is a user's error
+            obj.Status = exc.message() if isinstance(exc, InputError) else str(exc)
+            obj.ResultStamp = ""  # no result: later steps wait, none uses an old one
+            FreeCAD.Console.PrintError(f"MoldTools {obj.Label}: {obj.Status}\n")
+            return
         obj.ResultStamp = stamp
         obj.Seconds = entry.seconds
         obj.Status = ""

@@ -102,6 +102,28 @@ class ViewProviderCenterline(_LockedPlacement, _StatelessViewProvider):
             vobj.LineColorArray = colours
 
 
+def _overlay(vobj):
+    """A node drawn with the object (an arrow, labels) that follows its Visibility: nodes put
+    straight under RootNode would stay when the object is hidden."""
+    from pivy import coin
+
+    switch = coin.SoSwitch()
+    node = coin.SoSeparator()
+    switch.addChild(node)
+    switch.whichChild = 0 if vobj.Visibility else -1
+    vobj.RootNode.addChild(switch)
+    return switch, node
+
+
+class _Overlaid:
+    """View providers with an `_overlay`: shown and hidden with the object."""
+
+    def onChanged(self, vobj, prop: str) -> None:
+        switch = getattr(self, "_switch", None)
+        if prop == "Visibility" and switch is not None:
+            switch.whichChild = 0 if vobj.Visibility else -1
+
+
 class ViewProviderStep(_LockedPlacement, _StatelessViewProvider):
     """A step object: the icon of its procedure step."""
 
@@ -116,15 +138,12 @@ class ViewProviderStep(_LockedPlacement, _StatelessViewProvider):
         self._obj = vobj.Object
 
 
-class ViewProviderCriticality(ViewProviderStep):
+class ViewProviderCriticality(_Overlaid, ViewProviderStep):
     """Critical edges drawn red and thick, each labelled with its theta and threshold."""
 
     def attach(self, vobj) -> None:
         super().attach(vobj)
-        from pivy import coin
-
-        self._labels = coin.SoSeparator()
-        vobj.RootNode.addChild(self._labels)
+        self._switch, self._labels = _overlay(vobj)
         self.updateData(vobj.Object, "Shape")
 
     def updateData(self, obj, prop: str) -> None:
@@ -168,7 +187,7 @@ PART_COLOURS = ((0.55, 0.75, 0.9), (0.95, 0.75, 0.45), (0.6, 0.85, 0.6), (0.85, 
                 (0.6, 0.8, 0.8), (0.9, 0.6, 0.6), (0.75, 0.75, 0.55))
 
 
-class ViewProviderMoldPart(_LockedPlacement, _StatelessViewProvider):
+class ViewProviderMoldPart(_Overlaid, _LockedPlacement, _StatelessViewProvider):
     """A mold part with its pull direction drawn as an arrow from its centre; `explode`
     moves it (in the view only) along that direction."""
 
@@ -179,8 +198,7 @@ class ViewProviderMoldPart(_LockedPlacement, _StatelessViewProvider):
 
         self._shift = coin.SoTransform()
         vobj.RootNode.insertChild(self._shift, 0)
-        self._arrow = coin.SoSeparator()
-        vobj.RootNode.addChild(self._arrow)
+        self._switch, self._arrow = _overlay(vobj)
         self.updateData(vobj.Object, "PullDirection")
 
     def updateData(self, obj, prop: str) -> None:

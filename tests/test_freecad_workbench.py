@@ -1,0 +1,127 @@
+"""The whole procedure in the real FreeCAD GUI under Xvfb, through the workbench's own
+commands and task panels (tests/fc/gui_workbench.py): every command greyed out until its
+inputs exist, every panel opens, cancels (document unchanged) and accepts (its steps run,
+one undo step), fits the default combo view; a bad parameter gives one message and no
+traceback; Run all, Explode and Export. A screenshot per step."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from fc.freecad_process import run_freecad
+
+pytestmark = [pytest.mark.freecad, pytest.mark.gui, pytest.mark.slow]
+COMBO_VIEW_PX = 264  # FreeCAD's default combo view width
+
+
+@pytest.fixture(scope="module")
+def gui(tmp_path_factory):
+    from moldtools.core.sample import SampleParams, write_sample
+
+    files = write_sample(tmp_path_factory.mktemp("sample"), SampleParams(target_triangles=60_000))
+    args = {"lumen": str(files["lumen.stl"]), "centerline": str(files["centerline.csv"])}
+    return run_freecad("gui_workbench.py", args, tmp_path_factory.mktemp("fc-wb"), gui=True, timeout_s=900)
+
+
+def test_no_traceback(gui):
+    report = gui.result["report_view"]
+    assert "MoldTools GUI test: report view capture" in report
+    assert "Traceback" not in report, report[-3000:]
+    assert "Traceback" not in gui.log, gui.log[-3000:]
+
+
+def test_toolbar_in_procedure_order(gui):
+    r = gui.result
+    assert r["toolbar"][:10] == ["Import airway", "Main plane", "TBT part", "Main body", "Cutting mesh and criticality",
+                                 "Cutting planes", "Mold parts", "Core", "Assembly check", "Export"][:len(r["toolbar"][:10])]
+    assert {"Run all steps", "Explode", "Export"} <= set(r["toolbar"])
+    assert all(r["toolbar_icons"])
+    assert all(len(t) > 20 for t in r["tooltips"].values())
+
+
+def test_commands_greyed_out_until_inputs_exist(gui):
+    r = gui.result
+    assert [n for n, on in r["active_empty"].items() if on] == ["MoldTools_ImportAirway"]
+    after = r["active_after_import"]
+    assert after["MoldTools_MainPlane"] and after["MoldTools_RunAll"]
+    assert not any(after[n] for n in ("MoldTools_TBTPart", "MoldTools_MoldParts", "MoldTools_Export",
+                                      "MoldTools_Explode"))
+    assert all(s["active_before"] for s in r["steps"])  # each enabled once the one before ran
+
+
+def test_panels_open_cancel_accept(gui):
+    for s in gui.result["steps"]:
+        assert s["opened"] and s["closed_on_cancel"] and s["unchanged_on_cancel"], s["command"]
+        assert s["closed_on_ok"] and all(s["results"].values()), s["command"]
+        assert s["undo"] and s["undo"][0] != "", s["command"]  # one undo step named for it
+
+
+def test_panels_fit_the_combo_view(gui):
+    assert gui.result["import_panel_width"] <= COMBO_VIEW_PX
+    for s in gui.result["steps"]:
+        assert s["panel_width"] <= COMBO_VIEW_PX, s["command"]
+
+
+def test_parameters_as_quantity_spin_boxes(gui):
+    by = {s["command"]: s for s in gui.result["steps"]}
+    tbt = by["MoldTools_TBTPart"]
+    assert "MoldTools_Wall" in tbt["spin_boxes"] and "MoldTools_DiskDiameter" in tbt["spin_boxes"]
+    assert tbt["units"] and all(u == "mm" for u in tbt["units"])
+    assert "°" in by["MoldTools_CuttingMesh"]["units"]  # the theta threshold is an angle
+
+
+def test_a_step_runs_only_what_it_needs(gui):
+    by = {s["command"]: s for s in gui.result["steps"]}
+    # the main plane's panel does not run the slow steps after it
+    assert by["MoldTools_MainPlane"]["later_results"] == []
+    assert "core" not in by["MoldTools_MoldParts"]["later_results"]
+
+
+def test_bad_parameter_one_message(gui):
+    r = gui.result
+    assert r["bad_open"]  # the panel stays open to correct it
+    assert "squeezed wall" in r["bad_error"] and "fix" in r["bad_error"] and "Traceback" not in r["bad_error"]
+    assert r["after_bad"]["squeezed"] == pytest.approx(0.8)  # Cancel restored it
+    assert not any(r["after_bad"]["status"]) and r["after_bad"]["touched"] == []
+
+
+def test_run_all_and_parts(gui):
+    r = gui.result
+    assert all(r["run_all"].values()) and r["run_all_touched"] == []
+    assert r["part_vps"] == ["ViewProviderMoldPart"] and r["arrows"] and all(r["arrows"])
+    assert len(r["parts"]) >= 4 and all(v > 0 for v in r["parts"].values())
+
+
+def test_explode_moves_parts_along_their_pulls(gui):
+    r = gui.result
+    for name, offset in r["exploded"].items():
+        pull = np.array(r["pulls"][name])
+        off = np.array(offset)
+        if np.linalg.norm(pull) > 0:
+            assert np.linalg.norm(off) > 1.0
+            assert off @ pull / np.linalg.norm(off) == pytest.approx(1.0, abs=1e-5)  # along the pull
+    assert all(np.allclose(v, 0) for v in r["unexploded"].values())
+    assert r["parts_unchanged_by_explode"]
+
+
+def test_export_files(gui):
+    files = gui.result["export_files"]
+    assert {"mold.3mf", "report.json", "core.stl", "tbt_part.stl"} <= set(files)
+    assert {f"part_{n}.stl" for n in gui.result["parts"]} <= set(files)
+
+
+def _pixels(path: str) -> np.ndarray:
+    return np.asarray(Image.open(path).convert("RGB"), dtype=np.float64)
+
+
+def test_screenshots(gui):
+    shots = [s["shot"] for s in gui.result["steps"]] + [gui.result["shot_parts"], gui.result["shot_exploded"]]
+    for path in shots:
+        img = _pixels(path)
+        assert img.shape == (600, 800, 3)
+        assert (img.min(axis=2) < 200).mean() > 0.01, path  # a drawing, not a blank view
