@@ -125,3 +125,18 @@ def test_screenshots(gui):
         img = _pixels(path)
         assert img.shape == (600, 800, 3)
         assert (img.min(axis=2) < 200).mean() > 0.01, path  # a drawing, not a blank view
+
+
+def test_plane_dragged_in_the_view(gui):
+    """A press, moves and a release on the plane's dragger (the viewer's own event path):
+    the plane turns about its critical edge and the parts it cuts are made again."""
+    r = gui.result
+    assert r["drag_editor"] == "PlaneDragger" and r["drag_editor_after"]
+    offset, tilt = r["drag_values"]
+    assert abs(tilt) > 0.5 or abs(offset) > 0.1
+    before, after = (np.array(v) for v in r["drag_normals"])
+    angle = np.degrees(np.arccos(np.clip(before @ after, -1, 1)))
+    if offset == 0:
+        assert angle == pytest.approx(abs(tilt), abs=1e-6)  # the normal turned by the tilt
+    assert r["drag_changed"]  # the parts it cuts were made again
+    assert r["drag_undo"] == ["Move cutting plane"] and r["drag_touched"] == []

@@ -176,10 +176,36 @@ class ViewProviderCuttingPlane(_StatelessViewProvider):
 
     def attach(self, vobj) -> None:
         vobj.Transparency = 60
+        self.editor = None
 
     def updateData(self, obj, prop: str) -> None:
         if prop in ("Shape", "Enabled") and obj.ViewObject is not None:
             obj.ViewObject.ShapeColor = (0.9, 0.2, 0.2) if obj.Enabled else (0.6, 0.6, 0.6)
+
+    def doubleClicked(self, vobj) -> bool:
+        import FreeCADGui as Gui
+
+        Gui.ActiveDocument.setEdit(vobj.Object, 0)
+        return True
+
+    def setEdit(self, vobj, mode: int = 0) -> bool:
+        """Mode 0: the constrained draggers (offset along the normal, tilt about the edge)."""
+        if mode != 0:
+            return False  # no free Transform: a plane moves only as the design allows
+        import FreeCADGui as Gui
+
+        from moldtools.gui.plane_dragger import PlaneDragger
+
+        self.editor = PlaneDragger(vobj.Object, Gui.ActiveDocument.ActiveView)
+        vobj.Selectable = False  # the face lies on the draggers: let them be picked
+        return True
+
+    def unsetEdit(self, vobj, mode: int = 0) -> bool:
+        if getattr(self, "editor", None) is not None:
+            self.editor.remove()
+            self.editor = None
+            vobj.Selectable = True
+        return True
 
 
 # one colour per part, in the order the parts come

@@ -148,6 +148,44 @@ def main(args: dict) -> dict:
     out["export_files"] = sorted(os.listdir(folder)) if os.path.isdir(folder) else []
     out["parts"] = {p.PartName: p.Volume.Value for p in parts}
 
+    # a cutting plane dragged in the 3D view: a press on its dragger, moves, a release, sent
+    # through the viewer's event manager (the dragger's own callbacks do the rest)
+    import numpy as np
+
+    from moldtools.gui.plane_dragger import drag, screen_point
+
+    plane = next(p for p in objs["parts"].Planes if p.Source == "theta")
+    for o in doc.Objects:
+        if o.ViewObject is not None and o is not plane and o is not project:
+            o.ViewObject.Visibility = False
+    plane.ViewObject.Visibility = True
+    view.viewIsometric()
+    view.fitAll()
+    Gui.updateGui()
+    digests = {p.PartName: p.Digest for p in parts}
+    normal_before = list(plane.Normal)
+    Gui.ActiveDocument.setEdit(plane, 0)
+    Gui.updateGui()
+    editor = plane.ViewObject.Proxy.editor
+    out["drag_editor"] = type(editor).__name__
+    o, n = np.array(list(plane.Origin)), np.array(list(plane.Normal))
+    # from the rotate disc (around the edge, beside the plane) half a dragger away
+    start = screen_point(view, o - 0.5 * editor.scale * n)
+    t = time.perf_counter()
+    drag(view, start, (start[0] + 8, start[1] - 16))
+    Gui.updateGui()
+    out["drag_seconds"] = time.perf_counter() - t
+    out["drag_values"] = [plane.Offset.Value, plane.Tilt.Value]
+    out["drag_normals"] = [normal_before, list(plane.Normal)]
+    out["drag_shot"] = shot("plane_dragged")
+    Gui.ActiveDocument.resetEdit()
+    Gui.updateGui()
+    out["drag_editor_after"] = plane.ViewObject.Proxy.editor is None
+    parts = part_objects(project)
+    out["drag_changed"] = sorted(p.PartName for p in parts if digests.get(p.PartName) != p.Digest)
+    out["drag_undo"] = list(doc.UndoNames)[:1]
+    out["drag_touched"] = [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]
+
     Gui.updateGui()
     report = mw.findChild(QtGui.QTextEdit, "Report view")
     out["report_view"] = report.toPlainText() if report is not None else None

@@ -1,0 +1,117 @@
+"""Editing a CuttingPlane in the 3D view: two constrained draggers, one moving the plane
+along its normal (Offset), one turning it about its critical edge (Tilt).
+
+Recipe of ARCHITECTURE ("Editing a plane in the 3D view"): coin's SoTranslate1Dragger and
+SoRotateDiscDragger under SoTransforms in the view's scene graph, their callbacks registered
+with `view.addDraggerCallback` (pivy's own `addFinishCallback` crashes FreeCAD) and removed
+with `removeDraggerCallback` before the nodes go (FreeCAD segfaults otherwise). A motion
+previews the plane alone; the finish recomputes the parts, in one undo transaction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import FreeCAD as App
+import numpy as np
+from pivy import coin
+
+from moldtools.fc.cutting_plane import base_record, edited_record, tilt_axis
+
+
+def _rotation(frm, to) -> "coin.SbRotation":
+    return coin.SbRotation(coin.SbVec3f(*map(float, frm)), coin.SbVec3f(*map(float, to)))
+
+
+class PlaneDragger:
+    """The draggers of one plane while it is being edited (see the module docstring)."""
+
+    def __init__(self, obj, view) -> None:
+        self.obj, self.view = obj, view
+        rec = edited_record(obj)
+        point, axis = tilt_axis(obj, base_record(obj))
+        # drawn a tenth of the plane's size: big enough to grab, small beside the airway
+        self.scale = max(obj.Size.Value / 10.0, 1.0)
+        self.start = (obj.Offset.Value, obj.Tilt.Value)
+        self.open = False
+        self.root = coin.SoSeparator()
+        self.move = coin.SoTranslate1Dragger()  # along its local x
+        self.turn = coin.SoRotateDiscDragger()  # about its local z
+        for dragger, at, frm, to in ((self.move, rec.origin, (1, 0, 0), rec.normal), (self.turn, point, (0, 0, 1), axis)):
+            sep = coin.SoSeparator()
+            place = coin.SoTransform()
+            place.translation = tuple(map(float, at))
+            place.rotation = _rotation(frm, to)
+            place.scaleFactor = (self.scale,) * 3
+            sep.addChild(place)
+            sep.addChild(dragger)
+            self.root.addChild(sep)
+        self.handles = []
+        for dragger in (self.move, self.turn):
+            for kind, call in (("addMotionCallback", self.moved), ("addFinishCallback", self.finished)):
+                self.handles.append((dragger, kind, view.addDraggerCallback(dragger, kind, call)))
+        view.getSceneGraph().addChild(self.root)
+
+    def values(self) -> tuple[float, float]:
+        """(Offset mm, Tilt deg) the draggers stand for."""
+        dx = float(self.move.translation.getValue()[0]) * self.scale
+        v = self.turn.rotation.getValue().multVec(coin.SbVec3f(1, 0, 0))
+        angle = math.degrees(math.atan2(float(v[1]), float(v[0])))
+        return self.start[0] + dx, self.start[1] + angle
+
+    def moved(self, dragger=None) -> None:
+        """Preview: the plane alone follows (the parts wait for the finish)."""
+        if not self.open:
+            self.obj.Document.openTransaction("Move cutting plane")
+            self.open = True
+        self.obj.Offset, self.obj.Tilt = self.values()
+        self.obj.recompute()
+
+    def finished(self, dragger=None) -> None:
+        """Commit: the parts the plane cuts are made again (one undo step)."""
+        self.moved()
+        App.Console.PrintMessage(f"MoldTools: {self.obj.Label} offset {self.obj.Offset.Value:.2f} mm, "
+                                 f"tilt {self.obj.Tilt.Value:.2f} deg; recomputing the parts\n")
+        self.obj.Document.recompute()
+        self.obj.Document.commitTransaction()
+        self.open = False
+
+    def remove(self) -> None:
+        """Callbacks first, then the nodes (see the module docstring)."""
+        for dragger, kind, handle in self.handles:
+            self.view.removeDraggerCallback(dragger, kind, handle)
+        self.handles = []
+        self.view.getSceneGraph().removeChild(self.root)
+
+
+def screen_point(view, point) -> tuple[int, int]:
+    """Pixel of a world point in the view, as coin's events count (x right, y up)."""
+    x, y = view.getPointOnScreen(App.Vector(*map(float, point)))
+    return int(x), int(y)
+
+
+def drag(view, dragger_pos, to_pos) -> None:
+    """Drag with the left mouse button from one pixel to another, through the viewer's own
+    event handling (press, moves, release): what a user's hand does, for tests and macros."""
+    events = view.getViewer().getSoEventManager()
+
+    def send(event) -> None:
+        event.setTime(coin.SbTime.getTimeOfDay())
+        events.processEvent(event)
+
+    steps = 8
+    press = coin.SoMouseButtonEvent()
+    press.setButton(coin.SoMouseButtonEvent.BUTTON1)
+    press.setState(coin.SoButtonEvent.DOWN)
+    press.setPosition(coin.SbVec2s(*dragger_pos))
+    send(press)
+    for i in range(1, steps + 1):
+        p = np.round(np.add(dragger_pos, np.subtract(to_pos, dragger_pos) * i / steps)).astype(int)
+        motion = coin.SoLocation2Event()
+        motion.setPosition(coin.SbVec2s(int(p[0]), int(p[1])))
+        send(motion)
+    release = coin.SoMouseButtonEvent()
+    release.setButton(coin.SoMouseButtonEvent.BUTTON1)
+    release.setState(coin.SoButtonEvent.UP)
+    release.setPosition(coin.SbVec2s(*map(int, to_pos)))
+    send(release)
