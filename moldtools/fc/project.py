@@ -35,7 +35,7 @@ class MoldProjectProxy(StatelessProxy):
         super().__init__(obj)
         obj.ObjectType = self.TYPE
 
-    def onDelete(self, obj, subelements) -> bool:  # pragma: no cover - GUI deletion
+    def onDelete(self, obj, subelements) -> bool:  # the project deleted: its results go too
         session.forget(obj)
         return True
 

@@ -25,9 +25,8 @@ from moldtools.fc.mesh_bridge import from_fc_mesh
 from moldtools.fc.step_params import params_from_objects
 
 STEP_BY_NAME: dict[str, Step] = {s.name: s for s in STEPS}
-# the step whose plane records become CuttingPlane objects, and the inputs that are not steps
+# the step whose plane records become CuttingPlane objects
 PLANE_STEP = "cutting_planes"
-GIVEN_INPUTS = ("case", "params", "planes", "previous")
 
 
 @dataclass

@@ -95,6 +95,8 @@ class ImportAirwayPanel:
             if not lumen or not centerline:
                 raise InputError("both files are needed", fix="choose the lumen mesh and the centerline file")
             QtGui.QApplication.setOverrideCursor(QtCore.Qt.WaitCursor)  # the import takes seconds
+            Gui.getMainWindow().statusBar().showMessage("MoldTools: reading and checking the airway ...")
+            Gui.updateGui()
             try:
                 import_airway(lumen, centerline, units, root)
             finally:

@@ -148,4 +148,6 @@ class RunAllCommand:
         ensure_project_command(doc)
         Gui.doCommand("App.ActiveDocument.recompute()")
         doc.commitTransaction()
-        report_errors(active_project(doc))
+        errors = report_errors(active_project(doc))  # each is in the Report view already
+        Gui.getMainWindow().statusBar().showMessage(f"MoldTools: {errors[0]}" if errors else
+                                                    "MoldTools: all steps done", 10000)
