@@ -147,13 +147,14 @@ def _walk(cls, prefix: tuple[str, ...], owner: str | None) -> list[ParamField]:
 
 
 def param_fields() -> list[ParamField]:
-    """Every shown leaf of DesignParams, in declaration order (names checked unique)."""
-    out = _walk(DesignParams, (), None)
-    seen: dict[str, ParamField] = {}
-    for p in out:
-        if p.prop in seen:  # two records with a field of one name: keep both, prefixed
-            raise RuntimeError(f"two design parameters give property {p.prop}: {seen[p.prop].path} and {p.path}")
-        seen[p.prop] = p
+    """Every shown leaf of DesignParams, in declaration order, with unique property names."""
+    out = []
+    seen: set[str] = set()
+    for p in _walk(DesignParams, (), None):
+        if p.prop in seen:  # a second record with a field of that name: its property gets the record's name
+            p = replace(p, prop=_prop_name(p.path[0]) + p.prop)
+        seen.add(p.prop)
+        out.append(p)
     return out
 
 
@@ -209,9 +210,11 @@ def _build(cls, prefix: tuple[str, ...], values: dict):
 
 
 def split_kwargs(kwargs: dict) -> dict[tuple[str, ...], typing.Any]:
-    """make_project's keyword arguments (leaf field names: wall_mm=2.5) by field path;
+    """make_project's keyword arguments (leaf field names: wall_mm=2.5, or paths: tbt_loft_mm=4) by field path;
     InputError for an unknown name, listing the known ones."""
-    by_name = {p.name: p for p in param_fields()}
+    fields_ = param_fields()
+    # a leaf's own name (the first record's, if two share it) or its full path joined by "_"
+    by_name = {"_".join(p.path): p for p in fields_} | {p.name: p for p in reversed(fields_)}
     out = {}
     for key, value in kwargs.items():
         if key not in by_name:
