@@ -77,6 +77,8 @@ class StepProxy(Stateless):
             obj.Status, obj.ResultStamp = f"waiting for {blocked[0].Label}", ""
             return
         stamp = session.new_stamp()
+        # on the status bar in the GUI (FreeCAD shows console messages there) while it runs
+        FreeCAD.Console.PrintMessage(f"MoldTools: {obj.Label} ...\n")
         try:
             entry = session.run(project, obj.StepName, stamp)
             view_of(obj.StepName).write(obj, entry.result, project)
@@ -88,6 +90,7 @@ class StepProxy(Stateless):
             return
         obj.ResultStamp = stamp
         obj.Seconds = entry.seconds
+        FreeCAD.Console.PrintMessage(f"MoldTools: {obj.Label} done in {entry.seconds:.1f} s\n")
         obj.Status = ""
         obj.Warnings = _warnings(entry.result)
 
