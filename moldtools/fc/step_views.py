@@ -153,7 +153,6 @@ def _pulls(obj, r, project) -> None:
         holder.purgeTouched()  # its Planes were set after it ran: its result stands
     else:
         set_notes(holder.Planes, applied)
-    obj.Written = sync_parts(obj, project, r.parts)
     obj.PartNames = [p.name for p in r.parts]
 
 
@@ -163,8 +162,11 @@ def _core(obj, r, project) -> None:
 
 
 def _assembly(obj, r, project) -> None:
-    from moldtools.fc.mold_part import part_objects
+    """The final parts (with the bolts' holes, each with its pull as it comes off) are the
+    MoldPart objects, written here, where they are final."""
+    from moldtools.fc.mold_part import part_objects, sync_parts
 
+    obj.Written = sync_parts(obj, project, r.parts)
     rep = r.report
     obj.Order, obj.Locked = list(rep.order), list(rep.locked)
     for part in part_objects(project):
@@ -220,16 +222,16 @@ VIEWS: dict[str, StepView] = {
         _out("App::PropertyFloatList", "PartVolumes", "Their volumes (mm3)")), _parts,
         "Split the body by the cutting mesh (A, B) and the cutting planes (sub-parts)"),
     "pulls": StepView("MoldParts", "App::FeaturePython", (
-        _out("App::PropertyStringList", "PartNames", "The final mold parts"),
-        _out("App::PropertyStringList", "Written", "Parts whose mesh changed in the last recompute")), _pulls,
+        _out("App::PropertyStringList", "PartNames", "The final mold parts"),), _pulls,
         "Each part's pull direction, extra cuts where one does not come off; one MoldPart per part"),
     "core": StepView("Core", "Mesh::FeaturePython", MESH_PROPS + (
         _out("App::PropertyLength", "NarrowestDiameter", "Narrowest branch of the core"),), _core,
         "Complete lumen and plate: the dissolvable core (paper 3.4)"),
     "assembly": StepView("AssemblyCheck", "App::FeaturePython", (
         _out("App::PropertyStringList", "Order", "Order the parts come off"),
-        _out("App::PropertyStringList", "Locked", "Parts that cannot come off")), _assembly,
-        "Blocking graph of the rigid parts along their pulls: a removal order (paper 3.3.2)"),
+        _out("App::PropertyStringList", "Locked", "Parts that cannot come off"),
+        _out("App::PropertyStringList", "Written", "Parts whose mesh changed in the last recompute")), _assembly,
+        "Pulls and a removal order found together: each part slides off what is still in place (paper 3.3.2)"),
     "checks": StepView("Checks", "App::FeaturePython", (
         _out("App::PropertyBool", "Passed", "Every check passed"),
         _out("App::PropertyStringList", "Failures", "Checks that failed")), _checks,
