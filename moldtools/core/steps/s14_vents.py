@@ -1,0 +1,305 @@
+"""Vents (paper 3.3.2): where air would be trapped while casting, and a channel out for it.
+
+Casting is done with the trachea vertical, basin up: `casting_up` is the connection disk's
+axis (the main frame's trachea axis, pointing from the tree to the disk). Silicone poured in
+at the disk fills the cast space (the TBT part, between the mold cavity and the core) from
+the bottom; its air leaves through the top face of the cast space at the disk (under the core
+plate's pouring basin) and through the vents. `moldtools.core.geometry.fill` finds the air
+that cannot: upward blind ends, crotches, every local top of the cast space.
+
+From the top of every trapped pocket a straight vent channel (a cylinder, `diameter_mm`)
+runs to the outside of the mold: straight up along casting_up when that keeps `min_wall_mm`
+of mold from every other bit of cast space and from the core's lumen (the gross shape and
+the complete lumen), otherwise the least tilted direction that does (up to `max_tilt_deg`,
+so the channel still rises all the way: it cannot trap air itself). It is cut from every
+mold part it crosses and from the core plate (real booleans; each stays one watertight
+solid). The fill is then run again with the vents as openings; pockets left (under a
+sub-top of a vented pocket) get their own vents, for up to `max_rounds` rounds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import manifold3d as m3d
+import numpy as np
+
+from moldtools.core.errors import InputError
+from moldtools.core.geometry.distance import across_frame
+from moldtools.core.geometry.fill import FillParams, FillResult, Pocket, VoxelGrid, trapped_air, voxelize
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.printable import printable
+from moldtools.core.params import WallParams, check_numbers
+from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.steps.s03_tbt_part import TBTResult
+from moldtools.core.steps.s04_main_body import BodyResult
+
+# the vent stands this far out of the mold's bounding box, so that its cut opens the outer
+# face cleanly (no face of the cut coincides with the box's)
+_OUT_MM = 1.0
+# tilts tried, from casting_up, and directions around it at each tilt
+_TILT_STEP_DEG = 15.0
+_AZIMUTHS = 12
+# points along a candidate vent are tested every this fraction of a voxel
+_SAMPLE_PER_VOXEL = 0.5
+# lines along the vent tested for obstacles: its axis, a ring on its surface and a ring
+# min_wall_mm further out
+_RING_POINTS = (8, 12)
+# a part's volume changed by more than this by a vent was crossed by it (the cut removes
+# at least a 1.5 mm disk of a 1 mm wall: ~1.8 mm3)
+_CROSSED_MM3 = 1e-6
+# segments of the vent's circle: chord error 0.75 * (1 - cos(pi / 32)) = 0.004 mm
+_SEGMENTS = 32
+
+
+@dataclass(frozen=True)
+class VentParams:
+    """diameter_mm: the vent channel. 1.5 mm: wide enough for the Fortus 450mc to print it
+    open at any tilt (holes under ~1 mm close up at 0.25 mm layers) and for air to leave
+    freely, narrow enough that the silicone rising in it makes a sprue that is cut off
+    flush without marking the cast. min_wall_mm: least mold between a vent and any other
+    cast space or the core's lumen (the printer's least feature, as --min-mold-feature-mm).
+    max_tilt_deg: a vent tilted further from casting_up is not tried (a shallow channel
+    fills slowly and prints with a sagging roof). max_rounds: fill-and-vent rounds."""
+
+    diameter_mm: float = 1.5
+    min_wall_mm: float = 1.0
+    max_tilt_deg: float = 60.0
+    max_rounds: int = 4
+    fill: FillParams = field(default_factory=FillParams)
+
+    def validate(self) -> None:
+        check_numbers(self, "vents", positive=("diameter_mm", "max_rounds"),
+                      non_negative=("min_wall_mm", "max_tilt_deg"))
+        if not self.max_tilt_deg < 90.0:
+            raise InputError(f"vents parameter max_tilt_deg = {self.max_tilt_deg!r} must be below 90 (a vent must "
+                             "rise all the way)", fix="give max_tilt_deg as e.g. 60 (its default)")
+        self.fill.validate()
+
+
+@dataclass
+class Vent:
+    """One vent channel: from `start` (in the pocket, below its top) along `direction` for
+    `length_mm`, out of the mold; the parts it was cut from."""
+
+    start: np.ndarray
+    direction: np.ndarray
+    length_mm: float
+    tilt_deg: float
+    pocket_mm3: float
+    round: int
+    parts: list[str]
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.start + self.length_mm * self.direction
+
+    def to_dict(self) -> dict:
+        r = lambda v: [round(float(x), 4) for x in v]  # noqa: E731
+        return {"start": r(self.start), "end": r(self.end), "direction": r(self.direction),
+                "length_mm": round(self.length_mm, 3), "tilt_deg": round(self.tilt_deg, 2),
+                "route": "straight up" if self.tilt_deg == 0.0 else f"tilted {self.tilt_deg:g} deg from casting_up "
+                         "(straight up crosses other cast space or the lumen)",
+                "pocket_mm3": round(self.pocket_mm3, 3), "round": self.round, "parts": list(self.parts)}
+
+
+@dataclass
+class VentReport:
+    """casting_up, the trapped air before and after the vents, and the vents."""
+
+    casting_up: np.ndarray
+    before: FillResult
+    after: FillResult
+    vents: list[Vent]
+    diameter_mm: float
+    warnings: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        """Keys `casting_up`, `trapped_air_mm3` {before, after}, `vents`, `fill` for report.json."""
+        return {
+            "casting_up": [round(float(x), 6) for x in self.casting_up],
+            "trapped_air_mm3": {"before": round(self.before.trapped_mm3, 3), "after": round(self.after.trapped_mm3, 3)},
+            "vents": [v.to_dict() for v in self.vents],
+            "fill": {"voxel_mm": round(self.before.voxel_mm, 4), "cast_voxels": self.before.cast_voxels,
+                     "pockets_before": [p.to_dict() for p in self.before.pockets],
+                     "pockets_after": [p.to_dict() for p in self.after.pockets],
+                     "unresolved_mm3": {"before": round(self.before.unresolved_mm3, 3),
+                                        "after": round(self.after.unresolved_mm3, 3)},
+                     "vent_diameter_mm": self.diameter_mm},
+        }
+
+
+@dataclass
+class VentedMold:
+    """The mold parts and the core with the vents cut, and the report."""
+
+    parts: dict[str, TriMesh]
+    core: TriMesh
+    report: VentReport
+
+
+def casting_up(tbt: TBTResult) -> np.ndarray:
+    """Unit vector up while casting: the connection disk's axis, from the tree to the disk."""
+    up = np.asarray(tbt.top_axis, dtype=np.float64)
+    return up / np.linalg.norm(up)
+
+
+class _Obstacles:
+    """What a vent must keep `min_wall_mm` away from: the cast space and the core's lumen
+    (gross shape ∪ complete lumen), tested by winding number at points along the vent."""
+
+    def __init__(self, tbt: TBTResult):
+        gross = tbt.solids.get("gross") or tbt.gross.to_manifold()
+        lumen = tbt.solids.get("complete_lumen") or tbt.complete_lumen.to_manifold()
+        self.solid = gross + lumen
+
+    def inside(self, points: np.ndarray) -> np.ndarray:
+        return np.asarray(self.solid.winding_number(np.ascontiguousarray(points, dtype=np.float64))) != 0
+
+
+def _box_exit(start: np.ndarray, d: np.ndarray, body: BodyResult, frame: MainFrame) -> float:
+    """Distance along the unit d from `start` (in the box) to where it leaves the mold's box."""
+    o, v = frame.to_local(start), frame.rotation @ d
+    with np.errstate(divide="ignore"):
+        t = np.where(v > 0, (body.local_max - o) / v, np.where(v < 0, (body.local_min - o) / v, np.inf))
+    return float(t.min())
+
+
+def _candidates(up: np.ndarray, max_tilt_deg: float) -> list[tuple[float, np.ndarray]]:
+    """(tilt, direction): straight up first, then rings of growing tilt."""
+    rot = across_frame(up)
+    out = [(0.0, up.copy())]
+    tilt = _TILT_STEP_DEG
+    while tilt <= max_tilt_deg + 1e-9:
+        t = math.radians(tilt)
+        for a in np.arange(_AZIMUTHS) * 2 * math.pi / _AZIMUTHS:
+            d = math.cos(t) * up + math.sin(t) * (math.cos(a) * rot[0] + math.sin(a) * rot[1])
+            out.append((tilt, d / np.linalg.norm(d)))
+        tilt += _TILT_STEP_DEG
+    return out
+
+
+def _ring_offsets(d: np.ndarray, radii: tuple[float, ...], counts: tuple[int, ...]) -> np.ndarray:
+    """(k, 3) offsets across d: the axis (0) and rings of `counts[i]` points at `radii[i]`."""
+    rot = across_frame(d)
+    out = [np.zeros(3)]
+    for radius, n in zip(radii, counts):
+        a = np.arange(n) * 2 * math.pi / n
+        out += list(radius * (np.cos(a)[:, None] * rot[0] + np.sin(a)[:, None] * rot[1]))
+    return np.array(out)
+
+
+def _clear(start: np.ndarray, d: np.ndarray, tilt_deg: float, length: float, obstacles: _Obstacles,
+           voxel_mm: float, params: VentParams, wall_mm: float) -> bool:
+    """Whether a vent from `start` along d leaves the cast within the wall (its pocket's
+    ceiling is mold, not the lumen) and then keeps min_wall_mm from every cast space and
+    the lumen until it is out of the mold."""
+    r = params.diameter_mm / 2
+    step = voxel_mm * _SAMPLE_PER_VOXEL
+    s = np.arange(0.0, wall_mm + 3 * voxel_mm, step / 2)
+    inside = obstacles.inside(start + s[:, None] * d)
+    out = np.flatnonzero(~inside)
+    if not len(out) or inside[out[0]:].any():
+        return False
+    # past the ceiling by the vent's width on its lower side, the rest must be clear
+    begin = s[out[0]] + (r + params.min_wall_mm) * (1.0 + math.tan(math.radians(tilt_deg))) + voxel_mm
+    s = np.arange(begin, length + step, step)
+    offsets = _ring_offsets(d, (r, r + params.min_wall_mm), _RING_POINTS)
+    points = start + s[:, None, None] * d + offsets[None, :, :]
+    return not obstacles.inside(points.reshape(-1, 3)).any()
+
+
+def _cylinder(start: np.ndarray, d: np.ndarray, length: float, radius: float) -> m3d.Manifold:
+    rot = across_frame(d)
+    return m3d.Manifold.cylinder(length, radius, radius, _SEGMENTS).transform(np.hstack([rot.T, start[:, None]]))
+
+
+def _cut(solids: dict[str, m3d.Manifold], vent: m3d.Manifold) -> dict[str, m3d.Manifold] | None:
+    """The solids the vent crosses, with the vent cut out; None if one falls apart."""
+    box = np.asarray(vent.bounding_box(), dtype=np.float64).reshape(-1)  # (x0, y0, z0, x1, y1, z1)
+    box_lo, box_hi = box[:3], box[3:]
+    out = {}
+    for name, solid in solids.items():
+        b = np.asarray(solid.bounding_box(), dtype=np.float64).reshape(-1)
+        if np.any(b[3:] < box_lo) or np.any(b[:3] > box_hi):
+            continue
+        cut = solid - vent
+        if solid.volume() - cut.volume() <= _CROSSED_MM3:
+            continue
+        if cut.status() != m3d.Error.NoError or len(cut.decompose()) != 1:
+            return None
+        out[name] = cut
+    return out
+
+
+def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: BodyResult, frame: MainFrame,
+              params: VentParams = VentParams(), wall: WallParams = WallParams()) -> VentedMold:
+    """The trapped air of the cast space before and after vents, and the mold parts and core
+    with the vents cut (module docstring). `core` is the core solid (its plate is crossed by
+    vents that go up); a part no vent crosses is returned as it was (the same object)."""
+    params.validate()
+    up = casting_up(tbt)
+    voxel = params.fill.voxel_for(wall.wall_mm)
+    grid = voxelize(tbt.part, up, voxel, params.fill.max_voxels)
+    warnings = list(grid.warnings)
+    openings = grid.above(float(up @ tbt.top_point))
+    before = trapped_air(grid, openings)
+    obstacles = _Obstacles(tbt)
+    solids = {name: mesh.to_manifold() for name, mesh in parts.items()} | {"core": core.to_manifold()}
+    lumen = tbt.solids.get("complete_lumen") or tbt.complete_lumen.to_manifold()
+    r = params.diameter_mm / 2
+    result, vents = before, []
+    for rnd in range(1, params.max_rounds + 1):
+        made = 0
+        for pocket in result.pockets:
+            vent = _vent(pocket, up, grid, obstacles, solids, lumen, body, frame, params, wall, rnd)
+            if vent is None:
+                warnings.append(f"vents: no straight vent within {params.max_tilt_deg:g} deg of casting_up leaves the "
+                                f"{pocket.volume_mm3:.1f} mm3 of air trapped at {_fmt(pocket.top)} without crossing "
+                                "other cast space or the lumen; vent it by hand")
+                continue
+            vents.append(vent)
+            made += 1
+            openings |= grid.near_segments(vent.start, vent.end, max(r, grid.voxel_mm))
+        if not made:
+            break
+        result = trapped_air(grid, openings)
+        if not result.pockets:
+            break
+    if result.pockets:
+        warnings.append(f"vents: {result.trapped_mm3:.1f} mm3 of air stays trapped in {len(result.pockets)} pocket(s), "
+                        f"the largest at {_fmt(result.pockets[0].top)}")
+    crossed = {name for v in vents for name in v.parts}
+    out = {name: printable(name, TriMesh.from_manifold(solids[name])) if name in crossed else mesh
+           for name, mesh in parts.items()}
+    vented_core = printable("core", TriMesh.from_manifold(solids["core"])) if "core" in crossed else core
+    report = VentReport(up, before, result, vents, params.diameter_mm, warnings)
+    return VentedMold(out, vented_core, report)
+
+
+def _vent(pocket: Pocket, up: np.ndarray, grid: VoxelGrid, obstacles: _Obstacles, solids: dict[str, m3d.Manifold],
+          lumen: m3d.Manifold, body: BodyResult, frame: MainFrame, params: VentParams, wall: WallParams,
+          rnd: int) -> Vent | None:
+    """The least tilted clear vent from the pocket's top, cut from `solids` (updated in
+    place); None if there is none."""
+    r = params.diameter_mm / 2
+    for tilt, d in _candidates(up, params.max_tilt_deg):
+        # from a voxel below the top voxel's centre: the channel opens into the pocket
+        start = pocket.top - grid.voxel_mm * d
+        length = _box_exit(start, d, body, frame) + _OUT_MM
+        if not _clear(start, d, tilt, length, obstacles, grid.voxel_mm, params, wall.wall_mm):
+            continue
+        vent_solid = _cylinder(start, d, length, r)
+        if (vent_solid ^ lumen).volume() > _CROSSED_MM3:
+            continue  # the vent would open the core's lumen
+        cut = _cut(solids, vent_solid)
+        if cut is None:
+            continue
+        solids.update(cut)
+        return Vent(start, d, length, tilt, pocket.volume_mm3, rnd, sorted(cut))
+    return None
+
+
+def _fmt(p: np.ndarray) -> str:
+    return "(" + ", ".join(f"{x:.1f}" for x in p) + ")"
