@@ -36,6 +36,11 @@ def add_design_options(parser: argparse.ArgumentParser) -> list[argparse.Action]
         g.add_argument("--theta-min-deg", type=float, default=None,
                        help="fixed theta threshold for every branch (paper: 106); default: Eq. 1 with each "
                             "branch's radius"),
+        g.add_argument("--vent-diameter-mm", type=float, default=1.5,
+                       help="diameter of the vent channels from each pocket of trapped air (default 1.5)"),
+        g.add_argument("--fill-voxel-mm", type=float, default=None,
+                       help="voxel of the casting fill simulation that finds the trapped air (default: a quarter "
+                            "of the wall, 0.5 for the 2 mm wall)"),
         g.add_argument("--no-picture", action="store_true", help="skip the exploded-view PNG"),
     ]
 
@@ -57,6 +62,8 @@ def params_from_args(args: argparse.Namespace):
                      plate_inset_mm=args.plate_inset_mm),
         cutting=replace(p.cutting, grid_mm=args.grid_mm),
         criticality=replace(p.criticality, fixed_theta_min_deg=args.theta_min_deg),
+        vents=replace(p.vents, diameter_mm=args.vent_diameter_mm,
+                      fill=replace(p.vents.fill, voxel_mm=args.fill_voxel_mm)),
     )
     p.validate()
     return p
@@ -75,6 +82,9 @@ def design_and_write(case, params, outdir: Path, picture: bool) -> int:
     print(f"mold: {len(result.parts)} parts, {len(result.critical_edges)} critical edges, "
           f"{len(result.cutting_planes)} cutting planes, design {t['total']:.2f} s")
     print(f"  core: {result.core.volume_mm3 / 1000:.2f} cm3, narrowest branch {result.core.narrowest_diameter_mm:.2f} mm")
+    air = result.vents.to_dict()["trapped_air_mm3"]
+    print(f"  trapped air while casting: {air['before']:.1f} mm3 before the vents, {air['after']:.1f} mm3 after "
+          f"({len(result.vents.vents)} vents)")
     for part in result.parts:
         d = part.pull.direction
         pull = "none" if d is None else "(" + ", ".join(f"{x:+.3f}" for x in d) + ")"

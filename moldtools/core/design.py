@@ -28,6 +28,7 @@ from moldtools.core.pipeline import MoldPart, run_steps
 from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.steps.s12_core import CoreResult
 from moldtools.core.steps.s13_assembly import AssemblyReport
+from moldtools.core.steps.s14_vents import VentReport
 from moldtools.core.geometry.tree import CenterlineTree
 
 REPORT_VERSION = 1
@@ -54,6 +55,7 @@ class DesignResult:
     warnings: list[str]
     timings_s: dict[str, float]
     steps: dict = field(default_factory=dict, repr=False, compare=False)
+    vents: VentReport | None = None  # casting_up, the trapped air before and after, the vents
 
     def report(self, files: dict[str, str] | None = None) -> dict:
         """The `report.json` content (version 1 keys; later versions only add keys)."""
@@ -80,6 +82,7 @@ class DesignResult:
             ],
             "core": {"file": files.get("core"), **self.core.to_dict()},
             "assembly": self.assembly.to_dict(),
+            **(self.vents.to_dict() if self.vents is not None else {}),
             "critical_edges": [e.to_dict() for e in self.critical_edges],
             "cutting_planes": [p.to_dict() for p in self.cutting_planes],
             "checks": self.checks.to_dict(),
@@ -105,9 +108,10 @@ def run_design(case: AirwayCase, params: DesignParams | None = None, planes: lis
     steps, timings = run_steps(case, params, planes, previous.steps if previous is not None else None,
                                cancelled=cancelled)
     timings["total"] = time.perf_counter() - t0
-    tree, cut, theta, parts, pulls = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "pulls"))
+    tree, cut, theta, parts, vents = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "vents"))
+    pulls = vents.pulls  # the final parts, with the vents cut
     warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
-                + pulls.warnings + steps["core"].warnings + steps["assembly"].report.warnings)
+                + pulls.warnings + steps["core"].warnings + vents.report.warnings + steps["assembly"].report.warnings)
     return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, steps["body"], cut.mesh,
-                        theta.critical, parts.planes + pulls.extra_planes, pulls.parts, steps["core"],
-                        steps["assembly"].report, steps["checks"], warnings, timings, steps)
+                        theta.critical, parts.planes + pulls.extra_planes, pulls.parts, vents.core,
+                        steps["assembly"].report, steps["checks"], warnings, timings, steps, vents.report)

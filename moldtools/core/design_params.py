@@ -15,6 +15,7 @@ from moldtools.core.steps.s09_pull import PullParams
 from moldtools.core.steps.s11_checks import ChecksParams
 from moldtools.core.steps.s12_core import CoreParams
 from moldtools.core.steps.s13_assembly import AssemblyParams
+from moldtools.core.steps.s14_vents import VentParams
 
 
 @dataclass
@@ -33,6 +34,7 @@ class DesignParams:
     core: CoreParams = field(default_factory=CoreParams)
     assembly: AssemblyParams = field(default_factory=AssemblyParams)
     checks: ChecksParams = field(default_factory=ChecksParams)
+    vents: VentParams = field(default_factory=VentParams)
     # theta is checked only at centerline edges: a part that still fails (no pull cone, or it
     # comes too close to the cast when pulled) is cut again through where it fails
     # (`_fix_planes`), at most this many extra cuts in all
@@ -48,7 +50,7 @@ class DesignParams:
             raise InputError(f"design parameter max_extra_cuts = {self.max_extra_cuts!r} must be a whole number >= 0",
                              fix="give max_extra_cuts as 0 or more (its default: 10)")
         for step in (self.wall, self.tbt, self.body, self.cutting, self.criticality, self.clean, self.pull,
-                     self.core, self.assembly, self.checks):
+                     self.core, self.assembly, self.checks, self.vents):
             step.validate()
 
     def to_dict(self) -> dict:

@@ -12,7 +12,9 @@ Paper sections: tree 3.3.1 (the centerline as a tree, Douglas-Peucker), frame 3.
 plane), tbt 2.2 (TBT part), body 3.2.2 (main body), cutting_mesh 3.3.1 (cutting mesh, parts A
 and B), criticality 3.3.1 (theta, Eq. 1), cutting_planes 3.3.1 and Fig. 13 (selective
 planes, ordered), parts 3.3.1 (sub-parts), pulls (the parts' pull directions, and the extra
-cuts where one does not come off), core 3.4 (complete lumen and plate), assembly 3.3.2 (the
+cuts where one does not come off), core 3.4 (complete lumen and plate), vents 3.3.2 (the
+trapped air while casting, and vent channels cut from the parts and the core plate: from
+here on the parts and the core are the vented ones), assembly 3.3.2 (the
 parts' blocking graph and a removal order; reported), checks (watertight, volumes, walls,
 demolding, the core against the parts).
 """
@@ -23,7 +25,7 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
-from moldtools.core.steps.s04_main_body import build_main_body
+from moldtools.core.steps.s04_main_body import BodyResult, build_main_body
 from moldtools.core.case import AirwayCase
 from moldtools.core.steps.s01_centerline_tree import simplify_tree
 from moldtools.core.steps.s11_checks import LumenDistance, run_checks
@@ -38,6 +40,7 @@ from moldtools.core.geometry.printable import printable
 from moldtools.core.steps.s09_pull import PullResult
 from moldtools.core.steps.s12_core import CoreResult, build_core
 from moldtools.core.steps.s13_assembly import AssemblyReport, assembly_order
+from moldtools.core.steps.s14_vents import VentReport, vent_mold
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
 from moldtools.core.steps.s03_tbt_part import TBTResult, build_tbt
 from moldtools.core.geometry.tree import CenterlineTree
@@ -200,6 +203,30 @@ def _core(tbt: TBTResult, body, tree: TreeStep, params: DesignParams) -> CoreRes
 
 
 @dataclass
+class VentsStep:
+    """The pulls result with the vented parts, the vented core and the main body less the
+    vent channels (what the assembly, the checks and the files use), and the vents report."""
+
+    pulls: PullsStep
+    core: CoreResult
+    body: BodyResult
+    report: VentReport
+
+
+def _vents(pulls: PullsStep, core: CoreResult, body, frame, params: DesignParams) -> VentsStep:
+    """Vents from every pocket of trapped air, cut from the parts and the core plate; a part
+    no vent crosses keeps its demolding assessment."""
+    vented = vent_mold({p.name: p.mesh for p in pulls.parts}, core.core, pulls.tbt, body, frame, params.vents,
+                       params.wall)
+    parts = [replace(p, mesh=vented.parts[p.name]) for p in pulls.parts]
+    demolds = {p.name: d for p in pulls.parts if (d := pulls.demolds.get(p.name)) is not None
+               and vented.parts[p.name] is p.mesh}
+    if vented.core is not core.core:
+        core = replace(core, core=vented.core, volume_mm3=vented.core.volume(), solid=vented.core.to_manifold())
+    return VentsStep(replace(pulls, parts=parts, demolds=demolds), core, vented.body, vented.report)
+
+
+@dataclass
 class AssemblyStep:
     """The assembly report, and each (part, obstacle) pair's blocking by content for reuse."""
 
@@ -207,9 +234,10 @@ class AssemblyStep:
     memo: dict = field(default_factory=dict, repr=False)
 
 
-def _assembly(pulls: PullsStep, body, params: DesignParams, previous: dict | None) -> AssemblyStep:
+def _assembly(vents: VentsStep, body, params: DesignParams, previous: dict | None) -> AssemblyStep:
     """The rigid obstacle of the core is its plate: the rest of the core (the lumen, the loft)
     lies inside the silicone, which keeps every mold part >= the wall away from it."""
+    pulls = vents.pulls
     memo = previous["assembly"].memo if previous is not None and "assembly" in previous else {}
     solids = {p.name: p.mesh.to_manifold() for p in pulls.parts}
     keys = {p.name: AssessmentCache.digest(p.mesh) for p in pulls.parts} | {"core": AssessmentCache.digest(body.plate_gross)}
@@ -218,18 +246,19 @@ def _assembly(pulls: PullsStep, body, params: DesignParams, previous: dict | Non
     return AssemblyStep(report, memo)
 
 
-def _checks(pulls: PullsStep, core: CoreResult, body, case: AirwayCase, params: DesignParams, previous: dict | None):
-    """The self-checks; for a part the previous run had exactly so, its walls check and its
-    overlap with the same core are kept."""
+def _checks(vents: VentsStep, case: AirwayCase, params: DesignParams, previous: dict | None):
+    """The self-checks (of the vented parts, core and body); for a part the previous run had
+    exactly so, its walls check and its overlap with the same core are kept."""
+    pulls, core, body = vents.pulls, vents.core, vents.body
     walled, core_known = {}, {}
     if previous is not None and "checks" in previous:
-        old = {p.name: p.mesh for p in previous["pulls"].parts}
+        old = {p.name: p.mesh for p in previous["vents"].pulls.parts}
         before = previous["checks"]
         for part in pulls.parts:
             was = old.get(part.name)
             if was is not None and AssessmentCache.digest(was) == AssessmentCache.digest(part.mesh):
                 walled[part.name] = next(w for w in before.walls if w.part == part.name)
-                if before.core is not None and previous.get("core") is core:
+                if before.core is not None and previous["vents"].core is core:
                     core_known[part.name] = before.core.overlaps.get(part.name, 0.0)
     return run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in pulls.parts],
                       params.checks, params.wall, pulls.lumen_distance, pulls.demolds, walled, core.solid, core_known)
@@ -246,8 +275,9 @@ STEPS: tuple[Step, ...] = (
     Step("parts", ("cutting_mesh", "cutting_planes", "tbt", "body", "frame", "params", "previous"), _parts),
     Step("pulls", ("parts", "frame", "tree", "body", "case", "params", "planes", "previous"), _pulls),
     Step("core", ("tbt", "body", "tree", "params"), _core),
-    Step("assembly", ("pulls", "body", "params", "previous"), _assembly),
-    Step("checks", ("pulls", "core", "body", "case", "params", "previous"), _checks),
+    Step("vents", ("pulls", "core", "body", "frame", "params"), _vents),
+    Step("assembly", ("vents", "body", "params", "previous"), _assembly),
+    Step("checks", ("vents", "case", "params", "previous"), _checks),
 )
 STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)
 

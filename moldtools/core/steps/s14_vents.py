@@ -20,7 +20,7 @@ sub-top of a vented pocket) get their own vents, for up to `max_rounds` rounds.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import manifold3d as m3d
 import numpy as np
@@ -132,10 +132,12 @@ class VentReport:
 
 @dataclass
 class VentedMold:
-    """The mold parts and the core with the vents cut, and the report."""
+    """The mold parts and the core with the vents cut, the main body with the vent channels
+    taken out of its box (what the parts and the cavity fill now), and the report."""
 
     parts: dict[str, TriMesh]
     core: TriMesh
+    body: BodyResult
     report: VentReport
 
 
@@ -249,7 +251,7 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
     solids = {name: mesh.to_manifold() for name, mesh in parts.items()} | {"core": core.to_manifold()}
     lumen = tbt.solids.get("complete_lumen") or tbt.complete_lumen.to_manifold()
     r = params.diameter_mm / 2
-    result, vents = before, []
+    result, vents, channels = before, [], []
     for rnd in range(1, params.max_rounds + 1):
         made = 0
         for pocket in result.pockets:
@@ -260,6 +262,7 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
                                 "other cast space or the lumen; vent it by hand")
                 continue
             vents.append(vent)
+            channels.append(_cylinder(vent.start, vent.direction, vent.length_mm, r))
             made += 1
             openings |= grid.near_segments(vent.start, vent.end, max(r, grid.voxel_mm))
         if not made:
@@ -275,7 +278,19 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
            for name, mesh in parts.items()}
     vented_core = printable("core", TriMesh.from_manifold(solids["core"])) if "core" in crossed else core
     report = VentReport(up, before, result, vents, params.diameter_mm, warnings)
-    return VentedMold(out, vented_core, report)
+    return VentedMold(out, vented_core, _without(body, channels), report)
+
+
+def _without(body: BodyResult, channels: list[m3d.Manifold]) -> BodyResult:
+    """The main body with the vent channels taken out of its box and of the body solid."""
+    if not channels:
+        return body
+    cut = m3d.Manifold.batch_boolean(channels, m3d.OpType.Add)
+    solids = {"box": body.solids.get("box") or body.box.to_manifold(),
+              "body": body.solids.get("body") or body.body.to_manifold()}
+    solids = {name: solid - cut for name, solid in solids.items()}
+    return replace(body, box=TriMesh.from_manifold(solids["box"]), body=TriMesh.from_manifold(solids["body"]),
+                   solids={**body.solids, **solids})
 
 
 def _vent(pocket: Pocket, up: np.ndarray, grid: VoxelGrid, obstacles: _Obstacles, solids: dict[str, m3d.Manifold],
