@@ -152,20 +152,28 @@ def voxelize(mesh: TriMesh, up: np.ndarray, voxel_mm: float, max_voxels: int = F
     lo, hi = tri.reshape(-1, 3).min(axis=0), tri.reshape(-1, 3).max(axis=0)
     h = float(voxel_mm)
     warnings = []
-    n = np.prod(np.ceil((hi - lo) / h) + 2 * _PAD + 1)
+    n = math.prod(_layout(lo, hi, h, _RETRIES)[1])
     if n > max_voxels:
-        coarse = h * (n / max_voxels) ** (1.0 / 3.0) * 1.02
-        warnings.append(f"fill: the cast space needs {n:.3g} voxels of {h:g} mm; simulated at {coarse:.3g} mm "
+        asked = n
+        while n > max_voxels:
+            h *= (n / max_voxels) ** (1.0 / 3.0) * 1.01
+            n = math.prod(_layout(lo, hi, h, _RETRIES)[1])
+        warnings.append(f"fill: the cast space needs {asked:.3g} voxels of {voxel_mm:g} mm; simulated at {h:.3g} mm "
                         f"instead (limit {max_voxels:.3g} voxels)")
-        h = coarse
     for attempt in range(_RETRIES):
-        origin = lo - (_PAD + _JITTER * (attempt + 1)) * h
-        shape = tuple(int(s) for s in np.ceil((hi - origin) / h).astype(int) + _PAD)
+        origin, shape = _layout(lo, hi, h, attempt + 1)
         inside = _ray_fill(tri, origin, h, shape)
         if inside is not None:
             return VoxelGrid(rotation, origin, h, inside, warnings)
     raise GeometryError("fill: the cast space could not be voxelised (rays cross it an odd number of times: "
                         "it is not a closed solid)")
+
+
+def _layout(lo: np.ndarray, hi: np.ndarray, h: float, attempt: int) -> tuple[np.ndarray, tuple[int, int, int]]:
+    """Grid origin and shape around the box lo..hi (grid frame) for voxel h; the origin is
+    shifted by `attempt` jitters (the largest shape at attempt _RETRIES)."""
+    origin = lo - (_PAD + _JITTER * attempt) * h
+    return origin, tuple(int(s) for s in np.ceil((hi - origin) / h).astype(int) + _PAD)
 
 
 def _ray_fill(tri: np.ndarray, origin: np.ndarray, h: float, shape: tuple[int, int, int]) -> np.ndarray | None:
