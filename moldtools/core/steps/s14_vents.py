@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import Callable, Iterator
 
 import manifold3d as m3d
 import numpy as np
@@ -147,17 +148,8 @@ def casting_up(tbt: TBTResult) -> np.ndarray:
     return up / np.linalg.norm(up)
 
 
-class _Obstacles:
-    """What a vent must keep `min_wall_mm` away from: the cast space and the core's lumen
-    (gross shape ∪ complete lumen), tested by winding number at points along the vent."""
-
-    def __init__(self, tbt: TBTResult):
-        gross = tbt.solids.get("gross") or tbt.gross.to_manifold()
-        lumen = tbt.solids.get("complete_lumen") or tbt.complete_lumen.to_manifold()
-        self.solid = gross + lumen
-
-    def inside(self, points: np.ndarray) -> np.ndarray:
-        return np.asarray(self.solid.winding_number(np.ascontiguousarray(points, dtype=np.float64))) != 0
+def _inside(solid: m3d.Manifold, points: np.ndarray) -> np.ndarray:
+    return np.asarray(solid.winding_number(np.ascontiguousarray(points, dtype=np.float64))) != 0
 
 
 def _box_exit(start: np.ndarray, d: np.ndarray, body: BodyResult, frame: MainFrame) -> float:
@@ -192,7 +184,7 @@ def _ring_offsets(d: np.ndarray, radii: tuple[float, ...], counts: tuple[int, ..
     return np.array(out)
 
 
-def _clear(start: np.ndarray, d: np.ndarray, tilt_deg: float, length: float, obstacles: _Obstacles,
+def _clear(start: np.ndarray, d: np.ndarray, tilt_deg: float, length: float, obstacles: m3d.Manifold,
            voxel_mm: float, params: VentParams, wall_mm: float) -> bool:
     """Whether a vent from `start` along d leaves the cast within the wall (its pocket's
     ceiling is mold, not the lumen) and then keeps min_wall_mm from every cast space and
@@ -200,7 +192,7 @@ def _clear(start: np.ndarray, d: np.ndarray, tilt_deg: float, length: float, obs
     r = params.diameter_mm / 2
     step = voxel_mm * _SAMPLE_PER_VOXEL
     s = np.arange(0.0, wall_mm + 3 * voxel_mm, step / 2)
-    inside = obstacles.inside(start + s[:, None] * d)
+    inside = _inside(obstacles, start + s[:, None] * d)
     out = np.flatnonzero(~inside)
     if not len(out) or inside[out[0]:].any():
         return False
@@ -209,7 +201,7 @@ def _clear(start: np.ndarray, d: np.ndarray, tilt_deg: float, length: float, obs
     s = np.arange(begin, length + step, step)
     offsets = _ring_offsets(d, (r, r + params.min_wall_mm), _RING_POINTS)
     points = start + s[:, None, None] * d + offsets[None, :, :]
-    return not obstacles.inside(points.reshape(-1, 3)).any()
+    return not _inside(obstacles, points.reshape(-1, 3)).any()
 
 
 def _cylinder(start: np.ndarray, d: np.ndarray, length: float, radius: float) -> m3d.Manifold:
@@ -247,7 +239,9 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
     warnings = list(grid.warnings)
     openings = grid.above(float(up @ tbt.top_point))
     before = trapped_air(grid, openings)
-    obstacles = _Obstacles(tbt)
+    # what a vent must keep min_wall_mm away from: the cast space and the core's lumen
+    obstacles = (tbt.solids.get("gross") or tbt.gross.to_manifold()) + (
+        tbt.solids.get("complete_lumen") or tbt.complete_lumen.to_manifold())
     solids = {name: mesh.to_manifold() for name, mesh in parts.items()} | {"core": core.to_manifold()}
     lumen = tbt.solids.get("complete_lumen") or tbt.complete_lumen.to_manifold()
     r = params.diameter_mm / 2
@@ -293,18 +287,30 @@ def _without(body: BodyResult, channels: list[m3d.Manifold]) -> BodyResult:
                    solids={**body.solids, **solids})
 
 
-def _vent(pocket: Pocket, up: np.ndarray, grid: VoxelGrid, obstacles: _Obstacles, solids: dict[str, m3d.Manifold],
-          lumen: m3d.Manifold, body: BodyResult, frame: MainFrame, params: VentParams, wall: WallParams,
-          rnd: int) -> Vent | None:
-    """The least tilted clear vent from the pocket's top, cut from `solids` (updated in
-    place); None if there is none."""
-    r = params.diameter_mm / 2
+def clear_routes(top: np.ndarray, up: np.ndarray, obstacles: m3d.Manifold, exit_mm: Callable[[np.ndarray, np.ndarray], float],
+                 voxel_mm: float, params: VentParams = VentParams(), wall_mm: float = WallParams.wall_mm
+                 ) -> Iterator[tuple[float, np.ndarray, np.ndarray, float]]:
+    """Straight vent routes from a pocket's `top` (the centre of its highest voxel), least
+    tilted from `up` first: (tilt deg, direction, start, length) of each that leaves the
+    `obstacles` (the cast space and the lumen) within the wall and then keeps min_wall_mm from
+    them up to `exit_mm(start, direction)` + 1 mm, where it is out of the mold."""
     for tilt, d in _candidates(up, params.max_tilt_deg):
         # from a voxel below the top voxel's centre: the channel opens into the pocket
-        start = pocket.top - grid.voxel_mm * d
-        length = _box_exit(start, d, body, frame) + _OUT_MM
-        if not _clear(start, d, tilt, length, obstacles, grid.voxel_mm, params, wall.wall_mm):
-            continue
+        start = top - voxel_mm * d
+        length = exit_mm(start, d) + _OUT_MM
+        if _clear(start, d, tilt, length, obstacles, voxel_mm, params, wall_mm):
+            yield tilt, d, start, length
+
+
+def _vent(pocket: Pocket, up: np.ndarray, grid: VoxelGrid, obstacles: m3d.Manifold, solids: dict[str, m3d.Manifold],
+          lumen: m3d.Manifold, body: BodyResult, frame: MainFrame, params: VentParams, wall: WallParams,
+          rnd: int) -> Vent | None:
+    """The least tilted clear vent from the pocket's top that opens neither the lumen nor a
+    part into two, cut from `solids` (updated in place); None if there is none."""
+    r = params.diameter_mm / 2
+    exit_mm = lambda start, d: _box_exit(start, d, body, frame)  # noqa: E731
+    for tilt, d, start, length in clear_routes(pocket.top, up, obstacles, exit_mm, grid.voxel_mm, params,
+                                               wall.wall_mm):
         vent_solid = _cylinder(start, d, length, r)
         if (vent_solid ^ lumen).volume() > _CROSSED_MM3:
             continue  # the vent would open the core's lumen
