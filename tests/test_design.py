@@ -85,6 +85,20 @@ def test_design_writes_watertight_parts_that_fill_the_body(designed):
 
 
 @pytest.mark.slow
+def test_the_report_gives_casting_up_the_trapped_air_and_the_vents(designed):
+    proc, out, _ = designed
+    report = json.loads((out / "report.json").read_text())
+    assert np.isclose(np.linalg.norm(report["casting_up"]), 1.0)
+    air = report["trapped_air_mm3"]
+    assert air["before"] > 0 and air["after"] == 0.0
+    assert report["vents"] and f"{air['before']:.1f} mm3 before the vents" in proc.stdout
+    names = {p["name"] for p in report["parts"]} | {"core"}
+    for vent in report["vents"]:
+        assert vent["parts"] and set(vent["parts"]) <= names
+        assert np.dot(vent["direction"], report["casting_up"]) > 0.5  # it rises all the way
+
+
+@pytest.mark.slow
 def test_exit_status_and_messages_follow_the_checks(designed):
     proc, out, _ = designed
     report = json.loads((out / "report.json").read_text())

@@ -44,7 +44,7 @@ class DesignResult:
     simplify_report: dict
     frame: MainFrame
     tbt: TBTResult
-    body: BodyResult
+    body: BodyResult  # as made: less the vent channels
     cutting: CuttingMesh
     critical_edges: list[CriticalEdge]
     cutting_planes: list[PlaneRecord]  # as applied, in order: theta planes, then extra cuts
@@ -112,6 +112,6 @@ def run_design(case: AirwayCase, params: DesignParams | None = None, planes: lis
     pulls = vents.pulls  # the final parts, with the vents cut
     warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
                 + pulls.warnings + steps["core"].warnings + vents.report.warnings + steps["assembly"].report.warnings)
-    return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, steps["body"], cut.mesh,
+    return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, vents.body, cut.mesh,
                         theta.critical, parts.planes + pulls.extra_planes, pulls.parts, vents.core,
                         steps["assembly"].report, steps["checks"], warnings, timings, steps, vents.report)
