@@ -144,7 +144,8 @@ def test_open_centimetre_lumen_is_refused_and_nothing_written(tmp_path):
 @pytest.mark.parametrize("option", [["--wall-mm", "-1"], ["--grid-mm", "0"], ["--theta-min-deg", "200"],
                                     ["--squeezed-wall-mm", "3"], ["--squeezed-wall-mm", "0"], ["--scale", "0"],
                                     ["--scale", "nan"], ["--disk-thickness-mm", "0"], ["--margin-mm", "nan"],
-                                    ["--simplify-mm", "-1"], ["--loft-mm", "inf"], ["--plate-inset-mm", "-2"]])
+                                    ["--simplify-mm", "-1"], ["--loft-mm", "inf"], ["--plate-inset-mm", "-2"],
+                                    ["--vent-diameter-mm", "0"], ["--fill-voxel-mm", "-0.5"]])
 def test_nonsense_parameters_are_refused(tmp_path, option):
     out = tmp_path / "out"
     proc = _cli("design", SHARED / "data" / "lidc0066" / "LIDC0066_airway_gen0-4_mm.stl",

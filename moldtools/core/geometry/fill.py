@@ -35,7 +35,7 @@ import numba
 import numpy as np
 from scipy import ndimage
 
-from moldtools.core.errors import GeometryError
+from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.geometry.distance import across_frame
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.params import check_numbers
@@ -68,7 +68,10 @@ class FillParams:
     max_voxels: int = 60_000_000
 
     def validate(self) -> None:
-        check_numbers(self, "fill", positive=("voxel_mm", "max_voxels"))
+        check_numbers(self, "fill", positive=("voxel_mm",))
+        if not (isinstance(self.max_voxels, int) and self.max_voxels >= 1000):
+            raise InputError(f"fill parameter max_voxels = {self.max_voxels!r} must be a whole number >= 1000",
+                             fix="give max_voxels as e.g. 60000000 (its default)")
 
     def voxel_for(self, wall_mm: float) -> float:
         return float(self.voxel_mm) if self.voxel_mm is not None else wall_mm / 4.0

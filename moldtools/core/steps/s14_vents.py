@@ -71,8 +71,10 @@ class VentParams:
     fill: FillParams = field(default_factory=FillParams)
 
     def validate(self) -> None:
-        check_numbers(self, "vents", positive=("diameter_mm", "max_rounds"),
-                      non_negative=("min_wall_mm", "max_tilt_deg"))
+        check_numbers(self, "vents", positive=("diameter_mm",), non_negative=("min_wall_mm", "max_tilt_deg"))
+        if not (isinstance(self.max_rounds, int) and self.max_rounds >= 1):
+            raise InputError(f"vents parameter max_rounds = {self.max_rounds!r} must be a whole number >= 1",
+                             fix="give max_rounds as 1 or more (its default: 4)")
         if not self.max_tilt_deg < 90.0:
             raise InputError(f"vents parameter max_tilt_deg = {self.max_tilt_deg!r} must be below 90 (a vent must "
                              "rise all the way)", fix="give max_tilt_deg as e.g. 60 (its default)")
