@@ -26,7 +26,7 @@ from typing import Callable, Iterator
 import manifold3d as m3d
 import numpy as np
 
-from moldtools.core.errors import InputError
+from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.geometry.distance import across_frame
 from moldtools.core.geometry.fill import FillParams, FillResult, Pocket, VoxelGrid, trapped_air, voxelize
 from moldtools.core.geometry.mesh import TriMesh
@@ -244,7 +244,7 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
     # what a vent must keep min_wall_mm away from: the cast space and the core's lumen
     obstacles = (tbt.solids.get("gross") or tbt.gross.to_manifold()) + (
         tbt.solids.get("complete_lumen") or tbt.complete_lumen.to_manifold())
-    solids = {name: mesh.to_manifold() for name, mesh in parts.items()} | {"core": core.to_manifold()}
+    solids = {name: mesh.to_manifold() for name, mesh in parts.items()}
     lumen = tbt.solids.get("complete_lumen") or tbt.complete_lumen.to_manifold()
     r = params.diameter_mm / 2
     result, vents, channels = before, [], []
@@ -272,9 +272,19 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
     crossed = {name for v in vents for name in v.parts}
     out = {name: printable(name, TriMesh.from_manifold(solids[name])) if name in crossed else mesh
            for name, mesh in parts.items()}
-    vented_core = printable("core", TriMesh.from_manifold(solids["core"])) if "core" in crossed else core
+    through_plate = [c for v, c in zip(vents, channels) if "core" in v.parts]
+    vented_core = _vented_core(core, through_plate) if through_plate else core
     report = VentReport(up, before, result, vents, params.diameter_mm, warnings)
     return VentedMold(out, vented_core, _without(body, channels), report)
+
+
+def _vented_core(core: TriMesh, channels: list[m3d.Manifold]) -> TriMesh:
+    """The core with the vents through its plate: cut once, with all of them (a cut per vent
+    costs ~2 s on a 1M-triangle core); each vent was checked to miss the complete lumen."""
+    cut = core.to_manifold() - m3d.Manifold.batch_boolean(channels, m3d.OpType.Add)
+    if cut.status() != m3d.Error.NoError or len(cut.decompose()) != 1:
+        raise GeometryError(f"vents: the core is not one solid once its plate is vented ({cut.status()})")
+    return printable("core", TriMesh.from_manifold(cut))
 
 
 def _without(body: BodyResult, channels: list[m3d.Manifold]) -> BodyResult:
@@ -320,7 +330,10 @@ def _vent(pocket: Pocket, up: np.ndarray, grid: VoxelGrid, obstacles: m3d.Manifo
         if cut is None:
             continue
         solids.update(cut)
-        return Vent(start, d, length, tilt, pocket.volume_mm3, rnd, sorted(cut))
+        # the core is cut at the end (`_vented_core`); it is crossed where its plate is
+        plate = body.solids.get("plate_gross") or body.plate_gross.to_manifold()
+        core = ["core"] if (vent_solid ^ plate).volume() > _CROSSED_MM3 else []
+        return Vent(start, d, length, tilt, pocket.volume_mm3, rnd, sorted(cut) + core)
     return None
 
 
