@@ -88,9 +88,8 @@ def test_the_sample_traps_air_that_the_vents_release(vented):
 def test_vented_parts_and_core_are_one_watertight_solid_each(vented):
     step, pulls = vented["vents"], vented["pulls"]
     report = step.report
-    r = report.diameter_mm / 2
     crossed = {name for v in report.vents for name in v.parts}
-    channels = sum(math.pi * r * r * v.length_mm for v in report.vents)
+    channels = sum(math.pi * (v.diameter_mm / 2) ** 2 * v.length_mm for v in report.vents)
     before = {p.name: p.mesh for p in pulls.parts}
     for part in step.pulls.parts:
         if part.name not in crossed:
@@ -116,9 +115,9 @@ def test_each_vent_runs_clear_from_its_pocket_to_the_outside(vented):
     cast = tbt.solids["gross"] + tbt.solids["complete_lumen"]
     mold = m3d.Manifold.batch_boolean([p.mesh.to_manifold() for p in step.pulls.parts] + [step.core.core.to_manifold()],
                                       m3d.OpType.Add)
-    r = step.report.diameter_mm / 2
     wall = DesignParams().wall.wall_mm
     for vent in step.report.vents:
+        r = vent.diameter_mm / 2
         # the end is out of the mold's box
         end = frame.to_local(vent.end)
         assert np.any(end > body.local_max) or np.any(end < body.local_min)

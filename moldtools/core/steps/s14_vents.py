@@ -47,8 +47,8 @@ _SAMPLE_PER_VOXEL = 0.5
 # lines along the vent tested for obstacles: its axis, a ring on its surface and a ring
 # min_wall_mm further out
 _RING_POINTS = (8, 12)
-# a part's volume changed by more than this by a vent was crossed by it (the cut removes
-# at least a 1.5 mm disk of a 1 mm wall: ~1.8 mm3)
+# a solid whose volume a vent changes by more than this is crossed by it (a boolean's own
+# rounding on these solids is ~1e-9 mm3)
 _CROSSED_MM3 = 1e-6
 # segments of the vent's circle: chord error 0.75 * (1 - cos(pi / 32)) = 0.004 mm
 _SEGMENTS = 32
@@ -90,8 +90,9 @@ class Vent:
     direction: np.ndarray
     length_mm: float
     tilt_deg: float
+    diameter_mm: float
     pocket_mm3: float
-    round: int
+    fill_round: int  # the fill-and-vent round that made it (1: a pocket of the unvented cast)
     parts: list[str]
 
     @property
@@ -104,7 +105,8 @@ class Vent:
                 "length_mm": round(self.length_mm, 3), "tilt_deg": round(self.tilt_deg, 2),
                 "route": "straight up" if self.tilt_deg == 0.0 else f"tilted {self.tilt_deg:g} deg from casting_up "
                          "(straight up crosses other cast space or the lumen)",
-                "pocket_mm3": round(self.pocket_mm3, 3), "round": self.round, "parts": list(self.parts)}
+                "diameter_mm": self.diameter_mm, "pocket_mm3": round(self.pocket_mm3, 3), "round": self.fill_round,
+                "parts": list(self.parts)}
 
 
 @dataclass
@@ -115,7 +117,6 @@ class VentReport:
     before: FillResult
     after: FillResult
     vents: list[Vent]
-    diameter_mm: float
     warnings: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
@@ -128,8 +129,7 @@ class VentReport:
                      "pockets_before": [p.to_dict() for p in self.before.pockets],
                      "pockets_after": [p.to_dict() for p in self.after.pockets],
                      "unresolved_mm3": {"before": round(self.before.unresolved_mm3, 3),
-                                        "after": round(self.after.unresolved_mm3, 3)},
-                     "vent_diameter_mm": self.diameter_mm},
+                                        "after": round(self.after.unresolved_mm3, 3)}},
         }
 
 
@@ -274,7 +274,7 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
            for name, mesh in parts.items()}
     through_plate = [c for v, c in zip(vents, channels) if "core" in v.parts]
     vented_core = _vented_core(core, through_plate) if through_plate else core
-    report = VentReport(up, before, result, vents, params.diameter_mm, warnings)
+    report = VentReport(up, before, result, vents, warnings)
     return VentedMold(out, vented_core, _without(body, channels), report)
 
 
@@ -333,7 +333,7 @@ def _vent(pocket: Pocket, up: np.ndarray, grid: VoxelGrid, obstacles: m3d.Manifo
         # the core is cut at the end (`_vented_core`); it is crossed where its plate is
         plate = body.solids.get("plate_gross") or body.plate_gross.to_manifold()
         core = ["core"] if (vent_solid ^ plate).volume() > _CROSSED_MM3 else []
-        return Vent(start, d, length, tilt, pocket.volume_mm3, rnd, sorted(cut) + core)
+        return Vent(start, d, length, tilt, params.diameter_mm, pocket.volume_mm3, rnd, sorted(cut) + core)
     return None
 
 
