@@ -55,6 +55,9 @@ def test_a_vent_blocked_straight_up_takes_a_tilted_route_that_stays_clear():
     # (a real boolean with a cylinder min_wall_mm wider than the vent)
     r = params.diameter_mm / 2 + params.min_wall_mm
     assert (_channel(start, d, length, r, skip=2.0 + r) ^ (cast + across)).volume() == 0.0
+    # walled in above within every tilt tried, there is no route (the step warns, keeps the air)
+    lid = m3d.Manifold.cube((200.0, 200.0, 4.0), center=True).translate((20.0, 0.0, 47.0))
+    assert next(clear_routes(pocket.top, up, cast + lid, exit_mm, grid.voxel_mm, params), None) is None
     # and it opens the pocket: as an opening, it leaves no air trapped
     vented = trapped_air(grid, grid.above(60.0) | grid.near_segments(start, start + length * d, grid.voxel_mm))
     assert vented.trapped_mm3 == 0.0
@@ -82,6 +85,12 @@ def test_the_sample_traps_air_that_the_vents_release(vented):
     d = report.to_dict()
     assert d["trapped_air_mm3"] == {"before": round(report.before.trapped_mm3, 3), "after": 0.0}
     assert len(d["vents"]) == len(report.vents) and all(v["parts"] for v in d["vents"])
+    # each crossed mold part's pull against the vent's axis (the sprue it slides off or shears)
+    pulls = {p.name: p.pull.direction for p in vented["pulls"].parts}
+    for v in report.vents:
+        assert set(v.pull_angle_deg) == set(v.parts) - {"core"}
+        for name, angle in v.pull_angle_deg.items():
+            assert angle == pytest.approx(math.degrees(math.acos(np.clip(v.direction @ pulls[name], -1, 1))), abs=1e-6)
 
 
 @pytest.mark.slow

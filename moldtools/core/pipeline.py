@@ -217,7 +217,7 @@ def _vents(pulls: PullsStep, core: CoreResult, body, frame, params: DesignParams
     """Vents from every pocket of trapped air, cut from the parts and the core plate; a part
     no vent crosses keeps its demolding assessment."""
     vented = vent_mold({p.name: p.mesh for p in pulls.parts}, core.core, pulls.tbt, body, frame, params.vents,
-                       params.wall)
+                       params.wall, {p.name: p.pull.direction for p in pulls.parts})
     parts = [replace(p, mesh=vented.parts[p.name]) for p in pulls.parts]
     demolds = {p.name: d for p in pulls.parts if (d := pulls.demolds.get(p.name)) is not None
                and vented.parts[p.name] is p.mesh}

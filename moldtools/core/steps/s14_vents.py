@@ -94,6 +94,10 @@ class Vent:
     pocket_mm3: float
     fill_round: int  # the fill-and-vent round that made it (1: a pocket of the unvented cast)
     parts: list[str]
+    # per mold part crossed, the angle between its pull and the vent's axis: the silicone
+    # that rises in the vent is a rod the part slides off at 0 deg and shears at more
+    # (None: the part has no pull)
+    pull_angle_deg: dict[str, float | None] = field(default_factory=dict)
 
     @property
     def end(self) -> np.ndarray:
@@ -106,7 +110,8 @@ class Vent:
                 "route": "straight up" if self.tilt_deg == 0.0 else f"tilted {self.tilt_deg:g} deg from casting_up "
                          "(straight up crosses other cast space or the lumen)",
                 "diameter_mm": self.diameter_mm, "pocket_mm3": round(self.pocket_mm3, 3), "round": self.fill_round,
-                "parts": list(self.parts)}
+                "parts": list(self.parts),
+                "pull_angle_deg": {n: None if a is None else round(a, 2) for n, a in self.pull_angle_deg.items()}}
 
 
 @dataclass
@@ -230,10 +235,12 @@ def _cut(solids: dict[str, m3d.Manifold], vent: m3d.Manifold) -> dict[str, m3d.M
 
 
 def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: BodyResult, frame: MainFrame,
-              params: VentParams = VentParams(), wall: WallParams = WallParams()) -> VentedMold:
+              params: VentParams = VentParams(), wall: WallParams = WallParams(),
+              pulls: dict[str, np.ndarray | None] | None = None) -> VentedMold:
     """The trapped air of the cast space before and after vents, and the mold parts and core
     with the vents cut (module docstring). `core` is the core solid (its plate is crossed by
-    vents that go up); a part no vent crosses is returned as it was (the same object)."""
+    vents that go up); a part no vent crosses is returned as it was (the same object).
+    `pulls`: the parts' pull directions, for each vent's angle to them."""
     params.validate()
     up = casting_up(tbt)
     voxel = params.fill.voxel_for(wall.wall_mm)
@@ -257,6 +264,8 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
                                 f"{pocket.volume_mm3:.1f} mm3 of air trapped at {_fmt(pocket.top)} without crossing "
                                 "other cast space or the lumen; vent it by hand")
                 continue
+            vent.pull_angle_deg = {n: _angle_deg(vent.direction, (pulls or {}).get(n)) for n in vent.parts
+                                   if n in parts}
             vents.append(vent)
             channels.append(_cylinder(vent.start, vent.direction, vent.length_mm, r))
             made += 1
@@ -335,6 +344,12 @@ def _vent(pocket: Pocket, up: np.ndarray, grid: VoxelGrid, obstacles: m3d.Manifo
         core = ["core"] if (vent_solid ^ plate).volume() > _CROSSED_MM3 else []
         return Vent(start, d, length, tilt, params.diameter_mm, pocket.volume_mm3, rnd, sorted(cut) + core)
     return None
+
+
+def _angle_deg(d: np.ndarray, pull: np.ndarray | None) -> float | None:
+    if pull is None:
+        return None
+    return math.degrees(math.acos(float(np.clip(d @ pull / np.linalg.norm(pull), -1.0, 1.0))))
 
 
 def _fmt(p: np.ndarray) -> str:
