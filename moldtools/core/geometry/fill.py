@@ -60,18 +60,19 @@ class FillParams:
     """voxel_mm: the fill grid's voxel; None: a quarter of the wall, so that the 2 mm wall of
     the cast has four voxel centres across (at two or fewer, an oblique wall's voxels may
     touch only along edges and the 6-connected flood would see it cut). max_voxels: the grid
-    is coarsened (with a warning) beyond this many voxels, which bounds memory (about 10 bytes
-    a voxel) and time on a 1M-triangle lumen; 60M voxels hold an adult airway's cast at
-    0.5 mm."""
+    is coarsened (with a warning) beyond this many voxels, which bounds memory and time
+    whatever the lumen's triangle count: measured 14.6 bytes a voxel at the peak and 3.5 s for
+    a 25M-voxel grid (a 150 x 100 x 200 mm box at 0.5 mm, larger than an adult airway's
+    cast), so 30M voxels stay under ~450 MB."""
 
     voxel_mm: float | None = None
-    max_voxels: int = 60_000_000
+    max_voxels: int = 30_000_000
 
     def validate(self) -> None:
         check_numbers(self, "fill", positive=("voxel_mm",))
-        if not (isinstance(self.max_voxels, int) and self.max_voxels >= 1000):
-            raise InputError(f"fill parameter max_voxels = {self.max_voxels!r} must be a whole number >= 1000",
-                             fix="give max_voxels as e.g. 60000000 (its default)")
+        if not (isinstance(self.max_voxels, int) and 1000 <= self.max_voxels < 2**31):
+            raise InputError(f"fill parameter max_voxels = {self.max_voxels!r} must be a whole number from 1000 "
+                             "to 2^31 - 1", fix="give max_voxels as e.g. 30000000 (its default)")
 
     def voxel_for(self, wall_mm: float) -> float:
         return float(self.voxel_mm) if self.voxel_mm is not None else wall_mm / 4.0
@@ -235,8 +236,8 @@ def _seal_levels(inside: np.ndarray, seeds: np.ndarray, nz: int, stride_y: int, 
     ever reached. One linked stack per layer, highest first (module docstring)."""
     n = inside.size
     level = np.full(n, -1, dtype=np.int32)
-    head = np.full(nz, -1, dtype=np.int64)
-    nxt = np.empty(n, dtype=np.int64)
+    head = np.full(nz, -1, dtype=np.int32)  # voxel indices fit: FillParams caps the grid below 2^31
+    nxt = np.empty(n, dtype=np.int32)
     for v in range(n):
         if seeds[v] and inside[v]:
             k = v % nz
