@@ -29,6 +29,7 @@ from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.steps.s12_core import CoreResult
 from moldtools.core.steps.s12_plate_features import Bolt
 from moldtools.core.steps.s13_assembly import AssemblyReport
+from moldtools.core.steps.s14_vents import VentReport
 from moldtools.core.geometry.tree import CenterlineTree
 
 REPORT_VERSION = 1
@@ -44,7 +45,7 @@ class DesignResult:
     simplify_report: dict
     frame: MainFrame
     tbt: TBTResult
-    body: BodyResult  # less the bolts' holes: what the parts and the cavity fill
+    body: BodyResult  # as made: less the vent channels and the bolts' holes (what the parts and cavity fill)
     cutting: CuttingMesh
     critical_edges: list[CriticalEdge]
     cutting_planes: list[PlaneRecord]  # as applied, in order: theta planes, then extra cuts
@@ -56,6 +57,7 @@ class DesignResult:
     warnings: list[str]
     timings_s: dict[str, float]
     steps: dict = field(default_factory=dict, repr=False, compare=False)
+    vents: VentReport | None = None  # casting_up, the trapped air before and after, the vents
 
     def report(self, files: dict[str, str] | None = None) -> dict:
         """The `report.json` content (version 1 keys; later versions only add keys)."""
@@ -84,6 +86,7 @@ class DesignResult:
             "basin": self.core.features.basin_dict() if self.core.features is not None else None,
             "bolts": [b.to_dict() for b in self.bolts],
             "assembly": self.assembly.to_dict(),
+            **(self.vents.to_dict() if self.vents is not None else {}),
             "critical_edges": [e.to_dict() for e in self.critical_edges],
             "cutting_planes": [p.to_dict() for p in self.cutting_planes],
             "checks": self.checks.to_dict(),
@@ -116,9 +119,11 @@ def design_result(steps: dict, timings: dict[str, float]) -> DesignResult:
     """The DesignResult of a complete set of step results (`run_steps`' first value, or the
     FreeCAD document's, which runs the steps one object at a time)."""
     params = steps["params"]
-    tree, cut, theta, parts, pulls = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "pulls"))
+    tree, cut, theta, parts, vents, bolts = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "vents",
+                                                                 "bolts"))
+    pulls = bolts.pulls  # the parts vented and drilled (their pulls: the assembly's)
     warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
-                + pulls.warnings + steps["core"].warnings + steps["assembly"].report.warnings)
-    return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, steps["bolts"].body, cut.mesh,
-                        theta.critical, parts.planes + pulls.extra_planes, steps["assembly"].parts, steps["core"],
-                        steps["assembly"].report, steps["bolts"].bolts, steps["checks"], warnings, timings, steps)
+                + pulls.warnings + steps["core"].warnings + vents.report.warnings + steps["assembly"].report.warnings)
+    return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, bolts.body, cut.mesh,
+                        theta.critical, parts.planes + pulls.extra_planes, steps["assembly"].parts, bolts.core,
+                        steps["assembly"].report, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report)

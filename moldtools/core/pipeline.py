@@ -13,7 +13,9 @@ plane), tbt 2.2 (TBT part), body 3.2.2 (main body), cutting_mesh 3.3.1 (cutting 
 and B), criticality 3.3.1 (theta, Eq. 1), cutting_planes 3.3.1 and Fig. 13 (selective
 planes, ordered), parts 3.3.1 (sub-parts), pulls (the parts' pull directions, and the extra
 cuts where one does not come off), core 3.4 (complete lumen and plate, with the pouring basin
-and the bolts' holes), bolts (their tapped holes in the parts below the plate), assembly 3.3.2
+and the bolts' holes), vents 3.3.2 (the trapped air while casting, and vent channels cut from
+the parts and the core plate), bolts (their tapped holes in the parts below the plate): from
+here on the parts, the core and the body are the vented and drilled ones, assembly 3.3.2
 (pulls and a removal order found together; reported), checks (watertight, volumes, walls,
 demolding, the core against the parts).
 """
@@ -41,6 +43,7 @@ from moldtools.core.steps.s12_core import CoreResult, build_core
 from moldtools.core.steps.s12_plate_features import Bolt, drill_parts
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s13_disassembly import PLATE, plan_disassembly
+from moldtools.core.steps.s14_vents import VentReport, vent_mold
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
 from moldtools.core.steps.s03_tbt_part import TBTResult, build_tbt
 from moldtools.core.geometry.tree import CenterlineTree
@@ -205,23 +208,52 @@ def _core(tbt: TBTResult, body, tree: TreeStep, frame, params: DesignParams) -> 
 
 
 @dataclass
-class BoltsStep:
-    """The final parts with the bolts' tapped holes (and the main body less them, for the
-    volume check), and each bolt with the parts it enters."""
+class VentsStep:
+    """The pulls result with the vented parts, the vented core and the main body less the
+    vent channels (what the assembly, the checks and the files use), and the vents report."""
 
     pulls: PullsStep
+    core: CoreResult
+    body: BodyResult
+    report: VentReport
+
+
+def _vents(pulls: PullsStep, core: CoreResult, body, frame, params: DesignParams) -> VentsStep:
+    """Vents from every pocket of trapped air, cut from the parts and the core plate; a part
+    no vent crosses keeps its demolding assessment."""
+    vented = vent_mold({p.name: p.mesh for p in pulls.parts}, core.core, pulls.tbt, body, frame, params.vents,
+                       params.wall, {p.name: p.pull.direction for p in pulls.parts})
+    parts = [replace(p, mesh=vented.parts[p.name]) for p in pulls.parts]
+    demolds = {p.name: d for p in pulls.parts if (d := pulls.demolds.get(p.name)) is not None
+               and vented.parts[p.name] is p.mesh}
+    if vented.core is not core.core:
+        core = replace(core, core=vented.core, volume_mm3=vented.core.volume(), solid=vented.core.to_manifold())
+    return VentsStep(replace(pulls, parts=parts, demolds=demolds), core, vented.body, vented.report)
+
+
+@dataclass
+class BoltsStep:
+    """The vented parts with the bolts' tapped holes, the vented core, the main body less the
+    vents and the holes (what the assembly, the checks and the files use), and each bolt with
+    the parts it enters."""
+
+    pulls: PullsStep
+    core: CoreResult
     body: BodyResult
     bolts: list[Bolt]
 
 
-def _bolts(pulls: PullsStep, core: CoreResult, body) -> BoltsStep:
-    """A drilled part's lumen move is checked again (its surface changed); the others keep theirs."""
+def _bolts(vents: VentsStep, core: CoreResult) -> BoltsStep:
+    """A drilled part's lumen move is checked again (its surface changed); the others keep theirs.
+    The holes are those of the core step's plate (`core.features`)."""
+    pulls = vents.pulls
     meshes = {p.name: p.mesh for p in pulls.parts}
     drilled, bolts = drill_parts(meshes, core.features)
     parts = [p if drilled[p.name] is p.mesh else replace(p, mesh=printable(p.name, drilled[p.name]))
              for p in pulls.parts]
     demolds = {n: d for n, d in pulls.demolds.items() if drilled[n] is meshes[n]}
-    return BoltsStep(replace(pulls, parts=parts, demolds=demolds), body_without(body, core.features.tap_holes), bolts)
+    return BoltsStep(replace(pulls, parts=parts, demolds=demolds), vents.core,
+                     body_without(vents.body, core.features.tap_holes), bolts)
 
 
 @dataclass
@@ -236,11 +268,11 @@ class AssemblyStep:
     memo: dict = field(default_factory=dict, repr=False)
 
 
-def _assembly(bolts: BoltsStep, body, frame, tree: TreeStep, params: DesignParams, previous: dict | None) -> AssemblyStep:
+def _assembly(bolts: BoltsStep, frame, tree: TreeStep, params: DesignParams, previous: dict | None) -> AssemblyStep:
     """The rigid obstacle of the core is its plate: the rest of the core (the lumen, the loft)
     lies inside the silicone, which keeps every mold part >= the wall away from it. The bolts
     are out before the mold is opened."""
-    pulls = bolts.pulls
+    pulls, body = bolts.pulls, bolts.body
     memo = previous["assembly"].memo if previous is not None and "assembly" in previous else {}
     meshes = {p.name: p.mesh for p in pulls.parts}
     cavity = memo.get("cavity")
@@ -256,11 +288,11 @@ def _assembly(bolts: BoltsStep, body, frame, tree: TreeStep, params: DesignParam
     return AssemblyStep(report, parts, demolds, memo)
 
 
-def _checks(bolts: BoltsStep, assembly: AssemblyStep, core: CoreResult, case: AirwayCase, params: DesignParams,
+def _checks(bolts: BoltsStep, assembly: AssemblyStep, case: AirwayCase, params: DesignParams,
             previous: dict | None):
-    """The self-checks (of the drilled parts, against the body less the holes); for a part the
-    previous run had exactly so, its walls check and its overlap with the same core are kept."""
-    pulls, body = bolts.pulls, bolts.body
+    """The self-checks (of the final parts, core and body); for a part the previous run had
+    exactly so, its walls check and its overlap with the same core are kept."""
+    pulls, core, body = bolts.pulls, bolts.core, bolts.body
     walled, core_known = {}, {}
     if previous is not None and "checks" in previous:
         old = {p.name: p.mesh for p in previous["assembly"].parts}
@@ -269,7 +301,7 @@ def _checks(bolts: BoltsStep, assembly: AssemblyStep, core: CoreResult, case: Ai
             was = old.get(part.name)
             if was is not None and AssessmentCache.digest(was) == AssessmentCache.digest(part.mesh):
                 walled[part.name] = next(w for w in before.walls if w.part == part.name)
-                if before.core is not None and previous.get("core") is core:
+                if before.core is not None and previous["bolts"].core is core:
                     core_known[part.name] = before.core.overlaps.get(part.name, 0.0)
     return run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in assembly.parts],
                       params.checks, params.wall, pulls.lumen_distance, assembly.demolds, walled, core.solid, core_known)
@@ -286,9 +318,10 @@ STEPS: tuple[Step, ...] = (
     Step("parts", ("cutting_mesh", "cutting_planes", "tbt", "body", "frame", "params", "previous"), _parts),
     Step("pulls", ("parts", "frame", "tree", "body", "case", "params", "planes", "previous"), _pulls),
     Step("core", ("tbt", "body", "tree", "frame", "params"), _core),
-    Step("bolts", ("pulls", "core", "body"), _bolts),
-    Step("assembly", ("bolts", "body", "frame", "tree", "params", "previous"), _assembly),
-    Step("checks", ("bolts", "assembly", "core", "case", "params", "previous"), _checks),
+    Step("vents", ("pulls", "core", "body", "frame", "params"), _vents),
+    Step("bolts", ("vents", "core"), _bolts),
+    Step("assembly", ("bolts", "frame", "tree", "params", "previous"), _assembly),
+    Step("checks", ("bolts", "assembly", "case", "params", "previous"), _checks),
 )
 STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)
 
