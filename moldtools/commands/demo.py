@@ -11,7 +11,7 @@ import argparse
 import time
 from pathlib import Path
 
-from moldtools.commands.design import add_design_options, design_and_write, params_from_args
+from moldtools.commands.design import add_design_options, design_and_write, params_from_args, step_kind
 from moldtools.core.io.staging import prepare_output
 
 
@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     files = write_sample(outdir / "sample", SampleParams(seed=args.seed, malacia=args.malacia))
     print(f"sample airway (seed {args.seed}{', malacia' if args.malacia else ''}) in {outdir / 'sample'}")
     case = load_case(files["lumen.stl"], files["centerline.csv"])
-    status = design_and_write(case, params, outdir / "mold", picture=not args.no_picture)
+    status = design_and_write(case, params, outdir / "mold", picture=not args.no_picture, step=step_kind(args))
     print(f"demo finished in {time.perf_counter() - t0:.1f} s; results in {outdir}")
     print(outdir)
     return status

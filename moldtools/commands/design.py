@@ -36,7 +36,19 @@ def add_design_options(parser: argparse.ArgumentParser) -> list[argparse.Action]
         g.add_argument("--theta-min-deg", type=float, default=None,
                        help="fixed theta threshold for every branch (paper: 106); default: Eq. 1 with each "
                             "branch's radius"),
-        g.add_argument("--no-picture", action="store_true", help="skip the exploded-view PNG"),
+        g.add_argument("--silicone-density-g-cm3", type=float, default=1.08,
+                       help="density of the Shore 40A silicone, for the mass to mix (default 1.08)"),
+        g.add_argument("--mix-excess-percent", type=float, default=20.0,
+                       help="silicone mixed beyond the cast's own mass: cup, stirrer, degassing, basin and vents "
+                            "(default 20)"),
+        g.add_argument("--no-picture", action="store_true",
+                       help="skip the pictures (report.html is written without them)"),
+        g.add_argument("--step", action="store_true",
+                       help="also write STEP (tessellated AP242): part_<name>.step, core.step, assembly.step; "
+                            "~5 s and ~45 MB more at 200k triangles, so only when asked"),
+        g.add_argument("--step-brep", action="store_true",
+                       help="write the STEP files as faceted B-rep AP214 instead (coplanar facets merged into "
+                            "planar faces; slow: curved cavities stay one face per triangle)"),
     ]
 
 
@@ -57,12 +69,19 @@ def params_from_args(args: argparse.Namespace):
                      plate_inset_mm=args.plate_inset_mm),
         cutting=replace(p.cutting, grid_mm=args.grid_mm),
         criticality=replace(p.criticality, fixed_theta_min_deg=args.theta_min_deg),
+        materials=replace(p.materials, silicone_density_g_cm3=args.silicone_density_g_cm3,
+                          mix_excess_percent=args.mix_excess_percent),
     )
     p.validate()
     return p
 
 
-def design_and_write(case, params, outdir: Path, picture: bool) -> int:
+def step_kind(args: argparse.Namespace) -> str | None:
+    """The STEP files asked for: None, "tessellated" (--step) or "brep" (--step-brep)."""
+    return "brep" if args.step_brep else "tessellated" if args.step else None
+
+
+def design_and_write(case, params, outdir: Path, picture: bool, step: str | None = None) -> int:
     """Run the design, write it, print a summary; exit status 3 if a check failed."""
     from moldtools.core.design import run_design
     from moldtools.core.io.design_output import write_design
@@ -70,11 +89,14 @@ def design_and_write(case, params, outdir: Path, picture: bool) -> int:
     result = run_design(case, params, cancelled=interrupt.requested)
     if interrupt.requested():  # a Ctrl-C a finalizer swallowed during the last step
         raise KeyboardInterrupt
-    files = write_design(outdir, result, picture=picture)
+    files = write_design(outdir, result, picture=picture, step=step)
     t = result.timings_s
     print(f"mold: {len(result.parts)} parts, {len(result.critical_edges)} critical edges, "
           f"{len(result.cutting_planes)} cutting planes, design {t['total']:.2f} s")
     print(f"  core: {result.core.volume_mm3 / 1000:.2f} cm3, narrowest branch {result.core.narrowest_diameter_mm:.2f} mm")
+    silicone = result.materials()["silicone"]
+    print(f"  silicone: {silicone['volume_mm3'] / 1000:.2f} cm3, {silicone['mass_g']:.1f} g; mix {silicone['to_mix_g']:.1f} g "
+          f"(+{silicone['mix_excess_percent']:g} %)")
     for part in result.parts:
         d = part.pull.direction
         pull = "none" if d is None else "(" + ", ".join(f"{x:+.3f}" for x in d) + ")"
@@ -123,6 +145,6 @@ def run(args: argparse.Namespace) -> int:
     prepare_output(args.output)  # before the work: an unwritable -o fails now, not after the design
     case = load_case(args.lumen, args.centerline, units=args.units, root_mm=parse_root(args.root),
                      scale=args.scale)
-    status = design_and_write(case, params, args.output, picture=not args.no_picture)
+    status = design_and_write(case, params, args.output, picture=not args.no_picture, step=step_kind(args))
     print(f"total {time.perf_counter() - t0:.2f} s")
     return status

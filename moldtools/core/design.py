@@ -29,6 +29,7 @@ from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.steps.s12_core import CoreResult
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.geometry.tree import CenterlineTree
+from moldtools.core.materials import materials_report
 
 REPORT_VERSION = 1
 
@@ -80,12 +81,18 @@ class DesignResult:
             ],
             "core": {"file": files.get("core"), **self.core.to_dict()},
             "assembly": self.assembly.to_dict(),
+            "materials": self.materials(),
             "critical_edges": [e.to_dict() for e in self.critical_edges],
             "cutting_planes": [p.to_dict() for p in self.cutting_planes],
             "checks": self.checks.to_dict(),
             "warnings": list(self.warnings),
             "timings_s": {k: round(v, 4) for k, v in self.timings_s.items()},
         }
+
+    def materials(self) -> dict:
+        """`report.json["materials"]` (see `moldtools.core.materials`)."""
+        return materials_report(self.tbt.part, self.core.core, {p.name: p.mesh for p in self.parts},
+                                self.params.materials)
 
 
 def _r(v: np.ndarray, nd: int = 6) -> list[float]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 from moldtools.core.errors import InputError
+from moldtools.core.materials import MaterialsParams
 from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.steps.s03_tbt_part import TBTParams
 from moldtools.core.steps.s04_main_body import BodyParams
@@ -33,6 +34,7 @@ class DesignParams:
     core: CoreParams = field(default_factory=CoreParams)
     assembly: AssemblyParams = field(default_factory=AssemblyParams)
     checks: ChecksParams = field(default_factory=ChecksParams)
+    materials: MaterialsParams = field(default_factory=MaterialsParams)
     # theta is checked only at centerline edges: a part that still fails (no pull cone, or it
     # comes too close to the cast when pulled) is cut again through where it fails
     # (`_fix_planes`), at most this many extra cuts in all
@@ -48,7 +50,7 @@ class DesignParams:
             raise InputError(f"design parameter max_extra_cuts = {self.max_extra_cuts!r} must be a whole number >= 0",
                              fix="give max_extra_cuts as 0 or more (its default: 10)")
         for step in (self.wall, self.tbt, self.body, self.cutting, self.criticality, self.clean, self.pull,
-                     self.core, self.assembly, self.checks):
+                     self.core, self.assembly, self.checks, self.materials):
             step.validate()
 
     def to_dict(self) -> dict:

@@ -1,4 +1,5 @@
-"""Write a design's files: one STL per part, the TBT part, report.json and the picture."""
+"""Write a design's files: one STL per part, the core, the TBT part, the 3MF, STEP when asked,
+report.json, the pictures and report.html."""
 
 from __future__ import annotations
 
@@ -8,25 +9,26 @@ from pathlib import Path
 
 from moldtools.core.design import DesignResult
 from moldtools.core.errors import GeometryError
-from moldtools.core.geometry.exploded import exploded_view
+from moldtools.core.geometry.exploded import assembled_view, exploded_view, planes_view
 from moldtools.core.io.mesh_io import read_mesh, write_stl
+from moldtools.core.io.report_html import write_report_html
+from moldtools.core.io.step_write import export_step
 from moldtools.core.io.threemf import read_3mf, write_3mf
 from moldtools.core.io.staging import staged_output
 from moldtools.core.geometry.printable import as_written
 from moldtools.core.geometry.render import write_png
 
-REPORT_VERSION = 1
-
-
-
-
 # float32 corners move a solid's volume by ~1e-7 of itself; more means the file is not the solid
 _READ_BACK_REL = 1e-5
 
 
-def write_design(outdir: str | Path, result: DesignResult, picture: bool = True) -> dict[str, Path]:
+def write_design(outdir: str | Path, result: DesignResult, picture: bool = True,
+                 step: str | None = None) -> dict[str, Path]:
     """Write one binary STL per part (`part_<name>.stl`), `core.stl`, `tbt_part.stl`, one
-    `mold.3mf` with every part and the core (named, mm), `report.json` and `exploded.png`.
+    `mold.3mf` with every part and the core (named, mm), `report.json`, the pictures
+    (`exploded.png`, `assembled.png`, `cutting_planes.png`; not with picture=False) and
+    `report.html`. `step` ("tessellated" or "brep", see `moldtools.core.io.step_write`):
+    also `part_<name>.step`, `core.step` and `assembly.step`, each read back and checked.
 
     Every solid is checked watertight before anything is written, and read back and checked
     again after (watertight, same volume); the folder is replaced all-or-nothing. A design
@@ -55,13 +57,31 @@ def write_design(outdir: str | Path, result: DesignResult, picture: bool = True)
                 for n, m in back3.items()):
             raise GeometryError("mold.3mf does not read back as the solids written; nothing written")
         files["3mf"] = "mold.3mf"
+        steps = None
+        if step is not None:
+            steps = export_step(tmp, {n: tmp / files[n] for n in printed}, printed, step)
+            files |= {f"step_{n}": f.path.name for n, f in steps.items()}
+        pictures = {}
         if picture:
-            write_png(tmp / "exploded.png", exploded_view(result))
-            files["picture"] = "exploded.png"
+            for fname, caption, draw in _PICTURES:
+                write_png(tmp / fname, draw(result))
+                pictures[caption] = files[f"picture_{fname[:-4]}"] = fname
         report = result.report(files)
+        if steps is not None:
+            report["step"] = {"kind": step, "files": {n: f.to_dict() for n, f in steps.items()}}
         (tmp / "report.json").write_text(json.dumps(report, indent=1))
         files["report"] = "report.json"
+        files["html"] = "report.html"
+        write_report_html(tmp / "report.html", report, pictures, files)
     outdir = Path(outdir).resolve()
     for key, fname in files.items():
         written[key] = outdir / fname
     return written
+
+
+# the pictures of report.html: file, caption, how it is drawn
+_PICTURES = (("assembled.png", "the mold assembled, with the core's plate in its recess", assembled_view),
+             ("exploded.png", "exploded: each part moved along its pull, the core lifted out of the silicone",
+              exploded_view),
+             ("cutting_planes.png", "critical edges (red) and cutting planes (as in the table) on the silicone piece",
+              planes_view))

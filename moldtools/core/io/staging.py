@@ -22,8 +22,9 @@ from moldtools.core.errors import InputError
 # written into every output folder: the next run may replace the folder as a whole
 MARKER = ".moldtools-output"
 # what MoldTools writes (a folder of only these, from before the marker existed, is ours too)
-_OWN_FILES = ["part_*.stl", "core.stl", "tbt_part.stl", "mold.3mf", "report.json", "exploded.png", "lumen.stl", "centerline.csv",
-              "centerline.igs", "truth.json", MARKER]
+_OWN_FILES = ["part_*.stl", "core.stl", "tbt_part.stl", "mold.3mf", "part_*.step", "core.step", "assembly.step",
+              "report.json", "report.html", "exploded.png", "assembled.png", "cutting_planes.png", "lumen.stl",
+              "centerline.csv", "centerline.igs", "truth.json", MARKER]
 
 
 def _is_ours(folder: Path) -> bool:
