@@ -13,12 +13,14 @@ import gzip
 import json
 import subprocess
 import sys
+from html.parser import HTMLParser
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from moldtools.core.io.mesh_io import read_mesh
+from moldtools.core.io.step_write import read_step, solid_volume
 from moldtools.core.io.threemf import read_3mf
 from moldtools.core.sample import SampleParams, write_sample
 
@@ -34,11 +36,11 @@ def _cli(*args: str | Path, timeout: int = 1500) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def designed(tmp_path_factory):
-    """The sample (seed 0, 60k-triangle lumen) designed through the CLI."""
+    """The sample (seed 0, 60k-triangle lumen) designed through the CLI, with STEP files."""
     root = tmp_path_factory.mktemp("design")
     files = write_sample(root / "sample", SampleParams(seed=0, target_triangles=60_000))
     out = root / "mold"
-    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out)
+    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--step")
     return proc, out, files
 
 
@@ -111,6 +113,85 @@ def test_exit_status_and_messages_follow_the_checks(designed):
         assert part["name"].split("_island")[0] in made, part["name"]
 
 
+@pytest.mark.slow
+def test_step_files_read_back_as_the_stls(designed):
+    _, out, _ = designed
+    report = json.loads((out / "report.json").read_text())
+    names = [p["name"] for p in report["parts"]]
+    assert report["step"]["kind"] == "tessellated"
+    for name in names + ["core"]:
+        stl = out / (f"part_{name}.stl" if name != "core" else "core.stl")
+        step = stl.with_suffix(".step")
+        back = read_step(step)
+        assert list(back) == [name]
+        assert solid_volume(back[name]) == pytest.approx(read_mesh(stl).volume(), rel=1e-3), name
+    assembly = read_step(out / "assembly.step")
+    assert sorted(assembly) == sorted(names + ["core"])  # one named solid per part, and the core
+    assert report["step"]["files"]["assembly"]["solids"] == len(names) + 1
+
+
+class _Page(HTMLParser):
+    """The images of report.html and the rows of its first table (the parts)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.images, self.tables, self.cells = [], [], None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "img":
+            self.images.append(dict(attrs)["src"])
+        elif tag == "table":
+            self.tables.append([])
+        elif tag == "tr":
+            self.tables[-1].append([])
+        elif tag in ("td", "th"):
+            self.cells = self.tables[-1][-1]
+            self.cells.append("")
+
+    def handle_data(self, data):
+        if self.cells is not None:
+            self.cells[-1] += data
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th"):
+            self.cells = None
+
+
+@pytest.mark.slow
+def test_report_html_shows_the_pictures_and_one_row_per_part(designed):
+    _, out, _ = designed
+    report = json.loads((out / "report.json").read_text())
+    page = _Page()
+    page.feed((out / "report.html").read_text(encoding="utf-8"))
+    assert sorted(page.images) == ["assembled.png", "cutting_planes.png", "exploded.png"]
+    for image in page.images:  # relative links to pictures in the folder
+        assert (out / image).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    header, *rows = page.tables[0]
+    assert header[0] == "part" and [r[0] for r in rows] == [p["name"] for p in report["parts"]]
+    for row, part in zip(rows, report["parts"]):
+        assert float(row[1]) == pytest.approx(part["volume_mm3"] / 1000, abs=0.006)
+        assert int(row[3]) == part["triangles"]
+
+
+@pytest.mark.slow
+def test_materials_follow_the_cast_and_the_parts(designed):
+    _, out, _ = designed
+    report = json.loads((out / "report.json").read_text())
+    m = report["materials"]
+    cast = read_mesh(out / "tbt_part.stl").volume()
+    assert m["silicone"]["volume_mm3"] == pytest.approx(cast, rel=1e-5)
+    assert m["silicone"]["mass_g"] == pytest.approx(cast / 1000 * 1.08, rel=1e-4)
+    assert m["silicone"]["to_mix_g"] == pytest.approx(cast / 1000 * 1.08 * 1.2, rel=1e-4)
+    assert m["core"]["volume_mm3"] == pytest.approx(read_mesh(out / "core.stl").volume(), rel=1e-5)
+    boxes = {b["name"]: b for b in m["solids"]}
+    assert sorted(boxes) == sorted([p["name"] for p in report["parts"]] + ["core"])
+    for part in report["parts"]:
+        lo, hi = read_mesh(out / part["file"]).bbox()
+        assert np.allclose(boxes[part["name"]]["bbox_min_mm"], lo, atol=1e-3)
+        assert np.allclose(boxes[part["name"]]["bbox_max_mm"], hi, atol=1e-3)
+        assert boxes[part["name"]]["fits_printer"]  # a child's mold is far smaller than the Fortus
+
+
 @pytest.mark.shared_data
 def test_open_centimetre_lumen_is_refused_and_nothing_written(tmp_path):
     src = SHARED / "data" / "bad" / "trachea_patch_open_cm.stl.gz"
@@ -130,7 +211,8 @@ def test_open_centimetre_lumen_is_refused_and_nothing_written(tmp_path):
 @pytest.mark.parametrize("option", [["--wall-mm", "-1"], ["--grid-mm", "0"], ["--theta-min-deg", "200"],
                                     ["--squeezed-wall-mm", "3"], ["--squeezed-wall-mm", "0"], ["--scale", "0"],
                                     ["--scale", "nan"], ["--disk-thickness-mm", "0"], ["--margin-mm", "nan"],
-                                    ["--simplify-mm", "-1"], ["--loft-mm", "inf"], ["--plate-inset-mm", "-2"]])
+                                    ["--simplify-mm", "-1"], ["--loft-mm", "inf"], ["--plate-inset-mm", "-2"],
+                                    ["--silicone-density-g-cm3", "0"], ["--mix-excess-percent", "-10"]])
 def test_nonsense_parameters_are_refused(tmp_path, option):
     out = tmp_path / "out"
     proc = _cli("design", SHARED / "data" / "lidc0066" / "LIDC0066_airway_gen0-4_mm.stl",

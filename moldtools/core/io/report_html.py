@@ -94,11 +94,18 @@ def _planes_table(planes: list[dict]) -> str:
     for k, p in enumerate(q for q in planes if q.get("enabled", True)):
         r, g, b = (round(255 * c) for c in PLANE_COLOURS[k % len(PLANE_COLOURS)])
         rows.append(f'<tr><td class="l"><span class="swatch" style="background:rgb({r},{g},{b})"></span> {k + 1}</td>'
-                    f'<td class="l">{_e(p.get("source"))}</td><td class="l">{_e(p.get("splits"))}</td>'
+                    f'<td class="l">{_e(p.get("source"))}</td><td class="l">{_e(_split(p.get("splits")))}</td>'
                     f'<td class="l">{_vec(p.get("origin"), 1)}</td><td class="l">{_vec(p.get("normal"))}</td></tr>')
     return ('<p>Colours as in the critical-edges picture; planes in the order they were applied.</p>'
             '<table><tr><th class="l">plane</th><th class="l">source</th><th class="l">splits</th>'
             '<th class="l">origin</th><th class="l">normal</th></tr>' + "".join(rows) + "</table>")
+
+
+def _split(splits) -> str:
+    """'B -> B1, B2' from a plane record's {"from": ..., "into": [...]}."""
+    if isinstance(splits, dict):
+        return f"{splits.get('from')} -> {', '.join(map(str, splits.get('into') or []))}"
+    return "" if splits is None else str(splits)
 
 
 def _materials(m: dict) -> str:

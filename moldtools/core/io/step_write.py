@@ -100,15 +100,16 @@ def _write_checked(path: Path, shapes: dict, meshes: dict[str, TriMesh], kind: s
 def _solid_from_stl(stl: Path, kind: str):
     """A TopoDS_Solid of the closed STL: one face carrying the triangulation (tessellated),
     or planar faces with coplanar facets merged (brep)."""
+    if kind == "brep":
+        from moldtools.core.io.mesh_io import read_mesh
+        from moldtools.core.io.step_brep import faceted_solid
+
+        return faceted_solid(read_mesh(stl), stl.stem)
     from OCP.RWStl import RWStl
 
     triangulation = RWStl.ReadFile_s(str(stl))
     if triangulation is None or triangulation.NbTriangles() == 0:
         raise GeometryError(f"{stl.name} could not be read by OCCT for the STEP export; nothing written")
-    if kind == "brep":
-        from moldtools.core.io.step_brep import faceted_solid
-
-        return faceted_solid(triangulation, stl.stem)
     from OCP.BRep import BRep_Builder
     from OCP.TopoDS import TopoDS_Face, TopoDS_Shell, TopoDS_Solid
 
