@@ -22,7 +22,7 @@ def _solids() -> dict[str, TriMesh]:
     """A planar-faced part with a square hole (refined: many coplanar facets on each face), a
     curved part, and a 'core' far from the origin."""
     holed = (m3d.Manifold.cube((30.0, 20.0, 10.0)) - m3d.Manifold.cube((6.0, 6.0, 30.0)).translate((12.0, 7.0, -5.0)))
-    sphere = m3d.Manifold.sphere(6.0, 96).translate((50.0, 0.0, 0.0))
+    sphere = m3d.Manifold.sphere(6.0, 48).translate((50.0, 0.0, 0.0))
     core = m3d.Manifold.cylinder(40.0, 4.0, 4.0, 64).translate(FAR)
     return {"A1": TriMesh.from_manifold(holed.refine(6)), "B1": TriMesh.from_manifold(sphere),
             "core": TriMesh.from_manifold(core)}
