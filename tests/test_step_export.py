@@ -12,7 +12,7 @@ from moldtools.core.errors import InputError
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.io.mesh_io import read_mesh, write_stl
 from moldtools.core.io.step_brep import faceted_solid
-from moldtools.core.io.step_write import export_step, read_step, solid_volume
+from moldtools.core.io.step_write import count_shapes, export_step, read_step, solid_volume
 
 # where a scanner puts a patient: float32 steps of ~1e-4 mm, the case the tolerances are for
 FAR = (1400.0, -518.0, 1134.0)
@@ -67,18 +67,15 @@ def test_brep_merges_coplanar_facets_into_planar_faces():
     # a box with a square hole through it has 10 planar faces (6 outside, 4 in the hole),
     # however many triangles the refinement put on them
     assert holed.n_faces > 500
-    from moldtools.core.io.step_write import _count
-
-    assert _count(faceted_solid(holed, "A1"), "FACE") == 10
+    assert count_shapes(faceted_solid(holed, "A1"), "FACE") == 10
     # the same far from the origin, as float32 corners: still 10
-    far = TriMesh(holed.vertices.astype(np.float32).astype(float) + FAR, holed.faces)
-    far = TriMesh(far.vertices.astype(np.float32).astype(float), far.faces)
+    far = TriMesh((holed.vertices + FAR).astype(np.float32).astype(float), holed.faces)
     solid = faceted_solid(far, "A1 far")
-    assert _count(solid, "FACE") == 10
+    assert count_shapes(solid, "FACE") == 10
     assert solid_volume(solid) == pytest.approx(far.volume(), rel=1e-6)
     # a curved surface keeps one face per triangle (nothing there is coplanar)
     sphere = solids["B1"]
-    assert _count(faceted_solid(sphere, "B1"), "FACE") == sphere.n_faces
+    assert count_shapes(faceted_solid(sphere, "B1"), "FACE") == sphere.n_faces
 
 
 def test_the_process_wide_step_settings_are_left_as_they_were(tmp_path):

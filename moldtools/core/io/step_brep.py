@@ -36,14 +36,9 @@ def faceted_solid(mesh: TriMesh, name: str):
     """A valid OCCT solid bounded by planar faces, one per planar region of the (closed,
     outward) mesh; GeometryError naming `name` if OCCT does not accept it."""
     from OCP.BRepCheck import BRepCheck_Analyzer
-    from OCP.ShapeFix import ShapeFix_ShapeTolerance
 
     tol = _PLANE_STEPS * float(np.spacing(np.float32(max(1.0, np.abs(mesh.vertices).max()))))
-    regions = planar_regions(mesh, tol)
-    solid = _build(mesh, regions)
-    # corners of a merged face lie up to `tol` off its plane: its vertices and edges say so
-    ShapeFix_ShapeTolerance().LimitTolerance(solid, tol, tol)
-    ShapeFix_ShapeTolerance().SetTolerance(solid, tol)
+    solid = _build(mesh, planar_regions(mesh, tol))
     if not BRepCheck_Analyzer(solid).IsValid():
         raise GeometryError(f"{name}: its faceted B-rep is not a valid solid for OCCT; nothing written")
     return solid
@@ -132,6 +127,7 @@ def _build(mesh: TriMesh, regions: list[np.ndarray]):
     """The solid: shared vertices and edges, one planar face per region."""
     from OCP.BRep import BRep_Builder
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace
+    from OCP.BRepCheck import BRepCheck_Analyzer
     from OCP.gp import gp_Dir, gp_Pln, gp_Pnt
     from OCP.TopoDS import TopoDS_Shell, TopoDS_Solid, TopoDS_Vertex, TopoDS_Wire
 
@@ -143,7 +139,7 @@ def _build(mesh: TriMesh, regions: list[np.ndarray]):
     def vertex(i: int):
         if i not in vertices:
             v = TopoDS_Vertex()
-            builder.MakeVertex(v, gp_Pnt(*points[i]), 1e-7)
+            builder.MakeVertex(v, gp_Pnt(*points[i]), _OCCT_CONFUSION)
             vertices[i] = v
         return vertices[i]
 
@@ -163,20 +159,65 @@ def _build(mesh: TriMesh, regions: list[np.ndarray]):
         return w
 
     facets = _Facets(mesh)
+
+    def planar_face(group: np.ndarray, outer: list[int], holes: list[list[int]]):
+        normal, point = facets.plane(group)
+        make = BRepBuilderAPI_MakeFace(gp_Pln(gp_Pnt(*point), gp_Dir(*normal)), wire(outer), True)
+        for hole in holes:
+            make.Add(wire(hole))
+        face = make.Face()
+        if len(group) > 1:
+            # the corners of a merged face lie a little off its plane: its vertices and edges
+            # say so (only these: a needle triangle elsewhere keeps OCCT's 1e-7, or its edges
+            # would lie within tolerance of each other)
+            corners = [i for loop in [outer, *holes] for i in loop]
+            off = float(np.abs((mesh.vertices[corners] - point) @ normal).max())
+            _widen(builder, face, max(_OCCT_CONFUSION, 2.0 * off))
+        return face
+
     shell = TopoDS_Shell()
     builder.MakeShell(shell)
     for members in regions:
         for group, outer, holes in _faces_of(mesh, facets, members):
-            normal, point = facets.plane(group)
-            make = BRepBuilderAPI_MakeFace(gp_Pln(gp_Pnt(*point), gp_Dir(*normal)), wire(outer), True)
-            for hole in holes:
-                make.Add(wire(hole))
-            builder.Add(shell, make.Face())
+            face = planar_face(group, outer, holes)
+            if len(group) > 1 and not BRepCheck_Analyzer(face).IsValid():
+                # a boundary that passes within tolerance of itself (seen once in the 60k
+                # sample's A6): its triangles instead, which share the region's edges
+                for i in group:
+                    builder.Add(shell, planar_face(group[i == group], mesh.faces[i].tolist(), []))
+                continue
+            builder.Add(shell, face)
     shell.Closed(True)
     solid = TopoDS_Solid()
     builder.MakeSolid(solid)
     builder.Add(solid, shell)
     return solid
+
+
+# OCCT's Precision::Confusion, the tolerance of a new vertex or edge (mm)
+_OCCT_CONFUSION = 1e-7
+
+
+def _widen(builder, face, tol: float) -> None:
+    """Raise the tolerance of a face, its edges and its vertices to at least `tol`."""
+    from OCP import TopAbs
+    from OCP.BRep import BRep_Tool
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    builder.UpdateFace(face, max(tol, BRep_Tool.Tolerance_s(face)))
+    explorer = TopExp_Explorer(face, TopAbs.TopAbs_EDGE)
+    while explorer.More():
+        edge = TopoDS.Edge_s(explorer.Current())
+        if BRep_Tool.Tolerance_s(edge) < tol:
+            builder.UpdateEdge(edge, tol)
+        explorer.Next()
+    explorer = TopExp_Explorer(face, TopAbs.TopAbs_VERTEX)
+    while explorer.More():
+        vertex = TopoDS.Vertex_s(explorer.Current())
+        if BRep_Tool.Tolerance_s(vertex) < tol:
+            builder.UpdateVertex(vertex, tol)
+        explorer.Next()
 
 
 def _faces_of(mesh: TriMesh, facets: _Facets, members: np.ndarray):

@@ -8,11 +8,13 @@ one node by node from Python):
 - "tessellated" (default): AP242 (OCCT 7.8+ writes tessellated geometry only with the schema
   AP242DIS) with `write.step.tessellated` on: each solid is one TESSELLATED_SOLID holding
   one TRIANGULATED_FACE, built as a face that carries the triangulation and no surface.
-  About 0.3 s and 8 MB per 100k triangles (measured, see the README).
+  Measured on the 200k sample: ~8 MB and ~1 s (written and read back) per 100k triangles;
+  the whole design (14 parts and the core, then all again in assembly.step) 45 MB in 5-9 s.
 - "brep": a faceted B-rep in AP214 (planar faces, shared edges: a valid closed shell), with
   coplanar facets merged into one planar face each (`moldtools.core.io.step_brep`), so a
-  CAD user gets a few big faces on the flat sides of a part. Slow (seconds per 10k triangles
-  of curved cavity, which stays one face per triangle): only when asked.
+  CAD user gets a few big faces on the flat sides of a part. The curved cavity stays one face
+  per triangle, so it is big and slow: ~1.4 ms and ~2.2 KB per face (B5 of the 200k sample,
+  22,922 triangles -> 20,138 faces: 32 s, 51 MB): only when asked.
 
 Every solid is named (XDE product names: `A1`, ..., `core`); `assembly.step` holds all of
 them as named components of one assembly. Every file is read back with OCCT before the
@@ -89,7 +91,7 @@ def _write_checked(path: Path, shapes: dict, meshes: dict[str, TriMesh], kind: s
     volumes, faces = {}, 0
     for name, shape in back.items():
         volumes[name] = solid_volume(shape)
-        faces += _count(shape, "FACE")
+        faces += count_shapes(shape, "FACE")
         want = meshes[name].volume()
         if abs(volumes[name] - want) > _VOLUME_REL * abs(want):
             raise GeometryError(f"{path.name}: {name} reads back with {volumes[name]:.3f} mm3, not the mesh's "
@@ -253,7 +255,8 @@ def solid_volume(shape) -> float:
     return float(props.Mass())
 
 
-def _count(shape, kind: str) -> int:
+def count_shapes(shape, kind: str) -> int:
+    """How many sub-shapes of a kind ("FACE", "SOLID", ...) the shape holds."""
     from OCP import TopAbs
     from OCP.TopExp import TopExp_Explorer
 
