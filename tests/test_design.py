@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from moldtools.core.io.mesh_io import read_mesh
+from moldtools.core.io.report_html import report_html
 from moldtools.core.io.step_write import read_step, solid_volume
 from moldtools.core.io.threemf import read_3mf
 from moldtools.core.sample import SampleParams, write_sample
@@ -171,6 +172,25 @@ def test_report_html_shows_the_pictures_and_one_row_per_part(designed):
     for row, part in zip(rows, report["parts"]):
         assert float(row[1]) == pytest.approx(part["volume_mm3"] / 1000, abs=0.006)
         assert int(row[3]) == part["triangles"]
+
+
+@pytest.mark.slow
+def test_report_html_reads_the_assembly_order_and_the_trapped_air(designed):
+    _, out, _ = designed
+    report = json.loads((out / "report.json").read_text())
+    page = _Page()
+    page.feed(report_html(report, {}, {"report": "report.json"}))
+    assert page.images == []  # no pictures asked for, none linked
+    rows = page.tables[0][1:]
+    order = report["assembly"]["order"]
+    for row in rows:  # the removal-order column: the place in the order, or locked
+        assert row[-1] == (str(order.index(row[0]) + 1) if row[0] in order else "locked")
+    assert "Not computed by this version" in report_html(report, {}, {})
+    # the key another step adds: its numbers are shown as given
+    page = _Page()
+    page.feed(report_html({**report, "trapped_air_mm3": {"before": 12.5, "after": 0.0}}, {}, {}))
+    trapped = [t for t in page.tables if t[0] == ["when", "trapped air (mm3)"]]
+    assert trapped and trapped[0][1:] == [["before", "12.5"], ["after", "0.0"]]
 
 
 @pytest.mark.slow
