@@ -31,6 +31,7 @@ from moldtools.core.steps.s12_plate_features import Bolt
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s14_vents import VentReport
 from moldtools.core.geometry.tree import CenterlineTree
+from moldtools.core.materials import materials_report
 
 REPORT_VERSION = 1
 
@@ -87,12 +88,18 @@ class DesignResult:
             "bolts": [b.to_dict() for b in self.bolts],
             "assembly": self.assembly.to_dict(),
             **(self.vents.to_dict() if self.vents is not None else {}),
+            "materials": self.materials(),
             "critical_edges": [e.to_dict() for e in self.critical_edges],
             "cutting_planes": [p.to_dict() for p in self.cutting_planes],
             "checks": self.checks.to_dict(),
             "warnings": list(self.warnings),
             "timings_s": {k: round(v, 4) for k, v in self.timings_s.items()},
         }
+
+    def materials(self) -> dict:
+        """`report.json["materials"]` (see `moldtools.core.materials`)."""
+        return materials_report(self.tbt.part, self.core.core, {p.name: p.mesh for p in self.parts},
+                                self.params.materials)
 
 
 def _r(v: np.ndarray, nd: int = 6) -> list[float]:
