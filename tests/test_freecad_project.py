@@ -59,7 +59,8 @@ def test_build_makes_watertight_parts(run):
         assert p["watertight"] and p["fc_solid"] and not p["fc_nonmanifold"], name
         assert p["volume"] == pytest.approx(p["mesh_volume"], rel=1e-6) and p["volume"] > 0
     # the parts fill the body (the checks' volume balance, through the document objects)
-    assert sum(p["volume"] for p in parts.values()) == pytest.approx(b["body_volume"], rel=1e-3)
+    assert sum(p["volume"] for p in parts.values()) == pytest.approx(b["final_body_volume"], rel=1e-3)
+    assert 0.99 * b["body_volume"] < b["final_body_volume"] < b["body_volume"]  # vents and bolt holes are out
     assert b["core"]["watertight"] and b["core"]["volume"] > 0 and b["tbt"]["watertight"]
     assert b["critical_edges"] == b["criticality_edges"] >= 1
 

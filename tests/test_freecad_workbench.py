@@ -38,7 +38,8 @@ def test_no_traceback(gui):
 def test_toolbar_in_procedure_order(gui):
     r = gui.result
     assert r["toolbar"][:10] == ["Import airway", "Main plane", "TBT part", "Main body", "Cutting mesh and criticality",
-                                 "Cutting planes", "Mold parts", "Core", "Assembly check", "Export"][:len(r["toolbar"][:10])]
+                                 "Cutting planes", "Mold parts", "Core", "Finishing", "Assembly check",
+                                 "Export"][:len(r["toolbar"][:10])]
     assert {"Run all steps", "Explode", "Export"} <= set(r["toolbar"])
     assert all(r["toolbar_icons"])
     assert all(len(t) > 20 for t in r["tooltips"].values())

@@ -25,14 +25,33 @@ from moldtools.fc.properties import Prop
 OWNERS: dict[str, str] = {
     "simplify_tol_mm": "tree", "wall": "tbt", "tbt": "tbt", "body": "body", "cutting": "cutting_mesh",
     "criticality": "criticality", "clean": "parts", "max_extra_cuts": "parts", "min_extra_part_mm3": "parts",
-    "pull": "pulls", "checks": "pulls", "core": "core", "assembly": "assembly",
+    "pull": "pulls", "checks": "pulls", "core": "core", "assembly": "assembly", "vents": "vents",
+    # read by no step, only by the report: on the last step, so a change re-runs the least
+    "materials": "checks",
 }
 # property group of a nested record; a top-level number goes to "Design"
 GROUPS: dict[str, str] = {
     "wall": "Wall", "tbt": "TBT part", "body": "Main body", "cutting": "Cutting mesh", "criticality": "Criticality",
     "clean": "Sub-parts", "pull": "Pull directions", "checks": "Checks", "core": "Core", "assembly": "Assembly",
+    "vents": "Vents", "materials": "Materials",
 }
 TOOLTIPS: dict[str, str] = {
+    "rim_depth_mm": "The core plate pocket's rim is a part of its own, cut this far under the pocket's floor",
+    "basin_wall_mm": "Least wall of core plate around the loft and around the bolt holes",
+    "basin_bridge_mm": "Width of the bridge that holds the plate's centre (and the lumen) across the pouring basin",
+    "bolt_clearance_mm": "Clearance hole of the bolts through the core plate (M4: 4.5)",
+    "bolt_tap_mm": "Tapped hole of the bolts in the mold parts under the plate (M4: 3.3)",
+    "bolt_edge_mm": "Distance of the bolt holes from the plate's edges",
+    "bolt_depth_mm": "Depth of the bolts' tapped holes in the mold parts",
+    "interference_mm": "A layer two parts share that is thinner than this does not count as running into the other",
+    "diameter_mm": "Diameter of the vent channels",
+    "min_wall_mm": "Least mold wall between a vent and any other cast space or the lumen",
+    "max_tilt_deg": "Largest tilt of a vent from straight up",
+    "max_rounds": "Rounds of fill simulation and venting (a vent can show a pocket under it)",
+    "voxel_mm": "Voxel of the casting fill simulation (automatic: a quarter of the wall)",
+    "max_voxels": "Largest voxel grid of the fill simulation (coarsened above it)",
+    "silicone_density_g_cm3": "Density of the Shore 40A silicone, for the mass to mix",
+    "mix_excess_percent": "Silicone mixed beyond the cast's own mass (cup, stirrer, degassing, basin, vents)",
     "wall_mm": "Wall thickness of the silicone cast: the lumen is offset outwards by it (paper 2.2: 2 mm)",
     "squeezed_wall_mm": "Least wall left where a mold part slides past the cast (Eq. 1's r + 0.8: 0.8 mm)",
     "simplify_tol_mm": "Douglas-Peucker tolerance of the centerline before the cutting mesh is built",
@@ -110,6 +129,8 @@ def _prop_name(name: str) -> str:
 
 def _leaf_type(name: str, annotation) -> tuple[str, bool] | None:
     """(FreeCAD type, optional) of a leaf field, None for a field not shown (not a number/str/bool)."""
+    if typing.get_origin(annotation) is tuple:
+        return None  # a tuple (the printer's envelope) is not a property: its default stands
     args = typing.get_args(annotation)
     optional = type(None) in args
     base = next((a for a in args if a is not type(None)), annotation) if args else annotation
