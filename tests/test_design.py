@@ -205,12 +205,13 @@ def test_report_html_reads_the_assembly_order_and_the_trapped_air(designed):
     order = report["assembly"]["order"]
     for row in rows:  # the removal-order column: the place in the order, or locked
         assert row[-1] == (str(order.index(row[0]) + 1) if row[0] in order else "locked")
-    assert "Not computed by this version" in report_html(report, {}, {})
-    # the key another step adds: its numbers are shown as given
-    page = _Page()
-    page.feed(report_html({**report, "trapped_air_mm3": {"before": 12.5, "after": 0.0}}, {}, {}))
+    # the trapped air as the report has it, before and after the vents
     trapped = [t for t in page.tables if t[0] == ["when", "trapped air (mm3)"]]
-    assert trapped and trapped[0][1:] == [["before", "12.5"], ["after", "0.0"]]
+    air = report["trapped_air_mm3"]
+    assert trapped and trapped[0][1:] == [["before", f"{air['before']:.1f}"], ["after", f"{air['after']:.1f}"]]
+    # every locked part with the reason it cannot come off
+    html = report_html(report, {}, {})
+    assert all(report["assembly"]["why"][n] in html for n in report["assembly"]["locked"])
 
 
 @pytest.mark.slow

@@ -92,7 +92,7 @@ def test_plane_edit_changes_only_its_side(run):
     changed = {n for n in before if before[n]["digest"] != after[n]["digest"]}
     assert run["moved_plane"]["into"][0] in changed  # the half it cut is not what it was
     assert all(n.startswith(side) for n in changed), changed  # the other side's parts are untouched
-    assert sum(p["volume"] for p in after.values()) == pytest.approx(run["built"]["body_volume"], rel=1e-3)
+    assert sum(p["volume"] for p in after.values()) == pytest.approx(run["built"]["final_body_volume"], rel=1e-3)
     moved = next(p for p in run["edited"]["planes"] if p["name"] == run["moved_plane"]["name"])
     base = next(p for p in run["built"]["planes"] if p["name"] == run["moved_plane"]["name"])
     shift = sum((a - b) * n for a, b, n in zip(moved["origin"], base["origin"], base["normal"]))

@@ -6,8 +6,6 @@ traceback; Run all, Explode and Export. A screenshot per step."""
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
 
 import numpy as np
 import pytest

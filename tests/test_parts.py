@@ -4,7 +4,6 @@ booleans on the capsule-in-a-box case, tests/test_parts_geometry.py)."""
 from __future__ import annotations
 
 import manifold3d as m3d
-import numpy as np
 import pytest
 
 from moldtools.core.errors import GeometryError

@@ -139,7 +139,6 @@ def _parts(obj, r, project) -> None:
 def _pulls(obj, r, project) -> None:
     from moldtools.fc import session
     from moldtools.fc.cutting_plane import set_notes, sync_planes
-    from moldtools.fc.mold_part import sync_parts
 
     holder = _plane_holder(project)
     parts_step = session.result(project, "parts")

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from moldtools.core.errors import InputError
+from moldtools.core.io.occt_quiet import occt_quiet
 
 # IGES curves are discretised at this arc-length step (OCCT works in mm after unit conversion)
 IGES_SPACING_MM = 0.25
@@ -100,24 +101,6 @@ def _cleaned(raw: RawCenterline, path: Path) -> RawCenterline:
 
 
 # --- IGES (OCCT through cadquery's OCP) -------------------------------------------------------
-@contextmanager
-def _occt_quiet() -> Iterator[None]:
-    """Silence OCCT's default messenger (it prints to stdout, where `inspect` writes JSON)."""
-    from OCP.Message import Message, Message_Gravity
-
-    printers = Message.DefaultMessenger_s().Printers()
-    saved = []
-    if printers.Size():
-        printer = printers.First()
-        saved.append((printer, printer.GetTraceLevel()))
-        printer.SetTraceLevel(Message_Gravity.Message_Fail)
-    try:
-        yield
-    finally:
-        for printer, level in saved:
-            printer.SetTraceLevel(level)
-
-
 def _edge_points(edge, spacing_mm: float) -> np.ndarray:
     """Points along one edge at equal arc-length steps of at most `spacing_mm`, in the
     edge's own orientation (dense enough to measure radii and to place junctions)."""
@@ -148,7 +131,7 @@ def _read_iges(path: Path, spacing_mm: float = IGES_SPACING_MM) -> RawCenterline
     from OCP.TopExp import TopExp_Explorer
     from OCP.TopoDS import TopoDS
 
-    with _occt_quiet():
+    with occt_quiet():
         reader = IGESControl_Reader()
         status = reader.ReadFile(str(path))
         if status != IFSelect_RetDone:

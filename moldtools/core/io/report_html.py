@@ -4,8 +4,7 @@ It is made from `report.json`'s content only (so it says exactly what the report
 links the folder's pictures and files by relative names, so the folder can be moved or
 zipped whole. Sections: the pictures (assembled, exploded, critical edges and cutting
 planes), the parts table (volume, pull, triangles, box, printer fit, removal order), the
-materials, the assembly order, the trapped air (`report["trapped_air_mm3"]`, when the design
-computes it), the checks and the warnings, and the files.
+materials, the assembly order, the trapped air before and after the vents, the checks and the warnings, and the files.
 """
 
 from __future__ import annotations
@@ -36,7 +35,7 @@ def report_html(report: dict, pictures: dict[str, str], files: dict[str, str]) -
         "<h2>Cutting planes</h2>", _planes_table(report["cutting_planes"]),
         "<h2>Materials</h2>", _materials(report["materials"]),
         "<h2>Assembly order</h2>", _assembly(report["assembly"]),
-        "<h2>Trapped air</h2>", _trapped_air(report.get("trapped_air_mm3")),
+        "<h2>Trapped air</h2>", _trapped_air(report["trapped_air_mm3"]),
         "<h2>Checks</h2>", _checks(checks),
         "<h2>Warnings</h2>", _list(report["warnings"]) if report["warnings"] else "<p>None.</p>",
         "<h2>Files</h2>", _list([f'<a href="{_e(n)}">{_e(n)}</a>' for n in files.values()], escaped=True),
@@ -125,17 +124,12 @@ def _assembly(a: dict) -> str:
         out.append("<p>Take the parts off in this order (each along its pull), then the cast with the core:</p><ol>"
                    + "".join(f"<li>{_e(n)}</li>" for n in a["order"]) + "</ol>")
     if a["locked"]:
-        blocked = {}
-        for b in a["blocking"]:
-            blocked.setdefault(b["part"], []).append(b["by"])
         out.append('<p class="bad">No removal order for: ' + ", ".join(_e(n) for n in a["locked"]) + "</p>"
-                   + _list([f"{n} runs into {', '.join(sorted(set(blocked.get(n, []))))}" for n in a["locked"]]))
+                   + _list([a["why"][n] for n in a["locked"]]))
     return "".join(out) or "<p>No parts.</p>"
 
 
-def _trapped_air(trapped: dict | None) -> str:
-    if trapped is None:
-        return "<p>Not computed by this version (no vents yet): cast with the trachea up and check the blind ends.</p>"
+def _trapped_air(trapped: dict) -> str:
     rows = "".join(f'<tr><td class="l">{_e(k)}</td><td>{v:.1f}</td></tr>' for k, v in trapped.items()
                    if isinstance(v, (int, float)))
     return '<table><tr><th class="l">when</th><th>trapped air (mm3)</th></tr>' + rows + "</table>"

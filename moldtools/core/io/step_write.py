@@ -33,6 +33,7 @@ from typing import Iterator
 
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.io.occt_quiet import occt_quiet
 
 STEP_KINDS = ("tessellated", "brep")
 # read-back volume against the mesh's: 0.1 % (the issue's figure); float32 corners move a
@@ -182,7 +183,7 @@ def write_step(path: Path, shapes: dict, kind: str = "tessellated", assembly: st
             TDataStd_Name.Set_s(tool.AddComponent(root, label, TopLoc_Location()), TCollection_ExtendedString(name))
     if root is not None:
         tool.UpdateAssemblies()
-    with _step_settings(kind), _quiet_occt():
+    with _step_settings(kind), occt_quiet():
         writer = STEPCAFControl_Writer()
         writer.SetNameMode(True)
         if not writer.Perform(doc, str(path)):
@@ -200,7 +201,7 @@ def read_step(path: Path) -> dict[str, object]:
     reader = STEPCAFControl_Reader()
     reader.SetNameMode(True)
     doc = _new_document()
-    with _quiet_occt():
+    with occt_quiet():
         if reader.ReadFile(str(path)) != IFSelect_RetDone or not reader.Transfer(doc):
             raise InputError("OCCT cannot read this STEP file", path=path, fix="write it again")
     tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
@@ -265,20 +266,3 @@ def count_shapes(shape, kind: str) -> int:
         n += 1
         explorer.Next()
     return n
-
-
-@contextlib.contextmanager
-def _quiet_occt() -> Iterator[None]:
-    """OCCT's STEP translator prints its transfer statistics through the default messenger:
-    they are not for the user, so its printers pass only failures during the call."""
-    from OCP.Message import Message, Message_Gravity
-
-    printers = Message.DefaultMessenger_s().Printers()
-    levels = [(printers.Value(i), printers.Value(i).GetTraceLevel()) for i in range(1, printers.Length() + 1)]
-    for printer, _ in levels:
-        printer.SetTraceLevel(Message_Gravity.Message_Fail)
-    try:
-        yield
-    finally:
-        for printer, level in levels:
-            printer.SetTraceLevel(level)

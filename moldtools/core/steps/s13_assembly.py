@@ -73,6 +73,7 @@ class AssemblyReport:
 
     def to_dict(self) -> dict:
         return {"passed": self.passed, "order": self.order, "locked": self.locked,
+                "why": {n: next((w for w in self.warnings if f"part {n} " in w), "") for n in self.locked},
                 "blocking": [b.to_dict() for b in self.blocking], "time_s": round(self.time_s, 3)}
 
 

@@ -20,7 +20,7 @@ sub-top of a vented pocket) get their own vents, for up to `max_rounds` rounds.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Callable, Iterator
 
 import manifold3d as m3d
