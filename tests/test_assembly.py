@@ -114,3 +114,17 @@ def test_a_shared_layer_thinner_than_the_printer_makes_does_not_block():
     a, b = ridged(1.0)
     hit = first_block(a, y, solid_box(a), b, solid_box(b), travels, AssemblyParams())
     assert hit is not None and hit[0] == 0.25 and hit[1] == pytest.approx(0.25 * 1.0 * 10.0, rel=1e-6)
+
+
+def test_a_contact_smaller_than_a_printed_road_is_no_row():
+    from moldtools.core.geometry.distance import MeshDistance
+    from moldtools.core.steps.s13_assembly import contact_normals
+
+    def rows(side: float, **kw):  # two rods end to end, sharing a side x side face
+        a = TriMesh.from_manifold(_box((0, 0, 0), (10, side, side)))
+        return contact_normals(a, MeshDistance(TriMesh.from_manifold(_box((10, 0, 0), (20, side, side)))), **kw)
+
+    assert len(rows(0.3)) == 0  # 0.09 mm2: under the 0.25 mm2 of a road squared
+    held = rows(1.0)  # 1 mm2: a face that holds the rod
+    assert held.shape == (1, 3) and np.allclose(held[0], X)
+    assert rows(0.3, min_area_mm2=0.0).shape == (1, 3)

@@ -43,6 +43,7 @@ TOOLTIPS: dict[str, str] = {
     "bolt_tap_mm": "Tapped hole of the bolts in the mold parts under the plate (M4: 3.3)",
     "bolt_edge_mm": "Distance of the bolt holes from the plate's edges",
     "bolt_depth_mm": "Depth of the bolts' tapped holes in the mold parts",
+    "min_holding_face_mm2": "Contact faces facing one way smaller than this in all do not hold a part (below a printed road)",
     "interference_mm": "A layer two parts share that is thinner than this does not count as running into the other",
     "diameter_mm": "Diameter of the vent channels",
     "min_wall_mm": "Least mold wall between a vent and any other cast space or the lumen",

@@ -37,11 +37,16 @@ class AssemblyParams:
     first_travel_mm: float = 0.25
     # interference_mm: a shared layer thinner than this is not running into the other part:
     # the pin allowance the issue gives for the Fortus 450mc (0.1 mm), within the printer's own
-    # accuracy (+-0.127 mm)
+    # accuracy (+-0.127 mm); min_holding_face_mm2: a direction of contact faces smaller than this in
+    # all is no row of the pull LP: the square of the Fortus T16 tip's road (0.508 mm), the least
+    # patch the printer makes a face of (on the sample at 60k and 200k, 0.1 to 2 mm2 give the
+    # same order: the folds it drops are 0.01-0.6 mm2)
     interference_mm: float = 0.1
+    min_holding_face_mm2: float = 0.25
 
     def validate(self) -> None:
-        check_numbers(self, "assembly", positive=("overlap_mm3", "first_travel_mm", "interference_mm"))
+        check_numbers(self, "assembly", positive=("overlap_mm3", "first_travel_mm", "interference_mm"),
+                      non_negative=("min_holding_face_mm2",))
 
 
 @dataclass
@@ -131,13 +136,15 @@ _CONTACT_TOL_MM = 0.1
 # contact faces smaller than this (mm2) are not rows: slivers the float32 snap tilts at random,
 # far below what the printer makes (a 0.03 mm square; the Fortus road is 0.25 mm wide)
 _CONTACT_MIN_AREA_MM2 = 1e-3
+# normals this close (a cosine step: ~2 deg) face one way for `min_area_mm2`
+_COARSE_NORMAL = 0.035
 
 
-def contact_normals(part, obstacle_distance, tol_mm: float = _CONTACT_TOL_MM) -> np.ndarray:
+def contact_normals(part, obstacle_distance, min_area_mm2: float = 0.25, tol_mm: float = _CONTACT_TOL_MM) -> np.ndarray:
     """Unit outward normals of `part`'s faces (a TriMesh) that lie on an obstacle's surface
     (`obstacle_distance`: its MeshDistance) facing it: the faces a rigid neighbour presses on,
     so the part may not move along any d with n . d > 0. Equal normals (a planar parting
-    face) are one row. Not smoothed, unlike the cavity facets (s09): averaging blends a planar
+    face) are one row; a direction only a patch under `min_area_mm2` faces is none. Not smoothed, unlike the cavity facets (s09): averaging blends a planar
     parting face into its curved neighbour's normals at their edge, rows no motion clears (on
     the sample at 60k, 0.3-1 mm of smoothing left 9-10 parts locked instead of 5)."""
     lo, hi = obstacle_distance.mesh.bbox()
@@ -151,7 +158,15 @@ def contact_normals(part, obstacle_distance, tol_mm: float = _CONTACT_TOL_MM) ->
     on = dist <= tol_mm
     n_part = part.face_normals()[near[on]]
     n_obst = obstacle_distance.mesh.face_normals()[face[on]]
-    facing = n_part[np.einsum("ij,ij->i", n_part, n_obst) < -0.5]
+    keep = np.einsum("ij,ij->i", n_part, n_obst) < -0.5
+    facing, facing_area = n_part[keep], area[near[on]][keep]
+    # a direction (to ~2 deg) only a patch smaller than min_area_mm2 faces is no row: the
+    # folds where the parting surface meets the cavity (0.01-0.1 mm high, on the sample) are not
+    # a face that holds a part; the move itself is still checked on the solids (`first_block`)
+    _, coarse = np.unique(np.round(facing / _COARSE_NORMAL).astype(np.int64), axis=0, return_inverse=True)
+    coarse = coarse.ravel()
+    held = np.bincount(coarse, weights=facing_area)[coarse] >= min_area_mm2
+    facing = facing[held]
     if len(facing) == 0:
         return np.zeros((0, 3))
     # one row per distinct normal (to 1e-4, below RIGID_TOL): a planar face is one row

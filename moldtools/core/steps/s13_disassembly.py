@@ -110,7 +110,7 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
         rows[name] = {}
         for other, dist in distance.items():
             if other != name and _boxes_near(boxes[name], boxes[other]):
-                found = contact_normals(mesh, dist)
+                found = contact_normals(mesh, dist, params.assembly.min_holding_face_mm2)
                 if len(found):
                     rows[name][other] = found
     left = set(parts)
