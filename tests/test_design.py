@@ -110,6 +110,12 @@ def test_the_report_gives_casting_up_the_trapped_air_and_the_vents(designed):
 def test_exit_status_and_messages_follow_the_checks(designed):
     proc, out, _ = designed
     report = json.loads((out / "report.json").read_text())
+    # the summary says how the mold comes apart, as the report has it
+    a = report["assembly"]
+    assert f"assembly: {len(a['order'])} of {len(report['parts'])} parts come off, in this order: " in proc.stdout
+    line = proc.stdout.split("  assembly: ")[1].splitlines()[0].replace(";", " ").split()
+    assert line[line.index("order:") + 1:][:len(a["order"])] == a["order"]
+    assert set(a["locked"]) <= set(line)
     checks = report["checks"]
     assert checks["walls"], "the wall check ran on every part"
     for wall in checks["walls"]:

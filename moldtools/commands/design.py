@@ -107,6 +107,9 @@ def design_and_write(case, params, outdir: Path, picture: bool, step: str | None
     silicone = result.materials()["silicone"]
     print(f"  silicone: {silicone['volume_mm3'] / 1000:.2f} cm3, {silicone['mass_g']:.1f} g; mix {silicone['to_mix_g']:.1f} g "
           f"(+{silicone['mix_excess_percent']:g} %)")
+    a = result.assembly
+    print(f"  assembly: {len(a.order)} of {len(result.parts)} parts come off, in this order: {' '.join(a.order) or '-'}"
+          + (f"; locked (see the warnings): {' '.join(a.locked)}" if a.locked else ""))
     for part in result.parts:
         d = part.pull.direction
         pull = "none" if d is None else "(" + ", ".join(f"{x:+.3f}" for x in d) + ")"
