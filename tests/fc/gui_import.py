@@ -107,12 +107,7 @@ def main(args: dict) -> dict:
     view = Gui.activeDocument().activeView()
 
     def shot(name: str) -> str:
-        view.viewIsometric()
-        view.fitAll()
-        Gui.updateGui()
-        path = f"{args['tmp']}/{name}.png"
-        view.saveImage(path, 1000, 800, "White")
-        return path
+        return harness.screenshot(view, args["tmp"], name, (1000, 800))
 
     out["shot_all"] = shot("airway")
     lumen.ViewObject.Visibility = False

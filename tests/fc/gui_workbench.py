@@ -44,12 +44,7 @@ def main(args: dict) -> dict:
     view = None
 
     def shot(name: str) -> str:
-        view.viewIsometric()
-        view.fitAll()
-        Gui.updateGui()
-        path = f"{args['tmp']}/{name}.png"
-        view.saveImage(path, 800, 600, "White")
-        return path
+        return harness.screenshot(view, args["tmp"], name, (800, 600))
 
     Gui.runCommand("MoldTools_ImportAirway")
     Gui.updateGui()

@@ -34,3 +34,15 @@ def run(main, gui: bool = False) -> None:
         print(f"MOLDTOOLS-RESULT {'ok' if result['ok'] else 'FAILED'}", flush=True)
         if gui:
             os._exit(0)
+
+
+def screenshot(view, folder: str, name: str, size: tuple[int, int]) -> str:
+    """The 3D view, isometric and fitted, saved as `folder/name.png`; its path."""
+    import FreeCADGui as Gui
+
+    view.viewIsometric()
+    view.fitAll()
+    Gui.updateGui()
+    path = f"{folder}/{name}.png"
+    view.saveImage(path, size[0], size[1], "White")
+    return path
