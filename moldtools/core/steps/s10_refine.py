@@ -116,11 +116,11 @@ def _fix_planes(tree: CenterlineTree, frame: MainFrame, side: str, where: np.nda
 
 # rounds of learning from the demolding check before a part is given up to a cut, and how
 # much further (a cosine) the pull must turn from an approach that came too close
-_LEARN_ROUNDS = 4
+LEARN_ROUNDS = 4
 _TURN_AWAY = 0.15
 
 
-def _approach_limit(direction: np.ndarray, demold: DemoldCheck) -> ApproachLimit:
+def approach_limit(direction: np.ndarray, demold: DemoldCheck) -> ApproachLimit:
     """The cone is a circular-tube model of Eq. 1; where the part still grazes the cast (a
     bifurcation, a blind end, a non-circular section) the failed move says which way not to
     go: from the failing point, where it was when it came too close, towards its lumen point."""
@@ -189,12 +189,12 @@ class AssessmentCache:
 def _assess(name: str, part: TriMesh, cavity: CavitySurface, frame: MainFrame, tree: CenterlineTree,
             lumen: LumenDistance, params: DesignParams) -> _Assessed:
     """Pull direction from the cone, checked by moving the part; a failed move adds its
-    approach to the cone (`_approach_limit`) and the cone is solved again, up to
-    _LEARN_ROUNDS times. The best direction found is kept (a failure is cut later)."""
+    approach to the cone (`approach_limit`) and the cone is solved again, up to
+    LEARN_ROUNDS times. The best direction found is kept (a failure is cut later)."""
     cone = part_pull_cone(name, part, cavity, frame, tree, params.pull, params.wall)
     limits: list[ApproachLimit] = []
     best = None
-    for _ in range(_LEARN_ROUNDS + 1):
+    for _ in range(LEARN_ROUNDS + 1):
         pull = cone.solve(limits)
         if pull.direction is None:
             return best or _Assessed(pull, None, list(limits))
@@ -204,7 +204,7 @@ def _assess(name: str, part: TriMesh, cavity: CavitySurface, frame: MainFrame, t
             best = found
         if demold.passed:
             return found
-        limits.append(_approach_limit(pull.direction, demold))
+        limits.append(approach_limit(pull.direction, demold))
     return best
 
 

@@ -26,7 +26,7 @@ from moldtools.core.design_params import DesignParams
 from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.steps.s09_pull import RIGID_TOL, PartCone, PullResult
-from moldtools.core.steps.s10_refine import _LEARN_ROUNDS, _approach_limit
+from moldtools.core.steps.s10_refine import LEARN_ROUNDS, approach_limit
 from moldtools.core.steps.s11_checks import DemoldCheck, LumenDistance, check_demold
 from moldtools.core.steps.s13_assembly import (AssemblyReport, Blocking, apart_travel, solid_box, first_block,
                                                sampled_travels, contact_normals)
@@ -67,7 +67,7 @@ def _try(name: str, mesh: TriMesh, cone: PartCone, refined: PullResult, known: D
     if not (slides and known is not None and known.passed):
         start = refined.direction if refined.direction is not None else refined.best_direction
         limits = []
-        for _ in range(_LEARN_ROUNDS + 1):
+        for _ in range(LEARN_ROUNDS + 1):
             pull = cone.solve(limits, rigid, nominal=start)
             if pull.direction is None:
                 # held by its rigid neighbours if the cast alone lets it go (the refinement's pull)
@@ -76,7 +76,7 @@ def _try(name: str, mesh: TriMesh, cone: PartCone, refined: PullResult, known: D
             demold = check_demold(name, mesh, pull.direction, lumen, params.checks, params.wall)
             if demold.passed:
                 break
-            limits.append(_approach_limit(pull.direction, demold))
+            limits.append(approach_limit(pull.direction, demold))
         if not demold.passed:
             return _Trial(pull, demold, {"cast"}, touching)
     d = pull.direction
