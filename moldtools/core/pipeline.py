@@ -278,10 +278,16 @@ def _assembly(bolts: BoltsStep, frame, tree: TreeStep, params: DesignParams, pre
     cavity = memo.get("cavity")
     if cavity is None or cavity.mesh is not pulls.tbt.gross:
         cavity = memo["cavity"] = CavitySurface(pulls.tbt.gross)
-    cones = {n: part_pull_cone(n, m, cavity, frame, tree.tree, params.pull, params.wall) for n, m in meshes.items()}
+        memo["cones"] = {}  # a part's cone is its facets on this cavity
     keys = {n: AssessmentCache.digest(m) for n, m in meshes.items()} | {PLATE: AssessmentCache.digest(body.plate_gross)}
+    # a part a plane edit left as it was keeps its cone (cavity facets, smoothing, slacks)
+    known = memo["cones"]
+    cones = {n: known.get((n, keys[n])) or part_pull_cone(n, m, cavity, frame, tree.tree, params.pull, params.wall)
+             for n, m in meshes.items()}
+    memo["cones"] = {(n, keys[n]): c for n, c in cones.items()}
     report, removed = plan_disassembly(meshes, cones, {p.name: p.pull for p in pulls.parts}, pulls.demolds,
-                                       body.plate_gross, pulls.lumen_distance, params, keys, memo.setdefault("trials", {}))
+                                       body.plate_gross, pulls.lumen_distance, params, keys,
+                                       memo.setdefault("disassembly", {}))
     parts = [MoldPart(p.name, p.mesh, removed[p.name].pull) if p.name in removed else p for p in pulls.parts]
     demolds = {n: d for n, d in pulls.demolds.items() if n not in removed}
     demolds.update({n: r.demold for n, r in removed.items() if r.demold is not None})

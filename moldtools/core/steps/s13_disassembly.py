@@ -98,21 +98,32 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
     `cones` their pull LPs, `pulls`/`demolds` the refinement's (the start direction, and its
     move reused when the direction stays), `plate` the core's plate, in place throughout.
     `keys` (a content digest per part and for PLATE) and `memo` let a later call (a plane
-    edit) reuse each part's answer for the same part among the same neighbours."""
+    edit) reuse each pair's contact faces and each part's answer for the same part among the
+    same neighbours."""
     memo = {} if memo is None else memo
+    trials_memo, contacts = memo.setdefault("trials", {}), memo.setdefault("contacts", {})
     t0 = time.perf_counter()
     solids = {n: m.to_manifold() for n, m in parts.items()} | {PLATE: plate.to_manifold()}
     boxes = {n: solid_box(s) for n, s in solids.items()}
-    distance = {n: MeshDistance(m) for n, m in parts.items()} | {PLATE: MeshDistance(plate)}
+    meshes = dict(parts) | {PLATE: plate}
+    distance: dict[str, MeshDistance] = {}  # built only for a pair not known from a previous call
     # faces each part shares with each neighbour, found once (their union changes per round)
     rows: dict[str, dict[str, np.ndarray]] = {}
     for name, mesh in parts.items():
         rows[name] = {}
-        for other, dist in distance.items():
-            if other != name and _boxes_near(boxes[name], boxes[other]):
-                found = contact_normals(mesh, dist, params.assembly.min_holding_face_mm2)
-                if len(found):
-                    rows[name][other] = found
+        for other in meshes:
+            if other == name or not _boxes_near(boxes[name], boxes[other]):
+                continue
+            key = None if keys is None else (keys[name], keys[other], params.assembly.min_holding_face_mm2)
+            found = contacts.get(key) if key is not None else None
+            if found is None:
+                if other not in distance:
+                    distance[other] = MeshDistance(meshes[other])
+                found = contact_normals(mesh, distance[other], params.assembly.min_holding_face_mm2)
+                if key is not None:
+                    contacts[key] = found
+            if len(found):
+                rows[name][other] = found
     left = set(parts)
     order: list[str] = []
     removed: dict[str, Removal] = {}
@@ -128,12 +139,12 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
             if old is None or gone_since[name] & (old.touching | old.blockers):
                 in_place = {n: solids[n] for n in (left - {name}) | {PLATE}}
                 key = None if keys is None else (keys[name], frozenset(keys[n] for n in in_place))
-                trial = memo.get(key) if key is not None else None
+                trial = trials_memo.get(key) if key is not None else None
                 if trial is None:
                     trial = _try(name, parts[name], cones[name], pulls[name], demolds.get(name), rows[name],
                                  in_place, boxes, solids[name], lumen, params)
                     if key is not None:
-                        memo[key] = trial
+                        trials_memo[key] = trial
                 trials[name] = trial
                 gone_since[name] = set()
             if not trials[name].blockers:
