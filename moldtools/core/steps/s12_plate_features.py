@@ -30,17 +30,13 @@ import numpy as np
 
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.solids import circle_segments
 from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.steps.s03_tbt_part import TBTResult
 
-_CHORD_MM = 0.01
 # cutters stand this far beyond the faces they open, so no face of a cutter coincides with one
 # of the solid it is cut from (coplanar faces leave films)
 _PROUD_MM = 0.5
-
-
-def _segments(radius: float) -> int:
-    return max(32, 4 * math.ceil(math.pi / math.acos(max(1.0 - _CHORD_MM / radius, -1.0)) / 4))
 
 
 @dataclass
@@ -92,8 +88,8 @@ def plate_features(tbt: TBTResult, plate: TriMesh, frame: MainFrame, params) -> 
                          f"{max(r_out - r_in, 0):.1f} mm between the loft's wall and its rim",
                          fix="give a larger disk_diameter_mm, or a smaller basin_wall_mm")
     height = (hi[2] - lo[2]) + 2 * _PROUD_MM
-    ring = (m3d.Manifold.cylinder(height, r_out, r_out, _segments(r_out))
-            - m3d.Manifold.cylinder(height + 1.0, r_in, r_in, _segments(r_in)).translate((0.0, 0.0, -0.5)))
+    ring = (m3d.Manifold.cylinder(height, r_out, r_out, circle_segments(r_out))
+            - m3d.Manifold.cylinder(height + 1.0, r_in, r_in, circle_segments(r_in)).translate((0.0, 0.0, -0.5)))
     # the bridge along local +x from the centre out past the rim
     bridge = m3d.Manifold.cube((r_out + 1.0, params.basin_bridge_mm, height + 1.0)).translate(
         (0.0, -params.basin_bridge_mm / 2, -0.5))
@@ -120,7 +116,7 @@ def plate_features(tbt: TBTResult, plate: TriMesh, frame: MainFrame, params) -> 
                 warnings.append(f"core plate: no bolt at the corner {np.round(frame.to_world(np.array([x, y, top[2]])), 1).tolist()}: "
                                 "it is within reach of the connection disk (give a larger margin_mm for a bolt there)")
                 continue
-            holes.append(m3d.Manifold.cylinder(height, rc, rc, _segments(rc)).translate(
+            holes.append(m3d.Manifold.cylinder(height, rc, rc, circle_segments(rc)).translate(
                 (float(x), float(y), float(lo[2] - _PROUD_MM))))
             taps.append(((x, y), rt))
             bolts.append(Bolt(frame.to_world(np.array([x, y, floor])), params.bolt_depth_mm, []))
@@ -130,7 +126,7 @@ def plate_features(tbt: TBTResult, plate: TriMesh, frame: MainFrame, params) -> 
         depth = params.bolt_depth_mm
         # shorten a hole that would come within a wall of the cavity (a bolt there would crack it)
         while depth > 0:
-            fat = m3d.Manifold.cylinder(depth, r + params.basin_wall_mm, r + params.basin_wall_mm, _segments(r)
+            fat = m3d.Manifold.cylinder(depth, r + params.basin_wall_mm, r + params.basin_wall_mm, circle_segments(r)
                                         ).translate((float(x), float(y), float(floor - depth))).transform(to_world)
             if (fat ^ gross).volume() <= 0.0:
                 break
@@ -144,7 +140,7 @@ def plate_features(tbt: TBTResult, plate: TriMesh, frame: MainFrame, params) -> 
         if depth < params.bolt_depth_mm:
             bolt.note = f"shortened from {params.bolt_depth_mm:g} mm: deeper it comes within a wall of the cavity"
         bolt.depth_mm = depth
-        tap_holes.append(m3d.Manifold.cylinder(depth + _PROUD_MM, r, r, _segments(r)).translate(
+        tap_holes.append(m3d.Manifold.cylinder(depth + _PROUD_MM, r, r, circle_segments(r)).translate(
             (float(x), float(y), float(floor - depth))).transform(to_world))
     if len(kept) < 2:
         warnings.append(f"core plate: {len(kept)} bolt(s) only; clamp the plate onto the mold while casting")

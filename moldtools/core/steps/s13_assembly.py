@@ -121,11 +121,19 @@ def first_block(solid, d: np.ndarray, box: tuple, other, other_box: tuple, trave
     for t in travels:
         if np.any(hi + t * d < olo) or np.any(ohi < lo + t * d):
             continue
-        shared = solid.translate(tuple(float(c) for c in t * d)) ^ other
-        v = shared.volume()
-        if v > params.overlap_mm3 and 2.0 * v / max(shared.surface_area(), 1e-300) > params.interference_mm:
+        v = interference(solid.translate(tuple(float(c) for c in t * d)) ^ other, params)
+        if v:
             return t, v
     return None
+
+
+def interference(shared, params: "AssemblyParams") -> float:
+    """The volume of `shared` (a manifold3d solid: what two solids have in common) if it counts
+    as one running into the other (see `first_block`), else 0."""
+    v = shared.volume()
+    if v > params.overlap_mm3 and 2.0 * v / max(shared.surface_area(), 1e-300) > params.interference_mm:
+        return v
+    return 0.0
 
 
 # A face of a part presses on a neighbour if its centroid is this close to the neighbour's
@@ -140,6 +148,24 @@ _CONTACT_MIN_AREA_MM2 = 1e-3
 _COARSE_NORMAL = 0.035
 
 
+def contact_faces(part, obstacle_distance, tol_mm: float = _CONTACT_TOL_MM) -> np.ndarray:
+    """Indices of `part`'s faces (a TriMesh) that lie on an obstacle's surface (its
+    MeshDistance) facing it: centroid within `tol_mm` of it, normals opposed, and not a sliver
+    (`_CONTACT_MIN_AREA_MM2`). Together they are the face the two share (a parting face)."""
+    lo, hi = obstacle_distance.mesh.bbox()
+    centroids = part.triangles.mean(axis=1)
+    area = part.face_areas()
+    near = np.flatnonzero(np.all((centroids >= lo - tol_mm) & (centroids <= hi + tol_mm), axis=1)
+                          & (area >= _CONTACT_MIN_AREA_MM2))
+    if len(near) == 0:
+        return near
+    dist, _, face = obstacle_distance.closest_points(centroids[near], upper_bound=tol_mm * 2)
+    on = dist <= tol_mm
+    n_part = part.face_normals()[near[on]]
+    n_obst = obstacle_distance.mesh.face_normals()[face[on]]
+    return near[on][np.einsum("ij,ij->i", n_part, n_obst) < -0.5]
+
+
 def contact_normals(part, obstacle_distance, min_area_mm2: float = 0.25, tol_mm: float = _CONTACT_TOL_MM) -> np.ndarray:
     """Unit outward normals of `part`'s faces (a TriMesh) that lie on an obstacle's surface
     (`obstacle_distance`: its MeshDistance) facing it: the faces a rigid neighbour presses on,
@@ -147,19 +173,10 @@ def contact_normals(part, obstacle_distance, min_area_mm2: float = 0.25, tol_mm:
     face) are one row; a direction only a patch under `min_area_mm2` faces is none. Not smoothed, unlike the cavity facets (s09): averaging blends a planar
     parting face into its curved neighbour's normals at their edge, rows no motion clears (on
     the sample at 60k, 0.3-1 mm of smoothing left 9-10 parts locked instead of 5)."""
-    lo, hi = obstacle_distance.mesh.bbox()
-    centroids = part.triangles.mean(axis=1)
-    area = 0.5 * np.linalg.norm(part.face_normals(normalize=False), axis=1)
-    near = np.flatnonzero(np.all((centroids >= lo - tol_mm) & (centroids <= hi + tol_mm), axis=1)
-                          & (area >= _CONTACT_MIN_AREA_MM2))
-    if len(near) == 0:
+    faces = contact_faces(part, obstacle_distance, tol_mm)
+    if len(faces) == 0:
         return np.zeros((0, 3))
-    dist, _, face = obstacle_distance.closest_points(centroids[near], upper_bound=tol_mm * 2)
-    on = dist <= tol_mm
-    n_part = part.face_normals()[near[on]]
-    n_obst = obstacle_distance.mesh.face_normals()[face[on]]
-    keep = np.einsum("ij,ij->i", n_part, n_obst) < -0.5
-    facing, facing_area = n_part[keep], area[near[on]][keep]
+    facing, facing_area = part.face_normals()[faces], part.face_areas()[faces]
     # a direction (to ~2 deg) only a patch smaller than min_area_mm2 faces is no row: the
     # folds where the parting surface meets the cavity (0.01-0.1 mm high, on the sample) are not
     # a face that holds a part; the move itself is still checked on the solids (`first_block`)

@@ -112,7 +112,7 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
     for name, mesh in parts.items():
         rows[name] = {}
         for other in meshes:
-            if other == name or not _boxes_near(boxes[name], boxes[other]):
+            if other == name or not boxes_near(boxes[name], boxes[other]):
                 continue
             key = None if keys is None else (keys[name], keys[other], params.assembly.min_holding_face_mm2)
             found = contacts.get(key) if key is not None else None
@@ -176,6 +176,6 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
     return report, removed
 
 
-def _boxes_near(a: tuple, b: tuple, tol: float = 1e-2) -> bool:
+def boxes_near(a: tuple, b: tuple, tol: float = 1e-2) -> bool:
     return bool(np.all(a[0] <= b[1] + tol) and np.all(b[0] <= a[1] + tol))
 

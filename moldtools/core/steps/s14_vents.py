@@ -31,6 +31,7 @@ from moldtools.core.geometry.distance import across_frame
 from moldtools.core.geometry.fill import FillParams, FillResult, Pocket, VoxelGrid, trapped_air, voxelize
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.printable import printable
+from moldtools.core.geometry.solids import cylinder
 from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.steps.s03_tbt_part import TBTResult
@@ -211,11 +212,6 @@ def _clear(start: np.ndarray, d: np.ndarray, tilt_deg: float, length: float, obs
     return not _inside(obstacles, points.reshape(-1, 3)).any()
 
 
-def _cylinder(start: np.ndarray, d: np.ndarray, length: float, radius: float) -> m3d.Manifold:
-    rot = across_frame(d)
-    return m3d.Manifold.cylinder(length, radius, radius, _SEGMENTS).transform(np.hstack([rot.T, start[:, None]]))
-
-
 def _cut(solids: dict[str, m3d.Manifold], vent: m3d.Manifold) -> dict[str, m3d.Manifold] | None:
     """The solids the vent crosses, with the vent cut out; None if one falls apart."""
     box = np.asarray(vent.bounding_box(), dtype=np.float64).reshape(-1)  # (x0, y0, z0, x1, y1, z1)
@@ -267,7 +263,7 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
             vent.pull_angle_deg = {n: _angle_deg(vent.direction, (pulls or {}).get(n)) for n in vent.parts
                                    if n in parts}
             vents.append(vent)
-            channels.append(_cylinder(vent.start, vent.direction, vent.length_mm, r))
+            channels.append(cylinder(vent.start, vent.direction, vent.length_mm, r, _SEGMENTS))
             made += 1
             openings |= grid.near_segments(vent.start, vent.end, max(r, grid.voxel_mm))
         if not made:
@@ -320,7 +316,7 @@ def _vent(pocket: Pocket, up: np.ndarray, grid: VoxelGrid, obstacles: m3d.Manifo
     exit_mm = lambda start, d: _box_exit(start, d, body, frame)  # noqa: E731
     for tilt, d, start, length in clear_routes(pocket.top, up, obstacles, exit_mm, grid.voxel_mm, params,
                                                wall.wall_mm):
-        vent_solid = _cylinder(start, d, length, r)
+        vent_solid = cylinder(start, d, length, r, _SEGMENTS)
         if (vent_solid ^ lumen).volume() > _CROSSED_MM3:
             continue  # the vent would open the core's lumen
         cut = _cut(solids, vent_solid)

@@ -1,0 +1,117 @@
+"""Where a registration pin can stand on the face two mold parts share (paper 3.3.2: on the
+parting faces, away from the cavity, with a wall around it).
+
+The shared face of parts P and Q is P's faces that lie on Q facing it (`contact_faces`, as
+the assembly finds them). It is sampled at points; a point is a site for a pin along P's pull
+d when d leaves the face into P steeply enough (`min_cos`: the pin's tilt from the face normal)
+and the pin's hole with its wall (radius `reach_mm`) keeps clear of the face's edge (where P
+and Q stop touching: the cavity, another part or the outside) and of the cavity. A site's
+margin is how much room is left beyond that; `pin_stage` checks the whole pin and hole on the
+solids.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from moldtools.core.geometry.distance import MeshDistance
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.steps.s13_assembly import contact_faces
+
+# points of the face tried as sites: one per this square (mm) on average, a third of the
+# default pin's diameter, so a site is within ~0.3 mm of the best place on any face that fits one
+SITE_SPACING_MM = 1.0
+# the face's edge is sampled this finely: the distance to it is then within 0.05 mm
+_EDGE_STEP_MM = 0.1
+# a fixed seed: the same face gives the same sites (a re-run is the same design)
+_SEED = 20240
+
+
+@dataclass
+class SharedFace:
+    """P's faces on Q, their area, and points along the face's edge."""
+
+    faces: np.ndarray
+    area_mm2: float
+    edge: np.ndarray  # (m, 3)
+
+    def normal(self, part: TriMesh) -> np.ndarray:
+        """The face's area-weighted mean outward normal (of P: towards Q)."""
+        n = (part.face_normals(normalize=False)[self.faces]).sum(axis=0)
+        return n / max(float(np.linalg.norm(n)), 1e-300)
+
+
+@dataclass
+class Site:
+    """A point of the shared face, P's outward normal there, the cosine of the pin's tilt from
+    it (-normal . d), and the room left (mm) beyond the hole's wall to the face's edge and the
+    cavity."""
+
+    point: np.ndarray
+    normal: np.ndarray
+    cos_tilt: float
+    margin_mm: float
+
+
+def shared_face(part: TriMesh, other: MeshDistance) -> SharedFace:
+    """The face `part` shares with the part whose distance is `other`."""
+    faces = contact_faces(part, other)
+    return SharedFace(faces, float(part.face_areas()[faces].sum()), _edge_points(part, faces))
+
+
+def _edge_points(part: TriMesh, faces: np.ndarray) -> np.ndarray:
+    """Points every `_EDGE_STEP_MM` along the edges of the face (its triangles' edges used once
+    within it: where its neighbour across is not on the shared face)."""
+    if len(faces) == 0:
+        return np.zeros((0, 3))
+    tri = part.faces[faces]
+    edges = np.sort(tri[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    uniq, count = np.unique(edges, axis=0, return_counts=True)
+    rim = uniq[count == 1]
+    a, b = part.vertices[rim[:, 0]], part.vertices[rim[:, 1]]
+    steps = np.maximum(np.ceil(np.linalg.norm(b - a, axis=1) / _EDGE_STEP_MM).astype(int), 1)
+    which = np.repeat(np.arange(len(rim)), steps + 1)
+    s = np.concatenate([np.linspace(0.0, 1.0, k + 1) for k in steps])
+    return a[which] + s[:, None] * (b - a)[which]
+
+
+def _sample(part: TriMesh, faces: np.ndarray, spacing_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points spread uniformly over the faces (about one per spacing^2) and the face each is on;
+    at least one per face (its centroid), so a small face is still tried."""
+    area = part.face_areas()[faces]
+    rng = np.random.default_rng(_SEED)
+    n = int(np.ceil(area.sum() / spacing_mm**2))
+    pick = faces[rng.choice(len(faces), size=n, p=area / area.sum())] if n else faces[:0]
+    u, v = rng.random(n), rng.random(n)
+    flip = u + v > 1.0
+    u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
+    tri = part.triangles
+    pts = tri[pick, 0] + u[:, None] * (tri[pick, 1] - tri[pick, 0]) + v[:, None] * (tri[pick, 2] - tri[pick, 0])
+    return np.vstack([pts, tri[faces].mean(axis=1)]), np.concatenate([pick, faces])
+
+
+def pin_sites(part: TriMesh, face: SharedFace, d: np.ndarray, cavity: MeshDistance, reach_mm: float,
+              min_cos: float, spacing_mm: float = SITE_SPACING_MM) -> tuple[list[Site], dict[str, int]]:
+    """The sites of the shared face for a pin along unit d (into `part`) whose hole with its
+    wall has radius `reach_mm`, best margin first; and how many sampled points each test ruled
+    out ("tilt", "edge", "cavity"), to say why when none is left."""
+    if len(face.faces) == 0:
+        return [], {}
+    pts, on = _sample(part, face.faces, spacing_mm)
+    normals = part.face_normals()[on]
+    cos_tilt = -(normals @ d)
+    steep = cos_tilt >= min_cos
+    # the hole's wall meets the (locally flat) face in an ellipse: reach / cos along the tilt
+    edge_d = cKDTree(face.edge).query(pts)[0] if len(face.edge) else np.full(len(pts), np.inf)
+    edge_room = edge_d * np.maximum(cos_tilt, 1e-9) - reach_mm
+    cav_room = np.full(len(pts), -np.inf)
+    cav_room[steep] = cavity.closest_points(pts[steep])[0] - reach_mm
+    margin = np.minimum(edge_room, cav_room)
+    ok = steep & (margin >= 0.0)
+    why = {"tilt": int((~steep).sum()), "edge": int((steep & (edge_room < 0)).sum()),
+           "cavity": int((steep & (edge_room >= 0) & (cav_room < 0)).sum())}
+    keep = np.flatnonzero(ok)[np.argsort(-margin[ok], kind="stable")]
+    return [Site(pts[k], normals[k], float(cos_tilt[k]), float(margin[k])) for k in keep], why
