@@ -41,6 +41,13 @@ def add_design_options(parser: argparse.ArgumentParser) -> list[argparse.Action]
         g.add_argument("--fill-voxel-mm", type=float, default=None,
                        help="voxel of the casting fill simulation that finds the trapped air (default: a quarter "
                             "of the wall, 0.5 for the 2 mm wall)"),
+        g.add_argument("--pin-diameter-mm", type=float, default=3.0,
+                       help="diameter of the registration pins on the shared parting faces (default 3)"),
+        g.add_argument("--pin-allowance-mm", type=float, default=0.1,
+                       help="gap between a pin and its hole: 0.1 for the Fortus 450mc (paper 3.3.2; default 0.1)"),
+        g.add_argument("--pins-per-pair", type=int, default=2,
+                       help="registration pins per pair of parts sharing a parting face, where it has room "
+                            "(default 2; 0: no pins)"),
         g.add_argument("--silicone-density-g-cm3", type=float, default=1.08,
                        help="density of the Shore 40A silicone, for the mass to mix (default 1.08)"),
         g.add_argument("--mix-excess-percent", type=float, default=20.0,
@@ -76,6 +83,8 @@ def params_from_args(args: argparse.Namespace):
         criticality=replace(p.criticality, fixed_theta_min_deg=args.theta_min_deg),
         vents=replace(p.vents, diameter_mm=args.vent_diameter_mm,
                       fill=replace(p.vents.fill, voxel_mm=args.fill_voxel_mm)),
+        pins=replace(p.pins, pin_diameter_mm=args.pin_diameter_mm, allowance_mm=args.pin_allowance_mm,
+                     pins_per_pair=args.pins_per_pair),
         materials=replace(p.materials, silicone_density_g_cm3=args.silicone_density_g_cm3,
                           mix_excess_percent=args.mix_excess_percent),
     )
@@ -110,6 +119,8 @@ def design_and_write(case, params, outdir: Path, picture: bool, step: str | None
     a = result.assembly
     print(f"  assembly: {len(a.order)} of {len(result.parts)} parts come off, in this order: {' '.join(a.order) or '-'}"
           + (f"; locked (see the warnings): {' '.join(a.locked)}" if a.locked else ""))
+    if result.pins is not None:
+        print(f"  {result.pins.summary()}")
     for part in result.parts:
         d = part.pull.direction
         pull = "none" if d is None else "(" + ", ".join(f"{x:+.3f}" for x in d) + ")"

@@ -30,6 +30,7 @@ from moldtools.core.steps.s12_core import CoreResult
 from moldtools.core.steps.s12_plate_features import Bolt
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s14_vents import VentReport
+from moldtools.core.steps.s15_pins import PinReport
 from moldtools.core.geometry.tree import CenterlineTree
 from moldtools.core.materials import materials_report
 
@@ -46,7 +47,7 @@ class DesignResult:
     simplify_report: dict
     frame: MainFrame
     tbt: TBTResult
-    body: BodyResult  # as made: less the vent channels and the bolts' holes (what the parts and cavity fill)
+    body: BodyResult  # as made: less the vent channels, the bolts' holes and the pins' clearances (what parts and cavity fill)
     cutting: CuttingMesh
     critical_edges: list[CriticalEdge]
     cutting_planes: list[PlaneRecord]  # as applied, in order: theta planes, then extra cuts
@@ -59,6 +60,7 @@ class DesignResult:
     timings_s: dict[str, float]
     steps: dict = field(default_factory=dict, repr=False, compare=False)
     vents: VentReport | None = None  # casting_up, the trapped air before and after, the vents
+    pins: PinReport | None = None  # the registration pins of each pair sharing a parting face
 
     def report(self, files: dict[str, str] | None = None) -> dict:
         """The `report.json` content (version 1 keys; later versions only add keys)."""
@@ -87,6 +89,7 @@ class DesignResult:
             "basin": self.core.features.basin_dict() if self.core.features is not None else None,
             "bolts": [b.to_dict() for b in self.bolts],
             "assembly": self.assembly.to_dict(),
+            **({"pins": self.pins.pins_list(), "registration": self.pins.to_dict()} if self.pins is not None else {}),
             **(self.vents.to_dict() if self.vents is not None else {}),
             "materials": self.materials(),
             "critical_edges": [e.to_dict() for e in self.critical_edges],
@@ -128,9 +131,11 @@ def design_result(steps: dict, timings: dict[str, float]) -> DesignResult:
     params = steps["params"]
     tree, cut, theta, parts, vents, bolts = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "vents",
                                                                  "bolts"))
-    pulls = bolts.pulls  # the parts vented and drilled (their pulls: the assembly's)
+    pulls, pins = bolts.pulls, steps["pins"]  # the parts vented, drilled and pinned (their pulls: the assembly's)
     warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
-                + pulls.warnings + steps["core"].warnings + vents.report.warnings + steps["assembly"].report.warnings)
-    return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, bolts.body, cut.mesh,
-                        theta.critical, parts.planes + pulls.extra_planes, steps["assembly"].parts, bolts.core,
-                        steps["assembly"].report, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report)
+                + pulls.warnings + steps["core"].warnings + vents.report.warnings + steps["assembly"].report.warnings
+                + pins.report.warnings)
+    return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, pins.body, cut.mesh,
+                        theta.critical, parts.planes + pulls.extra_planes, pins.parts, bolts.core,
+                        steps["assembly"].report, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report,
+                        pins.report)

@@ -17,6 +17,7 @@ from moldtools.core.steps.s11_checks import ChecksParams
 from moldtools.core.steps.s12_core import CoreParams
 from moldtools.core.steps.s13_assembly import AssemblyParams
 from moldtools.core.steps.s14_vents import VentParams
+from moldtools.core.steps.s15_pins import PinParams
 
 
 @dataclass
@@ -36,6 +37,7 @@ class DesignParams:
     assembly: AssemblyParams = field(default_factory=AssemblyParams)
     checks: ChecksParams = field(default_factory=ChecksParams)
     vents: VentParams = field(default_factory=VentParams)
+    pins: PinParams = field(default_factory=PinParams)
     materials: MaterialsParams = field(default_factory=MaterialsParams)
     # theta is checked only at centerline edges: a part that still fails (no pull cone, or it
     # comes too close to the cast when pulled) is cut again through where it fails
@@ -52,7 +54,7 @@ class DesignParams:
             raise InputError(f"design parameter max_extra_cuts = {self.max_extra_cuts!r} must be a whole number >= 0",
                              fix="give max_extra_cuts as 0 or more (its default: 10)")
         for step in (self.wall, self.tbt, self.body, self.cutting, self.criticality, self.clean, self.pull,
-                     self.core, self.assembly, self.checks, self.vents, self.materials):
+                     self.core, self.assembly, self.checks, self.vents, self.pins, self.materials):
             step.validate()
 
     def to_dict(self) -> dict:

@@ -16,8 +16,10 @@ cuts where one does not come off), core 3.4 (complete lumen and plate, with the 
 and the bolts' holes), vents 3.3.2 (the trapped air while casting, and vent channels cut from
 the parts and the core plate), bolts (their tapped holes in the parts below the plate): from
 here on the parts, the core and the body are the vented and drilled ones, assembly 3.3.2
-(pulls and a removal order found together; reported), checks (watertight, volumes, walls,
-demolding, the core against the parts).
+(pulls and a removal order found together; reported), pins 3.3.2 (registration pins on the
+shared parting faces, along the pull of the part that comes off first; from here on the parts
+are the pinned ones), checks (watertight, volumes, walls, demolding, the core against the
+parts, the pins' moves).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from moldtools.core.steps.s12_plate_features import Bolt, drill_parts
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s13_disassembly import PLATE, plan_disassembly
 from moldtools.core.steps.s14_vents import VentReport, vent_mold
+from moldtools.core.steps.s15_pins import PinReport, pin_mold
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
 from moldtools.core.steps.s03_tbt_part import TBTResult, build_tbt
 from moldtools.core.geometry.tree import CenterlineTree
@@ -294,23 +297,48 @@ def _assembly(bolts: BoltsStep, frame, tree: TreeStep, params: DesignParams, pre
     return AssemblyStep(report, parts, demolds, memo)
 
 
-def _checks(bolts: BoltsStep, assembly: AssemblyStep, case: AirwayCase, params: DesignParams,
-            previous: dict | None):
-    """The self-checks (of the final parts, core and body); for a part the previous run had
-    exactly so, its walls check and its overlap with the same core are kept."""
-    pulls, core, body = bolts.pulls, bolts.core, bolts.body
+@dataclass
+class PinsStep:
+    """The final parts (the assembly's, with the registration pins and their holes; pulls as
+    they come off), the main body less the pins' clearances (what parts and cavity fill), the
+    parts' lumen moves (a pinned or holed part's is made again by the checks), the pins."""
+
+    parts: list[MoldPart]
+    body: BodyResult
+    demolds: dict
+    report: PinReport
+    memo: dict = field(default_factory=dict, repr=False)
+
+
+def _pins(assembly: AssemblyStep, bolts: BoltsStep, params: DesignParams, previous: dict | None) -> PinsStep:
+    """Pins on every shared parting face, along the pull of the part that comes off first (the
+    assembly's order); a pair whose parts did not change keeps its pins."""
+    memo = previous["pins"].memo if previous is not None and "pins" in previous else {}
+    meshes = {p.name: p.mesh for p in assembly.parts}
+    pinned = pin_mold(meshes, {p.name: p.pull.direction for p in assembly.parts}, assembly.report.order,
+                      bolts.pulls.tbt.gross, params.pins, params.assembly, memo)
+    parts = [p if pinned.parts[p.name] is p.mesh else replace(p, mesh=pinned.parts[p.name]) for p in assembly.parts]
+    demolds = {n: d for n, d in assembly.demolds.items() if pinned.parts[n] is meshes[n]}
+    return PinsStep(parts, body_without(bolts.body, pinned.clearances), demolds, pinned.report, memo)
+
+
+def _checks(bolts: BoltsStep, pins: PinsStep, case: AirwayCase, params: DesignParams, previous: dict | None):
+    """The self-checks (of the final parts, core and body) and the pins' moves; for a part the
+    previous run had exactly so, its walls check and its overlap with the same core are kept."""
+    pulls, core, body = bolts.pulls, bolts.core, pins.body
     walled, core_known = {}, {}
     if previous is not None and "checks" in previous:
-        old = {p.name: p.mesh for p in previous["assembly"].parts}
+        old = {p.name: p.mesh for p in previous["pins"].parts}
         before = previous["checks"]
-        for part in assembly.parts:
+        for part in pins.parts:
             was = old.get(part.name)
             if was is not None and AssessmentCache.digest(was) == AssessmentCache.digest(part.mesh):
                 walled[part.name] = next(w for w in before.walls if w.part == part.name)
                 if before.core is not None and previous["bolts"].core is core:
                     core_known[part.name] = before.core.overlaps.get(part.name, 0.0)
-    return run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in assembly.parts],
-                      params.checks, params.wall, pulls.lumen_distance, assembly.demolds, walled, core.solid, core_known)
+    report = run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in pins.parts],
+                        params.checks, params.wall, pulls.lumen_distance, pins.demolds, walled, core.solid, core_known)
+    return replace(report, failures=report.failures + pins.report.failures)
 
 
 STEPS: tuple[Step, ...] = (
@@ -327,7 +355,8 @@ STEPS: tuple[Step, ...] = (
     Step("vents", ("pulls", "core", "body", "frame", "params"), _vents),
     Step("bolts", ("vents", "core"), _bolts),
     Step("assembly", ("bolts", "frame", "tree", "params", "previous"), _assembly),
-    Step("checks", ("bolts", "assembly", "case", "params", "previous"), _checks),
+    Step("pins", ("assembly", "bolts", "params", "previous"), _pins),
+    Step("checks", ("bolts", "pins", "case", "params", "previous"), _checks),
 )
 STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)
 

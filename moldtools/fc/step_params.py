@@ -26,6 +26,7 @@ OWNERS: dict[str, str] = {
     "simplify_tol_mm": "tree", "wall": "tbt", "tbt": "tbt", "body": "body", "cutting": "cutting_mesh",
     "criticality": "criticality", "clean": "parts", "max_extra_cuts": "parts", "min_extra_part_mm3": "parts",
     "pull": "pulls", "checks": "pulls", "core": "core", "assembly": "assembly", "vents": "vents",
+    "pins": "pins",
     # read by no step, only by the report: on the last step, so a change re-runs the least
     "materials": "checks",
 }
@@ -33,7 +34,7 @@ OWNERS: dict[str, str] = {
 GROUPS: dict[str, str] = {
     "wall": "Wall", "tbt": "TBT part", "body": "Main body", "cutting": "Cutting mesh", "criticality": "Criticality",
     "clean": "Sub-parts", "pull": "Pull directions", "checks": "Checks", "core": "Core", "assembly": "Assembly",
-    "vents": "Vents", "materials": "Materials",
+    "vents": "Vents", "pins": "Pins", "materials": "Materials",
 }
 TOOLTIPS: dict[str, str] = {
     "rim_depth_mm": "The core plate pocket's rim is a part of its own, cut this far under the pocket's floor",
@@ -51,6 +52,12 @@ TOOLTIPS: dict[str, str] = {
     "max_rounds": "Rounds of fill simulation and venting (a vent can show a pocket under it)",
     "voxel_mm": "Voxel of the casting fill simulation (automatic: a quarter of the wall)",
     "max_voxels": "Largest voxel grid of the fill simulation (coarsened above it)",
+    "pin_diameter_mm": "Diameter of the registration pins on the shared parting faces",
+    "pin_length_mm": "How far a pin reaches into the neighbouring part, all round",
+    "allowance_mm": "Gap between a pin and its hole (Fortus 450mc: 0.1 mm)",
+    "pin_wall_mm": "Least mold around a pin's hole (to the cavity, other parts, vents, bolt holes, the outside)",
+    "pins_per_pair": "Registration pins per pair of parts sharing a parting face, where it has room (0: none)",
+    "pin_max_tilt_deg": "Largest angle between a pin (along the pull) and the parting face's normal",
     "silicone_density_g_cm3": "Density of the Shore 40A silicone, for the mass to mix",
     "mix_excess_percent": "Silicone mixed beyond the cast's own mass (cup, stirrer, degassing, basin, vents)",
     "wall_mm": "Wall thickness of the silicone cast: the lumen is offset outwards by it (paper 2.2: 2 mm)",

@@ -161,15 +161,22 @@ def _core(obj, r, project) -> None:
 
 
 def _assembly(obj, r, project) -> None:
-    """The final parts (with the bolts' holes, each with its pull as it comes off) are the
-    MoldPart objects, written here, where they are final."""
+    rep = r.report
+    obj.Order, obj.Locked = list(rep.order), list(rep.locked)
+
+
+def _pins(obj, r, project) -> None:
+    """The final parts (with the bolts' holes and the pins, each with its pull as it comes off)
+    are the MoldPart objects, written here, where they are final."""
+    from moldtools.fc import session
     from moldtools.fc.mold_part import part_objects, sync_parts
 
     obj.Written = sync_parts(obj, project, r.parts)
-    rep = r.report
-    obj.Order, obj.Locked = list(rep.order), list(rep.locked)
+    obj.Registered = [" ".join(p.parts) for p in r.report.registered]
+    obj.Unregistered = [f"{' '.join(p.parts)}: {p.reason}" for p in r.report.unregistered]
+    order = session.result(project, "assembly").report.order
     for part in part_objects(project):
-        part.RemovalOrder = rep.order.index(part.PartName) + 1 if part.PartName in rep.order else 0
+        part.RemovalOrder = order.index(part.PartName) + 1 if part.PartName in order else 0
 
 
 def _checks(obj, r, project) -> None:
@@ -228,9 +235,13 @@ VIEWS: dict[str, StepView] = {
         "Complete lumen and plate: the dissolvable core (paper 3.4)"),
     "assembly": StepView("AssemblyCheck", "App::FeaturePython", (
         _out("App::PropertyStringList", "Order", "Order the parts come off"),
-        _out("App::PropertyStringList", "Locked", "Parts that cannot come off"),
-        _out("App::PropertyStringList", "Written", "Parts whose mesh changed in the last recompute")), _assembly,
+        _out("App::PropertyStringList", "Locked", "Parts that cannot come off")), _assembly,
         "Pulls and a removal order found together: each part slides off what is still in place (paper 3.3.2)"),
+    "pins": StepView("Pins", "App::FeaturePython", (
+        _out("App::PropertyStringList", "Registered", "Pairs of parts held by pins (hole in the first)"),
+        _out("App::PropertyStringList", "Unregistered", "Pairs sharing a parting face without a pin, and why"),
+        _out("App::PropertyStringList", "Written", "Parts whose mesh changed in the last recompute")), _pins,
+        "Registration pins on the shared parting faces, along the pull of the part that comes off first (paper 3.3.2)"),
     "checks": StepView("Checks", "App::FeaturePython", (
         _out("App::PropertyBool", "Passed", "Every check passed"),
         _out("App::PropertyStringList", "Failures", "Checks that failed")), _checks,

@@ -50,8 +50,8 @@ PROCEDURE: tuple[ProcedureStep, ...] = (
     ProcedureStep("MoldParts", "Mold parts", "Cut the sub-parts, find each part's pull direction, add extra cuts "
                   "where a part does not come off", ("parts", "pulls")),
     ProcedureStep("Core", "Core", "Complete lumen and plate: the dissolvable core (paper 3.4)", ("core",)),
-    ProcedureStep("Finishing", "Finishing", "Vents from every pocket of trapped air, and the bolts' tapped "
-                  "holes in the parts under the core plate", ("finishing", "vents", "bolts", "pins", "chamfers")),
+    ProcedureStep("Finishing", "Finishing", "Vents from every pocket of trapped air, the bolts' tapped "
+                  "holes in the parts under the core plate, and the registration pins on the parting faces", ("finishing", "vents", "bolts", "pins", "chamfers")),
     ProcedureStep("AssemblyCheck", "Assembly check", "Blocking graph of the rigid parts along their pulls, "
                   "the removal order, and the self-checks", ("assembly", "checks")),
 )

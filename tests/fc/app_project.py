@@ -57,8 +57,8 @@ def state(doc, project) -> dict:
         "core": {"volume": steps["core"].Volume.Value, "watertight": from_fc_mesh(steps["core"].Mesh).is_watertight()},
         "tbt": {"volume": steps["tbt"].Volume.Value, "watertight": steps["tbt"].Watertight},
         "body_volume": steps["body"].Volume.Value,
-        # the body the final parts fill: less the vent channels and the bolts' holes
-        "final_body_volume": float(session.result(project, "bolts").body.body.volume()),
+        # the body the final parts fill: less the vent channels, the bolts' holes and the pins' clearances
+        "final_body_volume": float(session.result(project, "pins").body.body.volume()),
         "touched": sorted(o.Name for o in doc.Objects if "Touched" in o.State),
         "invalid": sorted(o.Name for o in doc.Objects if "Invalid" in o.State),
         "group": [o.Name for o in project.Group],

@@ -87,6 +87,11 @@ def solid_box(solid) -> tuple[np.ndarray, np.ndarray]:
     return b[:3], b[3:]
 
 
+def boxes_near(a: tuple, b: tuple, tol: float = 1e-2) -> bool:
+    """Whether boxes (lo, hi) a and b overlap or come within `tol` of each other."""
+    return bool(np.all(a[0] <= b[1] + tol) and np.all(b[0] <= a[1] + tol))
+
+
 def apart_travel(lo: np.ndarray, hi: np.ndarray, d: np.ndarray, others: list[tuple[np.ndarray, np.ndarray]]) -> float:
     """The travel along unit d after which the box [lo, hi] meets none of the other boxes."""
     far = 0.0

@@ -28,8 +28,8 @@ from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.steps.s09_pull import RIGID_TOL, PartCone, PullResult
 from moldtools.core.steps.s10_refine import LEARN_ROUNDS, approach_limit
 from moldtools.core.steps.s11_checks import DemoldCheck, LumenDistance, check_demold
-from moldtools.core.steps.s13_assembly import (AssemblyReport, Blocking, apart_travel, solid_box, first_block,
-                                               sampled_travels, contact_normals)
+from moldtools.core.steps.s13_assembly import (AssemblyReport, Blocking, apart_travel, boxes_near, solid_box,
+                                               first_block, sampled_travels, contact_normals)
 
 PLATE = "core"  # the obstacle name of the core's plate in the report (it is the core's rigid part)
 
@@ -174,8 +174,3 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
         warnings.append(f"assembly: part {name} cannot be taken off: {why}")
     report = AssemblyReport(order, locked, blocking, time.perf_counter() - t0, warnings)
     return report, removed
-
-
-def boxes_near(a: tuple, b: tuple, tol: float = 1e-2) -> bool:
-    return bool(np.all(a[0] <= b[1] + tol) and np.all(b[0] <= a[1] + tol))
-

@@ -36,9 +36,7 @@ from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.printable import printable
 from moldtools.core.geometry.solids import cylinder
 from moldtools.core.params import check_numbers
-from moldtools.core.steps.s10_refine import AssessmentCache
-from moldtools.core.steps.s13_assembly import AssemblyParams, apart_travel, interference, solid_box
-from moldtools.core.steps.s13_disassembly import boxes_near
+from moldtools.core.steps.s13_assembly import AssemblyParams, apart_travel, boxes_near, interference, solid_box
 from moldtools.core.steps.s15_pin_sites import Site, SharedFace, pin_sites, shared_face
 
 # the pin's base is sunk this far into Q below the face, and the hole starts this far below it
@@ -54,14 +52,18 @@ _TRIES = 12
 # folds of the parting face
 _SLIDE_MM3 = 1e-3
 # why a site was given up, for the report
-_WHY = {
-    "tilt": "the pull leaves the face at more than the tilt allowed (it slides along it)",
-    "edge": "no point keeps the hole's wall inside the face",
-    "cavity": "the face is within the hole's wall of the cavity everywhere",
-    "thin": "P is thinner along its pull than the pin with its wall",
-    "exit": "the hole would leave P through a grazing face",
-    "wall": "the hole's wall would reach the cavity, another part, a vent, a bolt hole or the outside",
-    "slide": "the face is not flat enough under the pin: P would run into it as it comes off",
+_WHY = {  # key: (for the summary line, for the report: said of P, the part the hole is in)
+    "tilt": ("slides along the face", "it slides along the face (its pull is more than the tilt allowed from the "
+             "face's normal)"),
+    "edge": ("face too small", "the face is too small or too narrow for a pin with its wall"),
+    "cavity": ("face by the cavity", "the face lies within a pin's wall of the cavity"),
+    "thin": ("part too thin", "it is thinner along its pull than the pin with its wall"),
+    "exit": ("grazing exit", "the hole would leave it through a grazing face"),
+    "wall": ("no wall", "the hole's wall would reach the cavity, another part, a vent, a bolt hole or the outside"),
+    "slide": ("face not flat", "the face is not flat under the pin: it would run into the pin as it comes off"),
+    "room": ("no room", "no room for another pin with the walls apart"),
+    "pull": ("no pull", "it has no pull direction"),
+    "none": ("no pins asked", "no pins asked (pins_per_pair 0)"),
 }
 
 
@@ -140,15 +142,19 @@ class Pin:
 @dataclass
 class PairPins:
     """The pins of one pair: their holes in `hole_in` (P, removed first), standing on `pin_on`
-    (Q); the shared face's area; why it has fewer pins than asked (empty: as asked); whether a
-    part of it is locked (its pins then follow the pull it has)."""
+    (Q); the shared face's area; why it has fewer pins than asked (empty: as asked; `reason`
+    says it of P); whether a part of it is locked (its pins then follow the pull it has)."""
 
     hole_in: str
     pin_on: str
     face_mm2: float
     pins: list[Pin] = field(default_factory=list)
-    reason: str = ""
+    why: str = ""  # a key of _WHY
     locked: bool = False
+
+    @property
+    def reason(self) -> str:
+        return _WHY[self.why][1] if self.why else ""
 
     @property
     def parts(self) -> list[str]:
@@ -221,9 +227,9 @@ class PinReport:
 
     def summary(self) -> str:
         """One line: how many pairs are registered, how many not and why."""
-        why = Counter(p.reason for p in self.unregistered)
+        why = Counter(_WHY[p.why][0] for p in self.unregistered)
         text = f"pins: {len(self.registered)} pairs registered ({sum(len(p.pins) for p in self.pairs)} pins)"
-        return text + (f", {len(self.unregistered)} not (" + "; ".join(f"{n}: {w}" for w, n in why.most_common()) + ")"
+        return text + (f", {len(self.unregistered)} not (" + ", ".join(f"{n} {w}" for w, n in why.most_common()) + ")"
                        if why else ", every pair sharing a face")
 
 
@@ -307,12 +313,13 @@ def _candidates(sites: list[Site], chosen: list[Pin], spacing_mm: float) -> list
 def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid: m3d.Manifold, d: np.ndarray,
               cavity: MeshDistance, params: PinParams, assembly: AssemblyParams
               ) -> tuple[list[Pin], str, m3d.Manifold, m3d.Manifold, list[m3d.Manifold]]:
-    """Pins for one pair: (pins, why fewer than asked, P with the holes, Q with the pins, the clearances)."""
+    """Pins for one pair: (pins, why fewer than asked (a key of `_WHY`), P with the holes, Q with
+    the pins, the clearances)."""
     sites, ruled_out = pin_sites(p_mesh, face, d, cavity, params.reach_mm,
                                  math.cos(math.radians(params.pin_max_tilt_deg)))
     if not sites:
         worst = max(ruled_out, key=ruled_out.get) if ruled_out else "edge"
-        return [], _WHY[worst], p_solid, q_solid, []
+        return [], worst, p_solid, q_solid, []
     pins: list[Pin] = []
     clearances: list[m3d.Manifold] = []
     why: Counter = Counter()
@@ -334,7 +341,7 @@ def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid:
         pins.append(pin)
     reason = ""
     if len(pins) < params.pins_per_pair:
-        reason = _WHY[why.most_common(1)[0][0]] if why else "the face has room for no more pins with their walls apart"
+        reason = why.most_common(1)[0][0] if why else "room"
     return pins, reason, p_solid, q_solid, clearances
 
 
@@ -350,6 +357,9 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
     """Pins for every pair of `parts` sharing a parting face (see the module docstring); `order`
     the removal order (parts not in it are locked), `cavity` the TBT gross shape. `memo` (kept
     by the caller between runs) lets a pair whose parts did not change keep its pins."""
+    # here, not at the top: s10_refine imports the design parameters, which hold PinParams
+    from moldtools.core.steps.s10_refine import AssessmentCache
+
     t0 = time.perf_counter()
     memo = {} if memo is None else memo
     if memo.get("cavity") is None or memo["cavity"].mesh is not cavity:
@@ -383,7 +393,7 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
             done = known_pairs.get(key)
             if done is None:
                 if d is None or params.pins_per_pair == 0:
-                    reason = "no pins asked" if params.pins_per_pair == 0 else f"part {p} has no pull direction"
+                    reason = "none" if params.pins_per_pair == 0 else "pull"
                     done = ([], reason, None, None, [])
                 else:
                     for n in (p, q):
@@ -408,7 +418,8 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
             out[n] = finals[current[n]]
     for pair in pairs:
         if not pair.pins:
-            warnings.append(f"pins: parts {pair.hole_in} and {pair.pin_on} are not registered: {pair.reason}")
+            warnings.append(f"pins: parts {pair.hole_in} and {pair.pin_on} are not registered: {pair.hole_in} (off "
+                            f"first) {pair.reason}")
     moves = check_pin_moves(pairs, out, pulls, order, assembly)
     report = PinReport(pairs, moves, params.pin_diameter_mm, time.perf_counter() - t0, warnings)
     return PinnedMold(out, clearances, report)
