@@ -132,7 +132,7 @@ def first_block(solid, d: np.ndarray, box: tuple, other, other_box: tuple, trave
     return None
 
 
-def interference(shared, params: "AssemblyParams") -> float:
+def interference(shared, params: AssemblyParams) -> float:
     """The volume of `shared` (a manifold3d solid: what two solids have in common) if it counts
     as one running into the other (see `first_block`), else 0."""
     v = shared.volume()

@@ -37,7 +37,7 @@ from moldtools.core.geometry.printable import printable
 from moldtools.core.geometry.solids import cylinder
 from moldtools.core.params import check_numbers
 from moldtools.core.steps.s13_assembly import AssemblyParams, apart_travel, boxes_near, interference, solid_box
-from moldtools.core.steps.s15_pin_sites import Site, SharedFace, pin_sites, shared_face
+from moldtools.core.steps.s15_pin_sites import SharedFace, Site, pin_sites, shared_face
 
 # the pin's base is sunk this far into Q below the face, and the hole starts this far below it
 # and ends this far past P's outside: no face of a cutter coincides with a face it cuts (as
@@ -53,8 +53,8 @@ _TRIES = 12
 _SLIDE_MM3 = 1e-3
 # why a site was given up, for the report
 _WHY = {  # key: (for the summary line, for the report: said of P, the part the hole is in)
-    "tilt": ("slides along the face", "it slides along the face (its pull is more than the tilt allowed from the "
-             "face's normal)"),
+    "tilt": ("slides along the face",
+             "it slides along the face (its pull is more than the tilt allowed from the face's normal)"),
     "edge": ("face too small", "the face is too small or too narrow for a pin with its wall"),
     "cavity": ("face by the cavity", "the face lies within a pin's wall of the cavity"),
     "thin": ("part too thin", "it is thinner along its pull than the pin with its wall"),
