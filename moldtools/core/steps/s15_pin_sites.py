@@ -38,11 +38,6 @@ class SharedFace:
     area_mm2: float
     edge: np.ndarray  # (m, 3)
 
-    def normal(self, part: TriMesh) -> np.ndarray:
-        """The face's area-weighted mean outward normal (of P: towards Q)."""
-        n = (part.face_normals(normalize=False)[self.faces]).sum(axis=0)
-        return n / max(float(np.linalg.norm(n)), 1e-300)
-
 
 @dataclass
 class Site:
