@@ -52,7 +52,7 @@ def test_design_writes_watertight_parts_that_fill_the_body(designed):
     report = json.loads((out / "report.json").read_text())
     assert report["version"] == 1
     for key in ("params", "main_plane", "body", "cavity", "tbt_part", "parts", "critical_edges",
-                "cutting_planes", "checks", "timings_s"):
+                "cutting_planes", "checks", "timings_s", "cast_changes"):
         assert key in report
     assert len(report["parts"]) >= 2
     total = 0.0
@@ -120,15 +120,19 @@ def test_exit_status_and_messages_follow_the_checks(designed):
     assert checks["walls"], "the wall check ran on every part"
     for wall in checks["walls"]:
         assert wall["min_distance_mm"] >= 2.0 - 0.05, wall
-    if checks["passed"]:
-        assert proc.returncode == 0
-        assert all(p["pull_direction"] is not None for p in report["parts"])
-    else:
-        # a failing mold is never silent: exit 3 and every failure on stderr, with where
-        assert proc.returncode == 3
-        for failure in checks["failures"]:
-            assert failure in proc.stderr
-            assert "[" in failure  # a location in mm
+    # at 60k triangles the sample's parts cannot all be taken off (a part locked by its
+    # neighbours): a mold that cannot come apart is written but never passes silently
+    assert a["locked"] and not a["passed"] and not checks["passed"]
+    assert checks["assembly"] == {"passed": False, "locked": a["locked"]}
+    assert proc.returncode == 3
+    assert f"locked (see the errors): {' '.join(a['locked'])}" in proc.stdout
+    for name in a["locked"]:
+        line = f"error: check failed: assembly: part {name} cannot be taken off: {a['why'][name].split(': ', 2)[2]}"
+        assert line in proc.stderr
+        assert f"warning: assembly: part {name} " not in proc.stderr  # said once, as the error
+    for failure in checks["failures"]:
+        assert failure in proc.stderr
+        assert "[" in failure or failure.startswith("assembly: part ")  # where: a location in mm, or the part
     for part in report["parts"]:
         d = part["pull_direction"]
         if d is not None:

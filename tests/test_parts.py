@@ -90,3 +90,41 @@ def test_open_part_is_a_geometry_error(case):
     mesh = case.parts["A"]
     with pytest.raises(GeometryError, match="part A: not a valid solid"):
         clean_parts({"A": TriMesh(mesh.vertices, mesh.faces[:-1])})
+
+
+def test_a_mold_island_the_cast_encloses_is_filled_and_reported():
+    """A cast shaped as a thick spherical shell encloses a ball of mold (r 6 mm) that no pull
+    can take out: the silicone gets it, the cast grows by exactly its volume, and the change
+    is reported once, with its volume, thickness (2V/A: 2r/3 for a ball) and place."""
+    import numpy as np
+
+    from moldtools.core.params import WallParams
+    from moldtools.core.steps.s02_main_plane import MainFrame
+    from moldtools.core.steps.s03_tbt_part import TBTParams, TBTResult
+    from moldtools.core.steps.s04_main_body import BodyResult
+    from moldtools.core.steps.s08_mold_parts import fill_enclosed_islands
+
+    box = m3d.Manifold.cube((40.0, 40.0, 40.0), center=True)
+    outer, inner = m3d.Manifold.sphere(10.0, 96), m3d.Manifold.sphere(6.0, 96)
+    shell, lumen = outer - inner, m3d.Manifold.sphere(1.0, 32).translate((8.0, 0.0, 0.0))  # a lumen in the wall
+    mesh = TriMesh.from_manifold
+    tbt = TBTResult(mesh(lumen), mesh(shell), mesh(shell), mesh(shell), mesh(lumen), mesh(shell - lumen),
+                    np.zeros(3), np.array([0.0, 0.0, 1.0]), 1.0, 0.0, 0.0, TBTParams(), WallParams())
+    body = BodyResult(mesh(box), mesh(m3d.Manifold.cube((1.0, 1.0, 1.0))), mesh(box - shell),
+                      np.full(3, -20.0), np.full(3, 20.0))
+    frame = MainFrame(np.zeros(3), np.array([0.0, 1.0, 0.0]), np.eye(3), np.eye(3))
+    parts = {"A": mesh(box - outer), "A_island1": mesh(inner)}
+    kept, cast, notes = fill_enclosed_islands(parts, tbt, body, frame)
+    assert list(kept) == ["A"]
+    ball = inner.volume()
+    assert cast.part.volume() == pytest.approx(tbt.part.volume() + ball, rel=1e-6)
+    assert cast.gross.volume() == pytest.approx(tbt.gross.volume() + ball, rel=1e-6)
+    assert cast.part.is_watertight() and len(cast.part.to_manifold().decompose()) == 1
+    [change] = cast.cast_changes
+    assert change["island"] == "A_island1" and change["volume_mm3"] == pytest.approx(ball, abs=1e-3)
+    assert change["thickness_mm"] == pytest.approx(2 * 6.0 / 3, rel=2e-3)
+    assert np.allclose(change["location_mm"], 0.0, atol=0.05)
+    assert len(notes) == 1 and "A_island1" in notes[0] and "4.00 mm thick" in notes[0]
+    # an island touching the box is not enclosed: left as a part
+    side = {"A": mesh(box - outer), "A_island1": mesh(m3d.Manifold.cube((2.0, 2.0, 40.0), center=True).translate((15.0, 15.0, 0.0)))}
+    assert fill_enclosed_islands(side, tbt, body, frame)[0] == side

@@ -36,7 +36,8 @@ def run(args: argparse.Namespace) -> int:
     files = write_sample(outdir / "sample", SampleParams(seed=args.seed, malacia=args.malacia))
     print(f"sample airway (seed {args.seed}{', malacia' if args.malacia else ''}) in {outdir / 'sample'}")
     case = load_case(files["lumen.stl"], files["centerline.csv"])
-    status = design_and_write(case, params, outdir / "mold", picture=not args.no_picture, step=step_kind(args))
+    status = design_and_write(case, params, outdir / "mold", picture=not args.no_picture, step=step_kind(args),
+                              allow_failed=args.allow_failed_checks)
     print(f"demo finished in {time.perf_counter() - t0:.1f} s; results in {outdir}")
     print(outdir)
     return status

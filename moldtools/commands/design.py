@@ -46,6 +46,13 @@ def add_design_options(parser: argparse.ArgumentParser) -> list[argparse.Action]
         g.add_argument("--mix-excess-percent", type=float, default=20.0,
                        help="silicone mixed beyond the cast's own mass: cup, stirrer, degassing, basin and vents "
                             "(default 20)"),
+        g.add_argument("--min-mold-feature-mm", type=float, default=1.0,
+                       help="thinnest wall of a mold part the printer makes and a technician can pull (default 1: "
+                            "two roads of the Fortus T16 tip); each part's thinnest place away from the cavity's "
+                            "edge is reported, and thinner parts are warned"),
+        g.add_argument("--allow-failed-checks", action="store_true",
+                       help="exit 0 even if a self-check fails (the failures are still printed as errors and in "
+                            "report.json); without it such a mold is written and the exit status is 3"),
         g.add_argument("--no-picture", action="store_true",
                        help="skip the pictures (report.html is written without them)"),
         g.add_argument("--step", action="store_true",
@@ -74,6 +81,7 @@ def params_from_args(args: argparse.Namespace):
                      plate_inset_mm=args.plate_inset_mm),
         cutting=replace(p.cutting, grid_mm=args.grid_mm),
         criticality=replace(p.criticality, fixed_theta_min_deg=args.theta_min_deg),
+        checks=replace(p.checks, min_mold_feature_mm=args.min_mold_feature_mm),
         vents=replace(p.vents, diameter_mm=args.vent_diameter_mm,
                       fill=replace(p.vents.fill, voxel_mm=args.fill_voxel_mm)),
         materials=replace(p.materials, silicone_density_g_cm3=args.silicone_density_g_cm3,
@@ -88,8 +96,10 @@ def step_kind(args: argparse.Namespace) -> str | None:
     return "brep" if args.step_brep else "tessellated" if args.step else None
 
 
-def design_and_write(case, params, outdir: Path, picture: bool, step: str | None = None) -> int:
-    """Run the design, write it, print a summary; exit status 3 if a check failed."""
+def design_and_write(case, params, outdir: Path, picture: bool, step: str | None = None,
+                     allow_failed: bool = False) -> int:
+    """Run the design, write it, print a summary; exit status 3 if a check failed (0 if
+    `allow_failed`: the user asked to keep such a mold)."""
     from moldtools.core.design import run_design
     from moldtools.core.io.design_output import write_design
 
@@ -109,7 +119,7 @@ def design_and_write(case, params, outdir: Path, picture: bool, step: str | None
           f"(+{silicone['mix_excess_percent']:g} %)")
     a = result.assembly
     print(f"  assembly: {len(a.order)} of {len(result.parts)} parts come off, in this order: {' '.join(a.order) or '-'}"
-          + (f"; locked (see the warnings): {' '.join(a.locked)}" if a.locked else ""))
+          + (f"; locked (see the errors): {' '.join(a.locked)}" if a.locked else ""))
     for part in result.parts:
         d = part.pull.direction
         pull = "none" if d is None else "(" + ", ".join(f"{x:+.3f}" for x in d) + ")"
@@ -120,7 +130,7 @@ def design_and_write(case, params, outdir: Path, picture: bool, step: str | None
     if not result.checks.passed:
         for f in result.checks.failures:
             print(f"error: check failed: {f}", file=sys.stderr)
-        return 3
+        return 0 if allow_failed else 3
     return 0
 
 
@@ -158,6 +168,7 @@ def run(args: argparse.Namespace) -> int:
     prepare_output(args.output)  # before the work: an unwritable -o fails now, not after the design
     case = load_case(args.lumen, args.centerline, units=args.units, root_mm=parse_root(args.root),
                      scale=args.scale)
-    status = design_and_write(case, params, args.output, picture=not args.no_picture, step=step_kind(args))
+    status = design_and_write(case, params, args.output, picture=not args.no_picture, step=step_kind(args),
+                              allow_failed=args.allow_failed_checks)
     print(f"total {time.perf_counter() - t0:.2f} s")
     return status

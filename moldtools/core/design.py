@@ -28,6 +28,7 @@ from moldtools.core.pipeline import MoldPart, run_steps
 from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.steps.s12_core import CoreResult
 from moldtools.core.steps.s12_plate_features import Bolt
+from moldtools.core.steps.s11_thickness import thin_warning
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s14_vents import VentReport
 from moldtools.core.geometry.tree import CenterlineTree
@@ -63,6 +64,7 @@ class DesignResult:
     def report(self, files: dict[str, str] | None = None) -> dict:
         """The `report.json` content (version 1 keys; later versions only add keys)."""
         files = files or {}
+        thinnest = {t.part: t for t in self.checks.thinnest}
         return {
             "version": REPORT_VERSION,
             "params": self.params.to_dict(),
@@ -73,6 +75,7 @@ class DesignResult:
             "cavity": {"volume_mm3": round(self.tbt.gross.volume(), 3)},
             "tbt_part": {"file": files.get("tbt_part"), "volume_mm3": round(self.tbt.part.volume(), 3),
                          "watertight": self.tbt.part.is_watertight()},
+            "cast_changes": list(self.tbt.cast_changes),
             "cutting_mesh": {"vertices": len(self.cutting.surface.vertices), "faces": self.cutting.surface.n_faces,
                              "threshold_mm": round(self.cutting.threshold_mm, 4),
                              "centerline_edges": self.cutting.n_centerline_edges},
@@ -80,6 +83,7 @@ class DesignResult:
                 {"name": p.name, "file": files.get(p.name), "volume_mm3": round(p.mesh.volume(), 3),
                  "pull_direction": None if p.pull.direction is None else _r(p.pull.direction),
                  "watertight": p.mesh.is_watertight(), "triangles": p.mesh.n_faces,
+                 "thinnest": thinnest[p.name].to_dict() if p.name in thinnest else None,
                  "pull": p.pull.to_dict()}
                 for p in self.parts
             ],
@@ -129,8 +133,11 @@ def design_result(steps: dict, timings: dict[str, float]) -> DesignResult:
     tree, cut, theta, parts, vents, bolts = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "vents",
                                                                  "bolts"))
     pulls = bolts.pulls  # the parts vented and drilled (their pulls: the assembly's)
+    assembly = steps["assembly"].report
+    # a locked part is a failed check (said once, as an error), not also a warning
     warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
-                + pulls.warnings + steps["core"].warnings + vents.report.warnings + steps["assembly"].report.warnings)
+                + pulls.warnings + steps["core"].warnings + vents.report.warnings
+                + [w for w in assembly.warnings if w not in assembly.failures] + thin_warning(steps["checks"].thinnest))
     return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, bolts.body, cut.mesh,
                         theta.critical, parts.planes + pulls.extra_planes, steps["assembly"].parts, bolts.core,
-                        steps["assembly"].report, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report)
+                        assembly, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report)

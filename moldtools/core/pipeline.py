@@ -299,7 +299,7 @@ def _checks(bolts: BoltsStep, assembly: AssemblyStep, case: AirwayCase, params: 
     """The self-checks (of the final parts, core and body); for a part the previous run had
     exactly so, its walls check and its overlap with the same core are kept."""
     pulls, core, body = bolts.pulls, bolts.core, bolts.body
-    walled, core_known = {}, {}
+    walled, core_known, thinned = {}, {}, {}
     if previous is not None and "checks" in previous:
         old = {p.name: p.mesh for p in previous["assembly"].parts}
         before = previous["checks"]
@@ -307,10 +307,12 @@ def _checks(bolts: BoltsStep, assembly: AssemblyStep, case: AirwayCase, params: 
             was = old.get(part.name)
             if was is not None and AssessmentCache.digest(was) == AssessmentCache.digest(part.mesh):
                 walled[part.name] = next(w for w in before.walls if w.part == part.name)
+                thinned.update((t.part, t) for t in before.thinnest if t.part == part.name)
                 if before.core is not None and previous["bolts"].core is core:
                     core_known[part.name] = before.core.overlaps.get(part.name, 0.0)
     return run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in assembly.parts],
-                      params.checks, params.wall, pulls.lumen_distance, assembly.demolds, walled, core.solid, core_known)
+                      params.checks, params.wall, pulls.lumen_distance, assembly.demolds, walled, core.solid, core_known,
+                      assembly.report, assembly.memo.get("cavity"), thinned)
 
 
 STEPS: tuple[Step, ...] = (

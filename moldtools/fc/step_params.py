@@ -81,6 +81,8 @@ TOOLTIPS: dict[str, str] = {
     "volume_rel_tol": "Relative tolerance of the volume balance check",
     "sample_mm": "Sampling step of the part faces in the checks",
     "min_step_mm": "Smallest step of the sphere tracing that locates a demolding failure",
+    "min_mold_feature_mm": "Thinnest wall of a part the printer makes and a technician can pull: thinner places are reported",
+    "thin_patch_mm2": "A thin place must cover at least this much of a part's surface to count",
     "report_band_mm": "Points passing within this much above the limit are moved in the check",
     "min_branch_diameter_mm": "Narrowest core branch printed without a warning",
     "overlap_mm3": "Shared volume that counts as a part running into a rigid neighbour",

@@ -43,6 +43,7 @@ import numba
 import numpy as np
 from numba import prange
 
+from moldtools.core.geometry import ray_kernels
 from moldtools.core.geometry.mesh import TriMesh
 
 # closest-feature codes returned per query: which part of the face holds the closest point
@@ -795,6 +796,28 @@ class MeshDistance:
         back[order] = np.arange(n)
         s, face = s[back], face[back]
         return s, np.where(face >= 0, self._order[np.maximum(face, 0)], -1)
+
+    def first_hits(self, starts: np.ndarray, directions: np.ndarray, t_max: float = np.inf, t_min: float = 0.0,
+                   skip: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """For each ray starts[i] + t directions[i] (unit, one each), t_min < t < t_max: the
+        least t at which it crosses a face (inf if none) and that face (-1); `skip[i]`: a face
+        ray i ignores (the one it starts on), -1 for none. See `ray_kernels`."""
+        p = np.ascontiguousarray(np.asarray(starts, dtype=np.float64).reshape(-1, 3) - self._shift)
+        d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+        d = np.ascontiguousarray(d / np.linalg.norm(d, axis=1, keepdims=True))
+        n = len(p)
+        tree_of = np.empty(len(self._order), dtype=np.int64)
+        tree_of[self._order] = np.arange(len(self._order))
+        skip = np.full(n, -1, dtype=np.int64) if skip is None else np.asarray(skip, dtype=np.int64).reshape(n)
+        skip = np.where(skip >= 0, tree_of[np.maximum(skip, 0)], -1)
+        t, face = np.empty(n), np.empty(n, dtype=np.int64)
+        kernel = ray_kernels.rays_range if n <= _SERIAL_MAX else None
+        args = (p, d, float(t_min), float(t_max), skip, self._nodes, self._first, self._span, self._faces, t, face)
+        if kernel is not None:
+            kernel(0, n, *args)
+        else:
+            ray_kernels.rays_parallel(*args)
+        return t, np.where(face >= 0, self._order[np.maximum(face, 0)], -1)
 
     # --- signed distance ------------------------------------------------------------
     def _pseudonormals(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

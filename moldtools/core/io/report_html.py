@@ -3,7 +3,7 @@
 It is made from `report.json`'s content only (so it says exactly what the report says) and
 links the folder's pictures and files by relative names, so the folder can be moved or
 zipped whole. Sections: the pictures (assembled, exploded, critical edges and cutting
-planes), the parts table (volume, pull, triangles, box, printer fit, removal order), the
+planes), the parts table (volume, pull, triangles, box, printer fit, thinnest place, removal order), the
 materials, the assembly order, the trapped air before and after the vents, the checks and the warnings, and the files.
 """
 
@@ -77,12 +77,15 @@ def _parts_table(report: dict) -> str:
         box = boxes[p["name"]]
         fits = "yes" if box["fits_printer"] else '<span class="bad">no</span>'
         place = order.get(p["name"], '<span class="bad">locked</span>')
+        thin = p.get("thinnest")
+        thin = "-" if thin is None else f'{thin["thickness_mm"]:.2f} at {_vec(thin["location_mm"], 1)}'
         rows.append(f'<tr><td class="l">{_e(p["name"])}</td><td>{p["volume_mm3"] / 1000:.2f}</td>'
                     f'<td class="l">{_vec(p["pull_direction"])}</td><td>{p["triangles"]}</td>'
                     f'<td>{" x ".join(f"{s:.1f}" for s in box["size_mm"])}</td><td>{fits}</td>'
-                    f"<td>{place}</td></tr>")
+                    f'<td class="l">{thin}</td><td>{place}</td></tr>')
     return ('<table><tr><th class="l">part</th><th>volume (cm3)</th><th class="l">pull direction</th>'
-            "<th>triangles</th><th>box (mm)</th><th>fits printer</th><th>removal order</th></tr>"
+            "<th>triangles</th><th>box (mm)</th><th>fits printer</th><th class=\"l\">thinnest place (mm)</th>"
+            "<th>removal order</th></tr>"
             + "".join(rows) + "</table>")
 
 

@@ -90,6 +90,9 @@ class TBTResult:
     params: TBTParams
     wall: WallParams  # the wall the offset was made with
     warnings: list[str] = field(default_factory=list)
+    # each change made to the cast after the offset (paper 5: the procedure never alters the
+    # cavity, so each is reported): a dict of kind, volume_mm3, thickness_mm, location_mm, why
+    cast_changes: list[dict] = field(default_factory=list)
     # The same solids as manifold3d objects (keys: the field names above): later booleans
     # skip the mesh -> manifold conversion (~0.3-1 s per 200k triangles here) and keep
     # double precision (a TriMesh round trip rounds to float32: ~3e-5 mm at 300 mm).

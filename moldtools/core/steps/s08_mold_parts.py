@@ -176,11 +176,18 @@ def fill_enclosed_islands(parts: dict[str, TriMesh], tbt: TBTResult, body: BodyR
     fill = m3d.Manifold.batch_boolean([m.to_manifold() for m in enclosed.values()], m3d.OpType.Add)
     gross = (tbt.solids.get("gross") or tbt.gross.to_manifold()) + fill
     part = (tbt.solids.get("part") or tbt.part.to_manifold()) + fill
+    changes = [{"kind": "enclosed mold island filled with silicone", "island": name,
+                "volume_mm3": round(m.volume(), 3),
+                # a web's mean thickness: twice its volume over its area (exact for a flat slab)
+                "thickness_mm": round(2.0 * m.volume() / max(m.area(), 1e-12), 3),
+                "location_mm": np.round(m.vertices.mean(axis=0), 2).tolist(),
+                "why": "the cast encloses it: no pull takes it out, and left empty the silicone fills it anyway"}
+               for name, m in enclosed.items()]
     tbt = replace(tbt, gross=TriMesh.from_manifold(gross), part=TriMesh.from_manifold(part),
-                  solids={**tbt.solids, "gross": gross, "part": part})
-    notes = [f"mold island {name} ({m.volume():.2f} mm3 at {np.round(m.vertices.mean(axis=0), 1).tolist()}) is "
-             "enclosed by the cast and cannot be pulled: filled with silicone (a web between the branches there)"
-             for name, m in enclosed.items()]
+                  solids={**tbt.solids, "gross": gross, "part": part}, cast_changes=tbt.cast_changes + changes)
+    notes = [f"mold island {c['island']} ({c['volume_mm3']:.2f} mm3, {c['thickness_mm']:.2f} mm thick, at "
+             f"{c['location_mm']}) is enclosed by the cast and cannot be pulled: filled with silicone (a web "
+             "between the branches there; report.json cast_changes)" for c in changes]
     return {n: m for n, m in parts.items() if n not in enclosed}, tbt, notes
 
 

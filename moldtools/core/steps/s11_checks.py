@@ -52,6 +52,10 @@ from moldtools.core.errors import GeometryError
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.steps.s08_mold_parts import boxes_touch
+from moldtools.core.geometry.thickness import Thinnest
+from moldtools.core.steps.s09_pull import CavitySurface
+from moldtools.core.steps.s11_thickness import part_thinnest
+from moldtools.core.steps.s13_assembly import AssemblyReport
 
 
 @dataclass
@@ -68,9 +72,16 @@ class ChecksParams:
     sample_mm: float = 0.5
     min_step_mm: float = 0.05
     report_band_mm: float = 0.5
+    # min_mold_feature_mm: the thinnest wall of a part the printer makes and a technician can
+    # pull without breaking it: the issue's default, two roads of the Fortus T16 tip (0.508 mm);
+    # thin_patch_mm2: a thin place must cover at least this much surface to count (the T16 road
+    # squared, as AssemblyParams.min_holding_face_mm2)
+    min_mold_feature_mm: float = 1.0
+    thin_patch_mm2: float = 0.25
 
     def validate(self) -> None:
-        check_numbers(self, "checks", positive=("volume_rel_tol", "sample_mm", "min_step_mm"),
+        check_numbers(self, "checks", positive=("volume_rel_tol", "sample_mm", "min_step_mm", "min_mold_feature_mm",
+                                                "thin_patch_mm2"),
                       non_negative=("wall_tol_mm", "demold_tol_mm", "report_band_mm"))
 
 
@@ -469,6 +480,10 @@ class ChecksReport:
     failures: list[str] = field(default_factory=list)
     timings_s: dict[str, float] = field(default_factory=dict)
     core: CoreCheck | None = None
+    # the removal order's check (s13): its locked parts, each with what holds it
+    assembly: AssemblyReport | None = None
+    # each part's thinnest place (s11_thickness), reported, not a failure yet
+    thinnest: list[Thinnest] = field(default_factory=list)
 
     @property
     def passed(self) -> bool:
@@ -479,6 +494,9 @@ class ChecksReport:
                 "volumes": self.volumes.to_dict(), "walls": [w.to_dict() for w in self.walls],
                 "demolding": [c.to_dict() for c in self.demolding],
                 "core": None if self.core is None else self.core.to_dict(),
+                "assembly": None if self.assembly is None else {"passed": self.assembly.passed,
+                                                                "locked": list(self.assembly.locked)},
+                "thinnest": {t.part: t.to_dict() for t in self.thinnest},
                 "timings_s": {k: round(v, 4) for k, v in self.timings_s.items()}}
 
 
@@ -486,12 +504,17 @@ def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.nda
                params: ChecksParams = ChecksParams(), wall: WallParams = WallParams(),
                lumen_distance: LumenDistance | None = None,
                demolded: dict[str, DemoldCheck] | None = None, walled: dict[str, WallCheck] | None = None,
-               core=None, core_known: dict[str, float] | None = None) -> ChecksReport:
+               core=None, core_known: dict[str, float] | None = None,
+               assembly: AssemblyReport | None = None, cavity_surface: CavitySurface | None = None,
+               thinned: dict[str, Thinnest] | None = None) -> ChecksReport:
     """(a)-(c) for the parts of a design; `body` a BodyResult, `tbt` a TBTResult, parts as
     (name, mesh, pull direction or None: a part without a direction fails (c)).
     `lumen_distance`: the lumen's distance structure if the caller has one; `demolded` and
     `walled`: (c) and (b) already run by the caller on exactly these meshes (and directions),
-    by part name."""
+    by part name. `assembly`: the removal order found (s13); a locked part fails: the mold
+    cannot be taken apart, whatever the lumen lets each part do alone. `cavity_surface` (the
+    TBT gross shape's, if the caller has one) gives each part's thinnest place; `thinned`:
+    those already found on exactly these meshes, by part name."""
     t0 = time.perf_counter()
     box = body.solids.get("box") or _solid(body.box, "the main body's box")
     plate = body.solids.get("plate_gross") or _solid(body.plate_gross, "the core plate")
@@ -523,7 +546,14 @@ def run_checks(body, tbt, lumen: TriMesh, parts: list[tuple[str, TriMesh, np.nda
     if core_check is not None and not core_check.passed:
         failures += [f"core: shares {v:.3g} mm3 with part {n}: the mold cannot close around it"
                      for n, v in core_check.overlaps.items()]
+    if assembly is not None:
+        failures += assembly.failures
     t4 = time.perf_counter()
+    cavity_surface = cavity_surface or CavitySurface(tbt.gross)
+    thinnest = [(thinned or {}).get(n) or part_thinnest(n, m, cavity_surface, params.min_mold_feature_mm,
+                                                         params.thin_patch_mm2) for n, m, _ in parts]
+    thinnest = [t for t in thinnest if t is not None]
+    t5 = time.perf_counter()
     return ChecksReport(volumes, walls, demold, failures,
                         {"volumes": t1 - t0, "walls": t2 - t1, "demolding": t3 - t2, "core": t4 - t3,
-                         "total": t4 - t0}, core_check)
+                         "thickness": t5 - t4, "total": t5 - t0}, core_check, assembly, thinnest)

@@ -76,6 +76,11 @@ class AssemblyReport:
     def passed(self) -> bool:
         return not self.locked
 
+    @property
+    def failures(self) -> list[str]:
+        """The warning of each locked part (what holds it), as a failed check."""
+        return [w for w in self.warnings if any(w.startswith(f"assembly: part {n} ") for n in self.locked)]
+
     def to_dict(self) -> dict:
         return {"passed": self.passed, "order": self.order, "locked": self.locked,
                 "why": {n: next((w for w in self.warnings if f"part {n} " in w), "") for n in self.locked},
