@@ -29,11 +29,11 @@ def _box_entry(ox, oy, oz, ix, iy, iz, nodes, k, t_max):
         if a > b:
             a, b = b, a
         # a ray along the slab's plane gives nan (0 * inf): it is inside or outside for all t
-        if a == a:
+        if not np.isnan(a):
             t0 = max(t0, a)
         elif not lo <= o <= hi:
             return np.inf
-        if b == b:
+        if not np.isnan(b):
             t1 = min(t1, b)
         if t0 > t1:
             return np.inf

@@ -38,7 +38,7 @@ def thin_warning(thinnest: list[Thinnest]) -> list[str]:
     if not thin:
         return []
     feature = thin[0].feature_mm
-    places = "; ".join(f"{t.part} {t.thickness_mm:.2f} mm at {t.location_mm} ({t.thinner_area_mm2:.1f} mm2 under "
-                       f"{feature:g} mm)" for t in thin)
+    places = "; ".join((f"{t.part} {t.thickness_mm:.2f} mm at {t.location_mm} ({t.thinner_area_mm2:.1f} mm2 under "
+                        f"{feature:g} mm)") for t in thin)
     return [f"{len(thin)} of {len(thinnest)} parts are thinner than {feature:g} mm (--min-mold-feature-mm) away "
             f"from the cavity's edge, fragile to print and to pull: {places}"]
