@@ -1,7 +1,7 @@
 """`moldtools batch CASES.csv -o OUTDIR`: design the molds of many airways, one process each.
 
 CASES.csv has a header line and one airway per line: `name,lumen,centerline` and optionally
-`units`, `scale` and `root` (X;Y;Z) columns; paths are relative to the CSV's folder. Each case
+`units`, `scale`, `root` (X;Y;Z) and `centerline_lps` (yes: `--centerline-lps`) columns; paths are relative to the CSV's folder. Each case
 is designed by `moldtools design` in a process of its own (a case that fails or crashes does
 not stop the others), `--workers` at a time (default: one per core, each with its share of
 the cores for its compiled kernels), into OUTDIR/<name>/. A progress bar on stderr; the
@@ -30,12 +30,13 @@ from moldtools.core.errors import InputError
 from moldtools.core.io.staging import prepare_output
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_YES_NO = {"": False, "no": False, "false": False, "0": False, "yes": True, "true": True, "1": True}
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("batch", help="design the molds of many airways listed in a CSV, one process per case",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("cases", type=Path, help="CSV: name,lumen,centerline[,units,scale,root]")
+    p.add_argument("cases", type=Path, help="CSV: name,lumen,centerline[,units,scale,root,centerline_lps]")
     p.add_argument("-o", "--output", type=Path, required=True, help="output folder (one sub-folder per case)")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="cases designed at once (default: cores)")
     p.set_defaults(run=run, design_options=add_design_options(p))
@@ -69,6 +70,11 @@ def read_cases(path: Path) -> list[dict]:
         for key in ("units", "scale", "root"):
             if (row.get(key) or "").strip():
                 case[key] = row[key].strip()
+        lps = (row.get("centerline_lps") or "").strip().lower()
+        if lps not in _YES_NO:
+            raise InputError(f"line {line}: centerline_lps {lps!r} of case {name} is not yes or no", path=path,
+                             fix="give yes (the centerline is in LPS, the lumen in RAS), no, or leave it empty")
+        case["centerline_lps"] = _YES_NO[lps]
         cases.append(case)
     return cases
 
@@ -136,6 +142,8 @@ def run(args: argparse.Namespace) -> int:
                 cmd += [f"--{key}", case[key]]
         if "root" in case:
             cmd += [f"--root={case['root'].replace(';', ',')}"]
+        if case["centerline_lps"]:
+            cmd += ["--centerline-lps"]
         t0 = time.perf_counter()
         if stop.is_set():
             return {"name": case["name"], "status": 130, "seconds": 0.0, "errors": ["not started: interrupted"]}

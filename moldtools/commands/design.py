@@ -134,8 +134,16 @@ def add_parser(sub) -> None:
     p.add_argument("--scale", type=float, default=1.0,
                    help="size both inputs by this factor about the origin after reading (e.g. 0.6: adult CT to child size)")
     p.add_argument("--root", default=None, help="override the root (upper trachea end) as X,Y,Z in mm")
+    add_centerline_lps(p)
     add_design_options(p)
     p.set_defaults(run=run)
+
+
+def add_centerline_lps(parser: argparse.ArgumentParser) -> None:
+    """--centerline-lps, shared by `design` and `inspect`."""
+    parser.add_argument("--centerline-lps", action="store_true",
+                        help="the centerline is in LPS and the lumen in RAS, or the reverse (a common mix-up with "
+                             "3D Slicer): negate the centerline's x and y")
 
 
 def parse_root(text: str | None):
@@ -157,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
     params = params_from_args(args)
     prepare_output(args.output)  # before the work: an unwritable -o fails now, not after the design
     case = load_case(args.lumen, args.centerline, units=args.units, root_mm=parse_root(args.root),
-                     scale=args.scale)
+                     scale=args.scale, centerline_lps=args.centerline_lps)
     status = design_and_write(case, params, args.output, picture=not args.no_picture, step=step_kind(args))
     print(f"total {time.perf_counter() - t0:.2f} s")
     return status

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from moldtools.commands.design import add_centerline_lps
 from moldtools.core.case import case_summary, load_case
 
 
@@ -30,10 +31,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--root", type=_root, default=None, metavar="X,Y,Z",
                    help="upper end of the trachea in mm, e.g. --root=-1.3,171.5,465.5 (default: found "
                         "automatically)")
+    add_centerline_lps(p)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    case = load_case(args.lumen, args.centerline, units=args.units, root_mm=args.root)
+    case = load_case(args.lumen, args.centerline, units=args.units, root_mm=args.root,
+                     centerline_lps=args.centerline_lps)
     print(json.dumps(case_summary(case), indent=1))
     return 0

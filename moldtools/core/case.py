@@ -29,11 +29,13 @@ class AirwayCase:
 
 def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | None = None,
               root_mm: tuple[float, float, float] | None = None,
-              params: TreeParams | None = None, scale: float = 1.0) -> AirwayCase:
+              params: TreeParams | None = None, scale: float = 1.0, centerline_lps: bool = False) -> AirwayCase:
     """Load and check both files; the centerline is trimmed to the lumen and its branch radii
-    measured from it. `units` is the lumen file's unit; a CSV/VTK centerline (no unit of its
-    own) is scaled with it, IGES and Slicer files carry their units. `scale` then sizes both
-    about the origin (an adult CT made child-sized: about 0.6 for a child of ~110 cm)."""
+    measured from it (InputError if what is left does not fit the lumen). `units` is the lumen
+    file's unit; a CSV/VTK centerline (no unit of its own) is scaled with it, IGES and Slicer
+    files carry their units. `centerline_lps`: the centerline is in LPS and the lumen in RAS
+    (or the reverse, a common mix-up with 3D Slicer): its x and y are negated. `scale` then
+    sizes both about the origin (an adult CT made child-sized: about 0.6 for a child of ~110 cm)."""
     if not (np.isfinite(scale) and 0.1 <= scale <= 10.0):
         raise InputError(f"scale factor {scale} is outside 0.1-10", path=lumen_path,
                          fix="give --scale 0.6 to make an adult airway child-sized, or leave it out (1)")
@@ -41,6 +43,8 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
     raw = read_centerline(centerline_path)
     if report.scale != 1.0 and Path(centerline_path).name.lower().endswith(_UNITLESS):
         raw = _scaled(raw, report.scale)
+    if centerline_lps:
+        raw = _scaled(raw, np.array([-1.0, -1.0, 1.0]))
     if scale != 1.0:
         lumen = TriMesh(lumen.vertices * scale, lumen.faces)
         report = replace(report, volume_mm3=report.volume_mm3 * scale**3,
@@ -53,9 +57,12 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
     return AirwayCase(lumen, report, tree)
 
 
-def _scaled(raw: RawCenterline, factor: float) -> RawCenterline:
+def _scaled(raw: RawCenterline, factor: float | np.ndarray) -> RawCenterline:
+    """The centerline with its coordinates multiplied by `factor` (a number, or one per axis:
+    a mirror); radii by its linear size."""
+    size = float(np.abs(np.prod(np.broadcast_to(factor, 3)))) ** (1.0 / 3.0)
     return RawCenterline([p * factor for p in raw.polylines], raw.branch_ids, raw.parent_ids,
-                         None if raw.radii is None else [r * factor for r in raw.radii], raw.source)
+                         None if raw.radii is None else [r * size for r in raw.radii], raw.source)
 
 
 def case_summary(case: AirwayCase) -> dict:

@@ -8,10 +8,11 @@ from moldtools.fc.lumen import make_lumen
 
 
 def make_airway(doc, lumen_path: str, centerline_path: str, units: str | None = None,
-                root_mm: tuple[float, float, float] | None = None):
+                root_mm: tuple[float, float, float] | None = None, centerline_lps: bool = False):
     """Load and validate both files (InputError on bad input, before anything is added),
-    then add a Lumen and a Centerline object to `doc`. Returns (lumen, centerline)."""
-    case = load_case(lumen_path, centerline_path, units=units, root_mm=root_mm)
+    then add a Lumen and a Centerline object to `doc`. Returns (lumen, centerline).
+    `centerline_lps`: negate the centerline's x and y (an LPS centerline with an RAS lumen)."""
+    case = load_case(lumen_path, centerline_path, units=units, root_mm=root_mm, centerline_lps=centerline_lps)
     lumen = make_lumen(doc, case.lumen, case.lumen_report, lumen_path)
     centerline = make_centerline(doc, case.tree, centerline_path, lumen=lumen)
     return lumen, centerline

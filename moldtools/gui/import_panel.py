@@ -1,4 +1,5 @@
-"""Task panel of MoldTools_ImportAirway: the two files, their units, an optional root point.
+"""Task panel of MoldTools_ImportAirway: the two files, their units, whether the centerline is
+in LPS (x and y negated against an RAS lumen), an optional root point.
 
 OK imports inside one undo transaction through `Gui.doCommand` (so the Python console and
 macros record the call of `moldtools.fc.airway.make_airway`); bad input keeps the panel open
@@ -38,6 +39,11 @@ class ImportAirwayPanel:
         units = QtGui.QFormLayout()
         units.addRow("Units", self.units_combo)
         layout.addLayout(units)
+        self.lps_check = QtGui.QCheckBox("Centerline in LPS (negate x, y)")
+        self.lps_check.setObjectName("MoldTools_CenterlineLPS")
+        self.lps_check.setToolTip("The centerline is in LPS and the lumen in RAS, or the reverse (a common mix-up "
+                                  "with 3D Slicer): negate the centerline's x and y")
+        layout.addWidget(self.lps_check)
         self.root_check = QtGui.QCheckBox("Root (trachea's upper end) by hand")
         self.root_check.setObjectName("MoldTools_RootByHand")
         layout.addWidget(self.root_check)
@@ -79,18 +85,19 @@ class ImportAirwayPanel:
         return edit
 
     # --- values -------------------------------------------------------------------------
-    def values(self) -> tuple[str, str, str | None, tuple[float, float, float] | None]:
-        """(lumen path, centerline path, units, root_mm) as entered."""
+    def values(self) -> tuple[str, str, str | None, tuple[float, float, float] | None, bool]:
+        """(lumen path, centerline path, units, root_mm, centerline_lps) as entered."""
         units = UNIT_CHOICES[self.units_combo.currentIndex()][1]
         root = tuple(s.value() for s in self.root_spins) if self.root_check.isChecked() else None
-        return self.lumen_edit.text().strip(), self.centerline_edit.text().strip(), units, root
+        return (self.lumen_edit.text().strip(), self.centerline_edit.text().strip(), units, root,
+                self.lps_check.isChecked())
 
     # --- task panel protocol ------------------------------------------------------------
     def getStandardButtons(self):
         return QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Cancel
 
     def accept(self) -> bool:
-        lumen, centerline, units, root = self.values()
+        lumen, centerline, units, root, lps = self.values()
         try:
             if not lumen or not centerline:
                 raise InputError("both files are needed", fix="choose the lumen mesh and the centerline file")
@@ -98,7 +105,7 @@ class ImportAirwayPanel:
             Gui.getMainWindow().statusBar().showMessage("MoldTools: reading and checking the airway ...")
             Gui.updateGui()
             try:
-                import_airway(lumen, centerline, units, root)
+                import_airway(lumen, centerline, units, root, lps)
             finally:
                 QtGui.QApplication.restoreOverrideCursor()
         except (InputError, GeometryError) as exc:
@@ -114,7 +121,7 @@ class ImportAirwayPanel:
 
 
 def import_airway(lumen: str, centerline: str, units: str | None,
-                  root_mm: tuple[float, float, float] | None) -> None:
+                  root_mm: tuple[float, float, float] | None, centerline_lps: bool = False) -> None:
     """Create the Lumen and Centerline objects in the active document (a new one if none)
     in one transaction; on any error nothing is left behind and the error propagates."""
     created = App.ActiveDocument is None
@@ -126,7 +133,7 @@ def import_airway(lumen: str, centerline: str, units: str | None,
         Gui.doCommand("import moldtools.fc.airway, moldtools.gui.view_providers")
         Gui.doCommand(
             "_lumen, _centerline = moldtools.fc.airway.make_airway(App.ActiveDocument, "
-            f"{lumen!r}, {centerline!r}, units={units!r}, root_mm={root_mm!r})"
+            f"{lumen!r}, {centerline!r}, units={units!r}, root_mm={root_mm!r}, centerline_lps={centerline_lps!r})"
         )
     except Exception:
         doc.abortTransaction()

@@ -18,7 +18,9 @@ order and direction of the input polylines:
    loops refused (InputError); with a lumen the portions beyond it are trimmed, points that
    graze through the wall (their subtree is inside) are put back just inside, and skeleton
    spurs (terminal branches that stay inside their parent's tube) dropped; junctions closer
-   than `gap_mm` are merged (trifurcations are legal);
+   than `gap_mm` are merged (trifurcations are legal); the tree kept must reach the lumen's
+   surface (`_REACH_RADII`, `_MIN_REACHED`), else the centerline does not fit its lumen
+   (LPS/RAS, units, an offset) and is refused, not trimmed into another tree;
 4. root: the end of the thickest terminal branch (its highest end if several are about as
    thick), or the end nearest `root_mm`; branches then run proximal -> distal, parents first,
    children longest subtree first. Radii: median distance centerline -> lumen surface per
@@ -39,6 +41,19 @@ from moldtools.core.geometry.tree import Branch, CenterlineTree
 _MERGE_EPS_MM = 1e-4  # points closer than this are the same point
 _INSIDE_MM = 0.5  # how far inside the wall a centerline point found outside it is put
 _PAIRS_PER_BLOCK = 1 << 19  # (point, segment) pairs per block of the brute-force search
+# A lumen surface point is reached by the centerline when it lies within _REACH_RADII local
+# radii (the centerline point's distance to the wall) of a centerline point: 1 on a round tube
+# around a centred line, the aspect ratio on a flattened one (malacia: ~2), (1 + e) / (1 - e)
+# for a line off centre by e of the radius; 3 allows both. Measured: the sample reaches 100 %,
+# LIDC0066 gen0-4 (its centerline runs on past the lumen) 99.2 %, its LPS mirror 15 %.
+_REACH_RADII = 3.0
+# The least share of the lumen's area the kept tree must reach. One terminal branch is 1.4-4 %
+# of a child's gen0-4 airway, a lobe with its subtree 7-18 % (sample and LIDC0066): a stub or
+# two without centerline passes with a warning, a lobe (or a whole tree) left out does not.
+_MIN_REACHED = 0.9
+_WARN_REACHED = 0.98
+_REACH_SAMPLE_MM = 0.5  # spacing of the centerline samples the reach is measured from
+_REACH_NEIGHBOURS = 16  # nearest samples looked at per surface point (junctions: thin and thick)
 
 
 @dataclass(frozen=True)
@@ -693,13 +708,15 @@ def build_tree(raw: RawCenterline, lumen: TriMesh | None = None,
     _check_loops(g, path)
     root = _choose_root(g, inner_r, params, path)
     if sd is not None:
+        given = g.points(g.nodes())  # the centerline as read, before any trimming
         if (sd[g.nodes()] > 0).all():
-            raise InputError("no centerline point lies inside the lumen", path=path,
-                             fix="check that the lumen and the centerline share one frame and unit")
+            raise _misfit(path, "no centerline point lies inside the lumen", dist, given)
         root = _trim_outside(g, root, sd, warnings)
         _pull_inside(g, dist, sd, warnings)
         inner_r = np.where(sd < 0, -sd, np.nan)
     if len(g.nodes()) < 2:
+        if sd is not None:
+            raise _misfit(path, "less than two centerline points are left inside the lumen", dist, given)
         raise InputError("less than two centerline points left", path=path,
                          fix="check that the centerline runs inside the lumen")
     _drop_spurs(g, root, inner_r, params.gap_mm, warnings)
@@ -709,7 +726,72 @@ def build_tree(raw: RawCenterline, lumen: TriMesh | None = None,
                         f"(-> trifurcations)")
     if n_joins:
         warnings.append(f"bridged {n_joins} junction gap(s) of up to {params.gap_mm:g} mm")
+    if sd is not None:
+        _check_reach(g, dist, given, path, warnings)
     return _assemble(g, root, inner_r, warnings)
+
+
+# --- the tree must fit the lumen -------------------------------------------------------------
+def _lumen_reach(g_points: np.ndarray, edges: np.ndarray, dist) -> tuple[float, np.ndarray]:
+    """Share of the lumen's surface area within _REACH_RADII local radii of the centerline
+    (points, edges as index pairs), and the unreached surface point farthest from it in
+    radii (the lumen's first vertex if all are reached). `dist`: the lumen's MeshDistance."""
+    lumen = dist.mesh
+    a, b = g_points[edges[:, 0]], g_points[edges[:, 1]]
+    n = np.maximum(1, np.ceil(np.linalg.norm(b - a, axis=1) / _REACH_SAMPLE_MM).astype(np.int64))
+    seg = np.repeat(np.arange(len(edges)), n)
+    t = np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n)
+    t = t / n[seg]
+    samples = np.vstack([a[seg] + t[:, None] * (b[seg] - a[seg]), g_points])
+    # a sample outside the wall reaches nothing
+    radius = np.maximum(-dist.signed_distance(samples), 1e-6)
+    from scipy.spatial import cKDTree
+
+    centres = lumen.triangles.mean(axis=1)
+    area = lumen.face_areas()
+    k = min(_REACH_NEIGHBOURS, len(samples))
+    d, i = cKDTree(samples).query(centres, k=k)
+    ratio = (d.reshape(len(centres), k) / radius[i.reshape(len(centres), k)]).min(axis=1)
+    far = int(np.argmax(ratio))
+    return float(area[ratio <= _REACH_RADII].sum() / area.sum()), centres[far]
+
+
+def _check_reach(g: _Graph, dist, given: np.ndarray, path: str | None, warnings: list[str]) -> None:
+    """Refuse a kept tree that leaves whole branches of the lumen without centerline (the
+    centerline was trimmed into another tree: a frame or unit mismatch); warn if a little is."""
+    nodes = np.array(g.nodes())
+    index = np.full(len(g.pos), -1, dtype=np.int64)
+    index[nodes] = np.arange(len(nodes))
+    reached, far = _lumen_reach(g.points(nodes), index[g.edges()], dist)
+    where = np.round(far, 1).tolist()
+    if reached < _MIN_REACHED:
+        raise _misfit(path, f"the centerline left inside the lumen ({len(nodes)} of {len(given)} points) reaches "
+                            f"only {100 * reached:.0f} % of the lumen's surface (at least {100 * _MIN_REACHED:.0f} % "
+                            f"needed; e.g. nothing near {where}): it does not fit the lumen", dist, given)
+    if reached < _WARN_REACHED:
+        warnings.append(f"{100 * (1 - reached):.1f} % of the lumen's surface lies farther than {_REACH_RADII:g} "
+                        f"radii from the centerline (a branch without centerline?), e.g. near {where}")
+
+
+def _misfit(path: str | None, problem: str, dist, given: np.ndarray) -> InputError:
+    """The InputError for a centerline that does not fit its lumen, with its likeliest cause:
+    an LPS/RAS mix-up (x and y negated: it fits far better mirrored), a unit mismatch (sizes
+    apart by more than 2x), else an offset between the files' frames."""
+    inside = float(np.mean(dist.signed_distance(given) < 0))
+    mirrored = float(np.mean(dist.signed_distance(given * np.array([-1.0, -1.0, 1.0])) < 0))
+    lo, hi = dist.mesh.bbox()
+    size = float(np.linalg.norm(np.ptp(given, axis=0)) / max(np.linalg.norm(hi - lo), 1e-12))
+    if mirrored >= 0.5 and mirrored > 2 * inside:
+        return InputError(f"{problem}; with x and y negated {100 * mirrored:.0f} % of its points lie inside it "
+                          f"(as given {100 * inside:.0f} %): the centerline is in LPS and the lumen in RAS "
+                          "(or the other way round), a common mix-up with 3D Slicer", path=path,
+                          fix="give --centerline-lps (or leave it out if given), which negates the centerline's x and y")
+    if not 0.5 <= size <= 2.0:
+        return InputError(f"{problem}; the centerline is {size:.3g} times the lumen's size: a unit mismatch",
+                          path=path, fix="export both files in one unit, or give the lumen's with --units mm|cm|m")
+    return InputError(f"{problem}; likely the files are in different frames (an offset, or LPS and RAS)",
+                      path=path, fix="export both from one scene in one frame and unit; --centerline-lps negates "
+                                     "the centerline's x and y")
 
 
 def _assemble(g: _Graph, root: int, inner_r: np.ndarray, warnings: list[str]) -> CenterlineTree:

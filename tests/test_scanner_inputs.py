@@ -1,0 +1,122 @@
+"""Real scans' inputs: a centerline that does not fit its lumen (LPS/RAS, units, an offset) is
+refused with the fix named, never trimmed into another tree; one that runs on past the lumen's
+ends is trimmed and kept; `--centerline-lps` (design, inspect, batch) undoes the LPS mix-up."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from moldtools.commands.batch import read_cases
+from moldtools.core.case import load_case
+from moldtools.core.errors import InputError
+from moldtools.core.sample import SampleParams, write_sample
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _cli(*args: str | Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "moldtools.cli", *map(str, args)], cwd=REPO,
+                          capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def sample(tmp_path_factory) -> dict[str, Path]:
+    return write_sample(tmp_path_factory.mktemp("scan") / "sample", SampleParams(seed=0, target_triangles=60_000))
+
+
+def _rows(csv_path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The sample CSV's points (n, 3) and branch ids (n,)."""
+    table = np.loadtxt(csv_path, delimiter=",", skiprows=1)
+    return table[:, :3], table[:, 3].astype(int)
+
+
+def _write(path: Path, points: np.ndarray, branch: np.ndarray) -> Path:
+    lines = ["x,y,z,branch"] + [f"{x!r},{y!r},{z!r},{b}" for (x, y, z), b in zip(points.tolist(), branch)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _lps(sample: dict[str, Path], folder: Path) -> Path:
+    points, branch = _rows(sample["centerline.csv"])
+    return _write(folder / "centerline_lps.csv", points * [-1.0, -1.0, 1.0], branch)
+
+
+def test_an_lps_centerline_stops_the_design_naming_the_file_and_the_option(sample, tmp_path):
+    lps = _lps(sample, tmp_path)
+    out = tmp_path / "mold"
+    proc = _cli("design", sample["lumen.stl"], lps, "-o", out, "--no-picture")
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith("error: ") and proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert str(lps) in proc.stderr and "LPS" in proc.stderr and "--centerline-lps" in proc.stderr
+    assert proc.stdout == "" and not out.exists()  # nothing written
+    # inspect refuses it the same way (the tree is never trimmed to the few points that fit)
+    proc = _cli("inspect", sample["lumen.stl"], lps)
+    assert proc.returncode == 2 and "--centerline-lps" in proc.stderr
+
+
+def test_centerline_lps_gives_back_the_sample_tree(sample, tmp_path):
+    lps = _lps(sample, tmp_path)
+    proc = _cli("inspect", sample["lumen.stl"], lps, "--centerline-lps")
+    assert proc.returncode == 0, proc.stderr
+    fixed = json.loads(proc.stdout)["centerline"]
+    as_made = load_case(sample["lumen.stl"], sample["centerline.csv"]).tree
+    assert fixed["branches"] == len(as_made.branches) == 20
+    assert fixed["root"] == pytest.approx(as_made.root_point, abs=1e-3)
+    assert not fixed["warnings"] and not as_made.warnings
+
+
+def test_a_centerline_running_past_the_lumen_ends_is_trimmed_and_kept(sample, tmp_path):
+    """Each terminal branch runs on 6 mm past its last point (through the blind end) and the
+    trachea 6 mm above the lumen's top: trimmed, same tree."""
+    points, branch = _rows(sample["centerline.csv"])
+    starts = {tuple(points[branch == b][0]) for b in np.unique(branch)}
+    out_p, out_b = [points], [branch]
+    for b in np.unique(branch):
+        line = points[branch == b]
+        ends = [(line[0], line[0] - line[1])] if b == branch[0] else []  # the root, upwards
+        if tuple(line[-1]) not in starts:
+            ends.append((line[-1], line[-1] - line[-2]))
+        for end, step in ends:
+            step = step / np.linalg.norm(step)
+            out_p.append(end + np.arange(13)[:, None] * 0.5 * step)  # from the end on: a polyline of its own
+            out_b.append(np.full(13, 1000 + len(out_b)))
+    long = _write(tmp_path / "centerline_long.csv", np.vstack(out_p), np.concatenate(out_b))
+    tree = load_case(sample["lumen.stl"], long).tree
+    reference = load_case(sample["lumen.stl"], sample["centerline.csv"]).tree
+    assert len(tree.branches) == len(reference.branches)
+    assert any("trimmed" in w for w in tree.warnings)
+    assert np.linalg.norm(tree.root_point - reference.root_point) < 1.0
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda p: p + [8.0, 0.0, 0.0], "different frames"),  # an offset between the files
+    (lambda p: p / 10.0, "unit mismatch"),  # the centerline in cm, the lumen in mm
+])
+def test_a_centerline_in_another_frame_or_unit_is_refused(sample, tmp_path, change, words):
+    points, branch = _rows(sample["centerline.csv"])
+    bad = _write(tmp_path / "centerline_bad.csv", change(points), branch)
+    with pytest.raises(InputError, match=words) as err:
+        load_case(sample["lumen.stl"], bad)
+    assert err.value.path == str(bad) and err.value.fix
+
+
+def test_batch_reads_centerline_lps_per_case(sample, tmp_path):
+    lps = _lps(sample, tmp_path)
+    head = "name,lumen,centerline,centerline_lps\n"
+    (tmp_path / "cases.csv").write_text(head + f"a,{sample['lumen.stl']},{lps},yes\nb,{sample['lumen.stl']},{lps},\n")
+    assert [c["centerline_lps"] for c in read_cases(tmp_path / "cases.csv")] == [True, False]
+    (tmp_path / "bad.csv").write_text(head + f"a,{sample['lumen.stl']},{lps},maybe\n")
+    with pytest.raises(InputError, match="centerline_lps"):
+        read_cases(tmp_path / "bad.csv")
+    # the case without the column's yes is refused inside the batch, naming the option
+    (tmp_path / "one.csv").write_text(head + f"b,{sample['lumen.stl']},{lps},no\n")
+    proc = _cli("batch", tmp_path / "one.csv", "-o", tmp_path / "out", "--workers", "1")
+    summary = json.loads((tmp_path / "out" / "batch.json").read_text())
+    assert proc.returncode == 3 and summary["cases"][0]["status"] == 2
+    assert "--centerline-lps" in summary["cases"][0]["errors"][0]
