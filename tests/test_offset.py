@@ -111,3 +111,23 @@ def test_rejects_bad_parameters():
         offset_surface(lumen, 0.0)
     with pytest.raises(ValueError):
         offset_surface(lumen, 1.0, voxel_mm=-0.1)
+
+
+def test_planes_facing_apart_have_no_crease_and_no_division_by_zero():
+    """Tangent planes of a thin sheet's two sides (normals opposite) are parallel: no crease
+    line, the point asked about is kept, and numpy prints nothing (it printed `divide by zero`
+    to the user); planes at 90 deg meet on their common line."""
+    import warnings
+
+    from moldtools.core.geometry.offset import _planes_meet
+
+    pa = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    na = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+    pb = np.array([[0.0, 0.0, 0.3], [1.0, 0.0, 0.0]])
+    nb = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
+    near = np.array([[0.2, 0.1, 0.15], [0.5, 0.5, 0.5]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        x, ok = _planes_meet(pa, na, pb, nb, near)
+    assert ok.tolist() == [False, True]
+    assert np.allclose(x, [[0.2, 0.1, 0.15], [1.0, 0.5, 0.0]])

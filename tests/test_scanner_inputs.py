@@ -21,7 +21,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _cli(*args: str | Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "moldtools.cli", *map(str, args)], cwd=REPO,
+    return subprocess.run([sys.executable, "-m", "moldtools.cli", *map(str, args)], check=False, cwd=REPO,
                           capture_output=True, text=True, timeout=600)
 
 

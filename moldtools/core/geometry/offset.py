@@ -234,7 +234,9 @@ def _planes_meet(pa: np.ndarray, na: np.ndarray, pb: np.ndarray, nb: np.ndarray,
     meet, and whether the planes are far enough from parallel (and the normals known) for it
     to mean anything; `near` itself where not."""
     c = np.einsum("ij,ij->i", na, nb)
-    ok = (c < _CREASE_COS) & np.any(na != 0, axis=1) & np.any(nb != 0, axis=1)
+    # planes facing apart (c near -1: a thin sheet's two sides) are as parallel as planes
+    # facing alike, and meet nowhere: 1 - c^2 would divide by zero
+    ok = (np.abs(c) < _CREASE_COS) & np.any(na != 0, axis=1) & np.any(nb != 0, axis=1)
     det = np.where(ok, 1.0 - c * c, 1.0)
     # min |x - near| subject to na.(x - pa) = 0 and nb.(x - pb) = 0
     r0 = np.einsum("ij,ij->i", na, pa - near)
