@@ -1,8 +1,10 @@
 """`moldtools` command line: sub-commands live in `moldtools.commands`.
 
 Bad input surfaces as one `error: ...` line on stderr and exit status 2, never a traceback;
-Ctrl-C as "interrupted, nothing written" and exit status 130 (outputs are staged: an
-interrupted run leaves every output folder as it was).
+a design that a geometric step could not make (GeometryError) as the warnings gathered so far
+and one `error: ...` line, exit status 4 (nothing written; 3 is kept for a mold written with
+failed checks); Ctrl-C as "interrupted, nothing written" and exit status 130 (outputs are
+staged: an interrupted run leaves every output folder as it was).
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import sys
 from moldtools.commands import interrupt
 from moldtools.core.errors import GeometryError, InputError
 
+GEOMETRY_FAILED = 4  # exit status: a geometric step could not make the design; nothing written
+
 # Sub-command modules, in the order `--help` lists them.
 COMMANDS: list[str] = ["demo", "design", "batch", "sample", "inspect"]
 
@@ -22,6 +26,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="moldtools",
         description="Design the multi-part mold and dissolvable core of a silicone airway cast.",
+        epilog="exit status: 0 success; 2 bad input (nothing written); 3 the mold was written but failed a "
+               "self-check; 4 a geometric step could not make the design (nothing written); 130 interrupted",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
@@ -38,8 +44,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc.message()}", file=sys.stderr)
         return 2
     except GeometryError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 3
+        for w in exc.warnings:
+            print(f"warning: {w}", file=sys.stderr)
+        where = f" (in the {exc.step} step)" if exc.step else ""
+        print(f"error: {exc}{where}", file=sys.stderr)
+        return GEOMETRY_FAILED
     except Exception as exc:
         if not _interrupted(exc):
             raise

@@ -71,9 +71,9 @@ def test_centerline_lps_gives_back_the_sample_tree(sample, tmp_path):
     assert not fixed["warnings"] and not as_made.warnings
 
 
-def test_a_centerline_running_past_the_lumen_ends_is_trimmed_and_kept(sample, tmp_path):
-    """Each terminal branch runs on 6 mm past its last point (through the blind end) and the
-    trachea 6 mm above the lumen's top: trimmed, same tree."""
+def _overlong(sample: dict[str, Path], folder: Path) -> Path:
+    """The sample's centerline with each terminal branch running on 6 mm past its last point
+    (through the blind end) and the trachea 6 mm above the lumen's top."""
     points, branch = _rows(sample["centerline.csv"])
     starts = {tuple(points[branch == b][0]) for b in np.unique(branch)}
     out_p, out_b = [points], [branch]
@@ -86,8 +86,11 @@ def test_a_centerline_running_past_the_lumen_ends_is_trimmed_and_kept(sample, tm
             step = step / np.linalg.norm(step)
             out_p.append(end + np.arange(13)[:, None] * 0.5 * step)  # from the end on: a polyline of its own
             out_b.append(np.full(13, 1000 + len(out_b)))
-    long = _write(tmp_path / "centerline_long.csv", np.vstack(out_p), np.concatenate(out_b))
-    tree = load_case(sample["lumen.stl"], long).tree
+    return _write(folder / "centerline_long.csv", np.vstack(out_p), np.concatenate(out_b))
+
+
+def test_a_centerline_running_past_the_lumen_ends_is_trimmed_and_kept(sample, tmp_path):
+    tree = load_case(sample["lumen.stl"], _overlong(sample, tmp_path)).tree
     reference = load_case(sample["lumen.stl"], sample["centerline.csv"]).tree
     assert len(tree.branches) == len(reference.branches)
     assert any("trimmed" in w for w in tree.warnings)
@@ -120,3 +123,29 @@ def test_batch_reads_centerline_lps_per_case(sample, tmp_path):
     summary = json.loads((tmp_path / "out" / "batch.json").read_text())
     assert proc.returncode == 3 and summary["cases"][0]["status"] == 2
     assert "--centerline-lps" in summary["cases"][0]["errors"][0]
+
+
+def test_a_geometric_failure_exits_4_with_the_warnings_so_far_and_nothing_written(sample, tmp_path, monkeypatch,
+                                                                                   capfd):
+    """A GeometryError in a step (here the TBT step made to raise one, as a part that is not
+    watertight once written does) is not "written with failed checks" (3): exit 4, the
+    warnings of the steps before it (the tree's trimming), one error line naming the step."""
+    from moldtools import cli
+    from moldtools.core import pipeline
+    from moldtools.core.errors import GeometryError
+
+    def fails(*args, **kwargs):
+        raise GeometryError("A4 is not watertight once written as STL (float32); nothing written")
+
+    monkeypatch.setattr(pipeline, "build_tbt", fails)
+    out = tmp_path / "mold"
+    rc = cli.main(["design", str(sample["lumen.stl"]), str(_overlong(sample, tmp_path)), "-o", str(out),
+                   "--no-picture"])
+    stdout, stderr = capfd.readouterr()
+    assert rc == cli.GEOMETRY_FAILED == 4
+    lines = stderr.splitlines()
+    assert any(line.startswith("warning: trimmed ") for line in lines)
+    errors = [line for line in lines if line.startswith("error: ")]
+    assert errors == ["error: A4 is not watertight once written as STL (float32); nothing written (in the tbt step)"]
+    assert lines[-1] == errors[0] and "Traceback" not in stderr and "wrote" not in stdout
+    assert not out.exists()

@@ -9,7 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from moldtools.commands import interrupt
-from moldtools.core.errors import InputError
+from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.io.staging import prepare_output
 
 
@@ -96,7 +96,11 @@ def design_and_write(case, params, outdir: Path, picture: bool, step: str | None
     result = run_design(case, params, cancelled=interrupt.requested)
     if interrupt.requested():  # a Ctrl-C a finalizer swallowed during the last step
         raise KeyboardInterrupt
-    files = write_design(outdir, result, picture=picture, step=step)
+    try:
+        files = write_design(outdir, result, picture=picture, step=step)
+    except GeometryError as exc:  # a file that does not read back as it should: the design's warnings too
+        exc.step, exc.warnings = exc.step or "write", list(result.warnings)
+        raise
     t = result.timings_s
     print(f"mold: {len(result.parts)} parts, {len(result.critical_edges)} critical edges, "
           f"{len(result.cutting_planes)} cutting planes, design {t['total']:.2f} s")

@@ -24,7 +24,7 @@ from moldtools.core.steps.s05_cutting_mesh import CuttingMesh
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord
 from moldtools.core.design_params import DesignParams
 from moldtools.core.steps.s02_main_plane import MainFrame
-from moldtools.core.pipeline import MoldPart, run_steps
+from moldtools.core.pipeline import MoldPart, run_steps, step_warnings
 from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.steps.s12_core import CoreResult
 from moldtools.core.steps.s12_plate_features import Bolt
@@ -129,8 +129,7 @@ def design_result(steps: dict, timings: dict[str, float]) -> DesignResult:
     tree, cut, theta, parts, vents, bolts = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "vents",
                                                                  "bolts"))
     pulls = bolts.pulls  # the parts vented and drilled (their pulls: the assembly's)
-    warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
-                + pulls.warnings + steps["core"].warnings + vents.report.warnings + steps["assembly"].report.warnings)
+    warnings = step_warnings(steps)
     return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, bolts.body, cut.mesh,
                         theta.critical, parts.planes + pulls.extra_planes, steps["assembly"].parts, bolts.core,
                         steps["assembly"].report, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report)

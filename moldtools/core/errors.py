@@ -28,4 +28,10 @@ class InputError(Exception):
 
 class GeometryError(Exception):
     """A geometric step could not produce a valid result (e.g. a part that cannot be
-    demolded); the message says which part/step and where."""
+    demolded); the message says which part/step and where. `step` and `warnings` (those of
+    the steps that ran before it) are filled in by the pipeline, so the user sees them too."""
+
+    def __init__(self, *args: object) -> None:
+        super().__init__(*args)
+        self.step: str | None = None
+        self.warnings: list[str] = []

@@ -37,6 +37,7 @@ from moldtools.core.design_params import DesignParams
 from moldtools.core.steps.s02_main_plane import fit_main_frame
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islands, split_rims
+from moldtools.core.errors import GeometryError
 from moldtools.core.geometry.printable import printable
 from moldtools.core.steps.s09_pull import CavitySurface, PullResult, part_pull_cone
 from moldtools.core.steps.s12_core import CoreResult, build_core
@@ -313,6 +314,14 @@ def _checks(bolts: BoltsStep, assembly: AssemblyStep, case: AirwayCase, params: 
                       params.checks, params.wall, pulls.lumen_distance, assembly.demolds, walled, core.solid, core_known)
 
 
+def step_warnings(results: dict) -> list[str]:
+    """The warnings of the steps in `results`, in the order they ran: all of them, or those
+    that ran before one failed."""
+    own = {"vents": lambda r: r.report.warnings, "assembly": lambda r: r.report.warnings}
+    return [w for name in ("tree", "tbt", "cutting_mesh", "criticality", "parts", "pulls", "core", "vents", "assembly")
+            if name in results for w in own.get(name, lambda r: r.warnings)(results[name])]
+
+
 STEPS: tuple[Step, ...] = (
     Step("tree", ("case", "params"), _tree),
     Step("frame", ("tree",), _frame),
@@ -359,7 +368,11 @@ def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] 
         if same_case and step.name in previous and not any(d in changed for d in deps):
             results[step.name] = previous[step.name]
         else:
-            results[step.name] = step.run(*(results[i] if i in results else given[i] for i in step.inputs))
+            try:
+                results[step.name] = step.run(*(results[i] if i in results else given[i] for i in step.inputs))
+            except GeometryError as exc:  # the user gets what the steps before it found, too
+                exc.step, exc.warnings = exc.step or step.name, step_warnings(results)
+                raise
             changed.add(step.name)
         timings[step.name] = time.perf_counter() - t0
         if step.name == until:
