@@ -149,3 +149,59 @@ def test_a_geometric_failure_exits_4_with_the_warnings_so_far_and_nothing_writte
     assert errors == ["error: A4 is not watertight once written as STL (float32); nothing written (in the tbt step)"]
     assert lines[-1] == errors[0] and "Traceback" not in stderr and "wrote" not in stdout
     assert not out.exists()
+
+
+# Scanner coordinates (typical of a CT: the table far from the isocentre), on a 1/8 mm grid so
+# that the moved float32 lumen moved back is exactly a float32 mesh again: the two inputs are
+# the same airway to the bit, and any difference is the design's dependence on where it lies.
+SCANNER_OFFSET = np.array([-123.375, 87.625, -1432.125])
+
+
+@pytest.fixture(scope="module")
+def moved_and_not(sample, tmp_path_factory):
+    """The sample (40k triangles) designed in scanner coordinates and moved back to the origin."""
+    from moldtools.core.geometry.mesh import TriMesh
+    from moldtools.core.io.mesh_io import read_mesh, write_stl
+
+    root = tmp_path_factory.mktemp("moved")
+    small = write_sample(root / "sample", SampleParams(seed=0, target_triangles=40_000))
+    lumen = read_mesh(small["lumen.stl"])
+    scanner = (lumen.vertices + SCANNER_OFFSET).astype(np.float32).astype(np.float64)
+    points, branch = _rows(small["centerline.csv"])
+    runs = {}
+    for name, shift in (("scanner", SCANNER_OFFSET), ("origin", np.zeros(3))):
+        (root / name).mkdir()
+        write_stl(root / name / "lumen.stl", TriMesh(scanner - SCANNER_OFFSET + shift, lumen.faces))
+        _write(root / name / "centerline.csv", points + shift, branch)
+        out = root / name / "mold"
+        proc = _cli("design", root / name / "lumen.stl", root / name / "centerline.csv", "-o", out, "--no-picture")
+        runs[name] = (proc, out)
+    return runs
+
+
+@pytest.mark.slow
+def test_the_design_does_not_depend_on_where_the_scanner_put_the_patient(moved_and_not):
+    from moldtools.core.io.mesh_io import read_mesh
+
+    (p0, out0), (p1, out1) = moved_and_not["origin"], moved_and_not["scanner"]
+    assert p0.returncode == p1.returncode and p0.returncode in (0, 3), p0.stderr + p1.stderr
+    for proc in (p0, p1):  # no numpy noise to the user
+        assert "RuntimeWarning" not in proc.stderr and "Traceback" not in proc.stderr
+    r0, r1 = (json.loads((out / "report.json").read_text()) for out in (out0, out1))
+    assert [p["name"] for p in r0["parts"]] == [p["name"] for p in r1["parts"]]
+    for a, b in zip(r0["parts"], r1["parts"]):
+        assert b["volume_mm3"] == pytest.approx(a["volume_mm3"], rel=1e-6), a["name"]
+    assert r1["core"]["volume_mm3"] == pytest.approx(r0["core"]["volume_mm3"], rel=1e-6)
+    assert r1["tbt_part"]["volume_mm3"] == pytest.approx(r0["tbt_part"]["volume_mm3"], rel=1e-6)
+    assert len(r0["critical_edges"]) == len(r1["critical_edges"])
+    assert len(r0["cutting_planes"]) == len(r1["cutting_planes"])
+    assert r0["checks"]["passed"] == r1["checks"]["passed"]
+    assert len(r0["checks"]["failures"]) == len(r1["checks"]["failures"])
+    assert r0["assembly"]["order"] == r1["assembly"]["order"]
+    # written back where the scanner put the patient, each part watertight as its float32 STL reads
+    assert np.allclose(np.array(r1["main_plane"]["origin"]) - SCANNER_OFFSET, r0["main_plane"]["origin"], atol=1e-4)
+    for a in r0["parts"]:
+        m0, m1 = read_mesh(out0 / a["file"]), read_mesh(out1 / a["file"])
+        assert m1.is_watertight(), a["name"]
+        assert np.allclose(m1.bbox()[0] - SCANNER_OFFSET, m0.bbox()[0], atol=1e-3), a["name"]
+        assert np.allclose(m1.bbox()[1] - SCANNER_OFFSET, m0.bbox()[1], atol=1e-3), a["name"]
