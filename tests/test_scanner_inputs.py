@@ -189,10 +189,16 @@ def test_the_design_does_not_depend_on_where_the_scanner_put_the_patient(moved_a
         assert "RuntimeWarning" not in proc.stderr and "Traceback" not in proc.stderr
     r0, r1 = (json.loads((out / "report.json").read_text()) for out in (out0, out1))
     assert [p["name"] for p in r0["parts"]] == [p["name"] for p in r1["parts"]]
+    # the parts are float32 in their files: at the scanner's coordinates a corner is kept to
+    # half a float32 step (6e-5 mm at 1432 mm, 8x the step near the origin), so a part's volume
+    # may move by at most its area times that (measured: 1.8e-7 relative at 60k triangles, 2.9e-6
+    # for B4 at 40k); every other number is the same
+    half_step = 0.5 * float(np.spacing(np.float32(np.abs(SCANNER_OFFSET).max() + 100.0)))
     for a, b in zip(r0["parts"], r1["parts"]):
-        assert b["volume_mm3"] == pytest.approx(a["volume_mm3"], rel=1e-6), a["name"]
-    assert r1["core"]["volume_mm3"] == pytest.approx(r0["core"]["volume_mm3"], rel=1e-6)
-    assert r1["tbt_part"]["volume_mm3"] == pytest.approx(r0["tbt_part"]["volume_mm3"], rel=1e-6)
+        area = read_mesh(out0 / a["file"]).area()
+        assert abs(b["volume_mm3"] - a["volume_mm3"]) <= area * half_step, a["name"]
+    assert r1["core"]["volume_mm3"] == pytest.approx(r0["core"]["volume_mm3"], rel=1e-5)
+    assert r1["tbt_part"]["volume_mm3"] == pytest.approx(r0["tbt_part"]["volume_mm3"], rel=1e-5)
     assert len(r0["critical_edges"]) == len(r1["critical_edges"])
     assert len(r0["cutting_planes"]) == len(r1["cutting_planes"])
     assert r0["checks"]["passed"] == r1["checks"]["passed"]
