@@ -9,7 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from moldtools.commands import interrupt
-from moldtools.core.errors import InputError
+from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.io.staging import prepare_output
 
 
@@ -106,7 +106,11 @@ def design_and_write(case, params, outdir: Path, picture: bool, step: str | None
     result = run_design(case, params, cancelled=interrupt.requested)
     if interrupt.requested():  # a Ctrl-C a finalizer swallowed during the last step
         raise KeyboardInterrupt
-    files = write_design(outdir, result, picture=picture, step=step)
+    try:
+        files = write_design(outdir, result, picture=picture, step=step)
+    except GeometryError as exc:  # a file that does not read back as it should: the design's warnings too
+        exc.step, exc.warnings = exc.step or "write", list(result.warnings)
+        raise
     t = result.timings_s
     print(f"mold: {len(result.parts)} parts, {len(result.critical_edges)} critical edges, "
           f"{len(result.cutting_planes)} cutting planes, design {t['total']:.2f} s")
@@ -144,8 +148,16 @@ def add_parser(sub) -> None:
     p.add_argument("--scale", type=float, default=1.0,
                    help="size both inputs by this factor about the origin after reading (e.g. 0.6: adult CT to child size)")
     p.add_argument("--root", default=None, help="override the root (upper trachea end) as X,Y,Z in mm")
+    add_centerline_lps(p)
     add_design_options(p)
     p.set_defaults(run=run)
+
+
+def add_centerline_lps(parser: argparse.ArgumentParser) -> None:
+    """--centerline-lps, shared by `design` and `inspect`."""
+    parser.add_argument("--centerline-lps", action="store_true",
+                        help="the centerline is in LPS and the lumen in RAS, or the reverse (a common mix-up with "
+                             "3D Slicer): negate the centerline's x and y")
 
 
 def parse_root(text: str | None):
@@ -167,7 +179,7 @@ def run(args: argparse.Namespace) -> int:
     params = params_from_args(args)
     prepare_output(args.output)  # before the work: an unwritable -o fails now, not after the design
     case = load_case(args.lumen, args.centerline, units=args.units, root_mm=parse_root(args.root),
-                     scale=args.scale)
+                     scale=args.scale, centerline_lps=args.centerline_lps)
     status = design_and_write(case, params, args.output, picture=not args.no_picture, step=step_kind(args),
                               allow_failed=args.allow_failed_checks)
     print(f"total {time.perf_counter() - t0:.2f} s")

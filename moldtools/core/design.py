@@ -24,11 +24,10 @@ from moldtools.core.steps.s05_cutting_mesh import CuttingMesh
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord
 from moldtools.core.design_params import DesignParams
 from moldtools.core.steps.s02_main_plane import MainFrame
-from moldtools.core.pipeline import MoldPart, run_steps
+from moldtools.core.pipeline import MoldPart, run_steps, step_warnings
 from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.steps.s12_core import CoreResult
 from moldtools.core.steps.s12_plate_features import Bolt
-from moldtools.core.steps.s11_thickness import thin_warning
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s14_vents import VentReport
 from moldtools.core.geometry.tree import CenterlineTree
@@ -134,10 +133,7 @@ def design_result(steps: dict, timings: dict[str, float]) -> DesignResult:
                                                                  "bolts"))
     pulls = bolts.pulls  # the parts vented and drilled (their pulls: the assembly's)
     assembly = steps["assembly"].report
-    # a locked part is a failed check (said once, as an error), not also a warning
-    warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
-                + pulls.warnings + steps["core"].warnings + vents.report.warnings
-                + [w for w in assembly.warnings if w not in assembly.failures] + thin_warning(steps["checks"].thinnest))
+    warnings = step_warnings(steps)
     return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, bolts.body, cut.mesh,
                         theta.critical, parts.planes + pulls.extra_planes, steps["assembly"].parts, bolts.core,
                         assembly, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report)

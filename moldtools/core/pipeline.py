@@ -30,6 +30,7 @@ from moldtools.core.steps.s04_main_body import BodyResult, body_without, build_m
 from moldtools.core.case import AirwayCase
 from moldtools.core.steps.s01_centerline_tree import simplify_tree
 from moldtools.core.steps.s11_checks import LumenDistance, run_checks
+from moldtools.core.steps.s11_thickness import thin_warning
 from moldtools.core.steps.s06_criticality import ThetaReport, evaluate_theta
 from moldtools.core.steps.s05_cutting_mesh import CuttingMesh, build_cutting_mesh, split_body
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord, apply_cuts, plan_cuts
@@ -37,6 +38,7 @@ from moldtools.core.design_params import DesignParams
 from moldtools.core.steps.s02_main_plane import fit_main_frame
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islands, split_rims
+from moldtools.core.errors import GeometryError
 from moldtools.core.geometry.printable import printable
 from moldtools.core.steps.s09_pull import CavitySurface, PullResult, part_pull_cone
 from moldtools.core.steps.s12_core import CoreResult, build_core
@@ -315,6 +317,18 @@ def _checks(bolts: BoltsStep, assembly: AssemblyStep, case: AirwayCase, params: 
                       assembly.report, assembly.memo.get("cavity"), thinned)
 
 
+def step_warnings(results: dict) -> list[str]:
+    """The warnings of the steps in `results`, in the order they ran: all of them, or those
+    that ran before one failed."""
+    # a locked part is a failed check (said once, as an error), not also a warning
+    own = {"vents": lambda r: r.report.warnings,
+           "assembly": lambda r: [w for w in r.report.warnings if w not in r.report.failures],
+           "checks": lambda r: thin_warning(r.thinnest)}
+    return [w for name in ("tree", "tbt", "cutting_mesh", "criticality", "parts", "pulls", "core", "vents", "assembly",
+                           "checks")
+            if name in results for w in own.get(name, lambda r: r.warnings)(results[name])]
+
+
 STEPS: tuple[Step, ...] = (
     Step("tree", ("case", "params"), _tree),
     Step("frame", ("tree",), _frame),
@@ -361,7 +375,11 @@ def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] 
         if same_case and step.name in previous and not any(d in changed for d in deps):
             results[step.name] = previous[step.name]
         else:
-            results[step.name] = step.run(*(results[i] if i in results else given[i] for i in step.inputs))
+            try:
+                results[step.name] = step.run(*(results[i] if i in results else given[i] for i in step.inputs))
+            except GeometryError as exc:  # the user gets what the steps before it found, too
+                exc.step, exc.warnings = exc.step or step.name, step_warnings(results)
+                raise
             changed.add(step.name)
         timings[step.name] = time.perf_counter() - t0
         if step.name == until:
