@@ -24,7 +24,7 @@ from moldtools.core.steps.s05_cutting_mesh import CuttingMesh
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord
 from moldtools.core.design_params import DesignParams
 from moldtools.core.steps.s02_main_plane import MainFrame
-from moldtools.core.pipeline import MoldPart, run_steps
+from moldtools.core.pipeline import MoldPart, run_steps, step_warnings
 from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.steps.s12_core import CoreResult
 from moldtools.core.steps.s12_plate_features import Bolt
@@ -65,6 +65,7 @@ class DesignResult:
     def report(self, files: dict[str, str] | None = None) -> dict:
         """The `report.json` content (version 1 keys; later versions only add keys)."""
         files = files or {}
+        thinnest = {t.part: t for t in self.checks.thinnest}
         return {
             "version": REPORT_VERSION,
             "params": self.params.to_dict(),
@@ -75,6 +76,7 @@ class DesignResult:
             "cavity": {"volume_mm3": round(self.tbt.gross.volume(), 3)},
             "tbt_part": {"file": files.get("tbt_part"), "volume_mm3": round(self.tbt.part.volume(), 3),
                          "watertight": self.tbt.part.is_watertight()},
+            "cast_changes": list(self.tbt.cast_changes),
             "cutting_mesh": {"vertices": len(self.cutting.surface.vertices), "faces": self.cutting.surface.n_faces,
                              "threshold_mm": round(self.cutting.threshold_mm, 4),
                              "centerline_edges": self.cutting.n_centerline_edges},
@@ -82,6 +84,7 @@ class DesignResult:
                 {"name": p.name, "file": files.get(p.name), "volume_mm3": round(p.mesh.volume(), 3),
                  "pull_direction": None if p.pull.direction is None else _r(p.pull.direction),
                  "watertight": p.mesh.is_watertight(), "triangles": p.mesh.n_faces,
+                 "thinnest": thinnest[p.name].to_dict() if p.name in thinnest else None,
                  "pull": p.pull.to_dict()}
                 for p in self.parts
             ],
@@ -132,10 +135,9 @@ def design_result(steps: dict, timings: dict[str, float]) -> DesignResult:
     tree, cut, theta, parts, vents, bolts = (steps[k] for k in ("tree", "cutting_mesh", "criticality", "parts", "vents",
                                                                  "bolts"))
     pulls, pins = bolts.pulls, steps["pins"]  # the parts vented, drilled and pinned (their pulls: the assembly's)
-    warnings = (tree.warnings + steps["tbt"].warnings + cut.warnings + theta.warnings + parts.warnings
-                + pulls.warnings + steps["core"].warnings + vents.report.warnings + steps["assembly"].report.warnings
-                + pins.report.warnings)
+    assembly = steps["assembly"].report
+    warnings = step_warnings(steps)
     return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, pins.body, cut.mesh,
                         theta.critical, parts.planes + pulls.extra_planes, pins.parts, bolts.core,
-                        steps["assembly"].report, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report,
+                        assembly, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report,
                         pins.report)

@@ -32,6 +32,7 @@ from moldtools.core.steps.s04_main_body import BodyResult, body_without, build_m
 from moldtools.core.case import AirwayCase
 from moldtools.core.steps.s01_centerline_tree import simplify_tree
 from moldtools.core.steps.s11_checks import LumenDistance, run_checks
+from moldtools.core.steps.s11_thickness import thin_warning
 from moldtools.core.steps.s06_criticality import ThetaReport, evaluate_theta
 from moldtools.core.steps.s05_cutting_mesh import CuttingMesh, build_cutting_mesh, split_body
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord, apply_cuts, plan_cuts
@@ -39,6 +40,7 @@ from moldtools.core.design_params import DesignParams
 from moldtools.core.steps.s02_main_plane import fit_main_frame
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islands, split_rims
+from moldtools.core.errors import GeometryError
 from moldtools.core.geometry.printable import printable
 from moldtools.core.steps.s09_pull import CavitySurface, PullResult, part_pull_cone
 from moldtools.core.steps.s12_core import CoreResult, build_core
@@ -322,11 +324,12 @@ def _pins(assembly: AssemblyStep, bolts: BoltsStep, params: DesignParams, previo
     return PinsStep(parts, body_without(bolts.body, pinned.clearances), demolds, pinned.report, memo)
 
 
-def _checks(bolts: BoltsStep, pins: PinsStep, case: AirwayCase, params: DesignParams, previous: dict | None):
+def _checks(bolts: BoltsStep, assembly: AssemblyStep, pins: PinsStep, case: AirwayCase, params: DesignParams,
+            previous: dict | None):
     """The self-checks (of the final parts, core and body) and the pins' moves; for a part the
     previous run had exactly so, its walls check and its overlap with the same core are kept."""
     pulls, core, body = bolts.pulls, bolts.core, pins.body
-    walled, core_known = {}, {}
+    walled, core_known, thinned = {}, {}, {}
     if previous is not None and "checks" in previous:
         old = {p.name: p.mesh for p in previous["pins"].parts}
         before = previous["checks"]
@@ -334,11 +337,26 @@ def _checks(bolts: BoltsStep, pins: PinsStep, case: AirwayCase, params: DesignPa
             was = old.get(part.name)
             if was is not None and AssessmentCache.digest(was) == AssessmentCache.digest(part.mesh):
                 walled[part.name] = next(w for w in before.walls if w.part == part.name)
+                thinned.update((t.part, t) for t in before.thinnest if t.part == part.name)
                 if before.core is not None and previous["bolts"].core is core:
                     core_known[part.name] = before.core.overlaps.get(part.name, 0.0)
     report = run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in pins.parts],
-                        params.checks, params.wall, pulls.lumen_distance, pins.demolds, walled, core.solid, core_known)
+                        params.checks, params.wall, pulls.lumen_distance, pins.demolds, walled, core.solid, core_known,
+                        assembly.report, assembly.memo.get("cavity"), thinned)
     return replace(report, failures=report.failures + pins.report.failures)
+
+
+def step_warnings(results: dict) -> list[str]:
+    """The warnings of the steps in `results`, in the order they ran: all of them, or those
+    that ran before one failed."""
+    # a locked part is a failed check (said once, as an error), not also a warning
+    own = {"vents": lambda r: r.report.warnings,
+           "assembly": lambda r: [w for w in r.report.warnings if w not in r.report.failures],
+           "pins": lambda r: r.report.warnings,
+           "checks": lambda r: thin_warning(r.thinnest)}
+    return [w for name in ("tree", "tbt", "cutting_mesh", "criticality", "parts", "pulls", "core", "vents", "assembly",
+                           "pins", "checks")
+            if name in results for w in own.get(name, lambda r: r.warnings)(results[name])]
 
 
 STEPS: tuple[Step, ...] = (
@@ -356,7 +374,7 @@ STEPS: tuple[Step, ...] = (
     Step("bolts", ("vents", "core"), _bolts),
     Step("assembly", ("bolts", "frame", "tree", "params", "previous"), _assembly),
     Step("pins", ("assembly", "bolts", "params", "previous"), _pins),
-    Step("checks", ("bolts", "pins", "case", "params", "previous"), _checks),
+    Step("checks", ("bolts", "assembly", "pins", "case", "params", "previous"), _checks),
 )
 STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)
 
@@ -388,7 +406,11 @@ def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] 
         if same_case and step.name in previous and not any(d in changed for d in deps):
             results[step.name] = previous[step.name]
         else:
-            results[step.name] = step.run(*(results[i] if i in results else given[i] for i in step.inputs))
+            try:
+                results[step.name] = step.run(*(results[i] if i in results else given[i] for i in step.inputs))
+            except GeometryError as exc:  # the user gets what the steps before it found, too
+                exc.step, exc.warnings = exc.step or step.name, step_warnings(results)
+                raise
             changed.add(step.name)
         timings[step.name] = time.perf_counter() - t0
         if step.name == until:
