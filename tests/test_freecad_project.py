@@ -91,7 +91,13 @@ def test_plane_edit_changes_only_its_side(run):
     assert set(before) == set(after)
     changed = {n for n in before if before[n]["digest"] != after[n]["digest"]}
     assert run["moved_plane"]["into"][0] in changed  # the half it cut is not what it was
-    assert all(n.startswith(side) for n in changed), changed  # the other side's parts are untouched
+    # before their pins, the other side's parts are untouched
+    unpinned = {n for n in run["built"]["unpinned"] if run["built"]["unpinned"][n] != run["edited"]["unpinned"][n]}
+    assert unpinned and all(n.startswith(side) for n in unpinned), unpinned
+    # with them, a part changes only where a pin or its hole joins it to a part that changed
+    partners = {q for pairs in (run["built"]["pin_pairs"], run["edited"]["pin_pairs"])
+                for pair in pairs if set(pair) & unpinned for q in pair}
+    assert changed <= unpinned | partners, changed
     assert sum(p["volume"] for p in after.values()) == pytest.approx(run["built"]["final_body_volume"], rel=1e-3)
     moved = next(p for p in run["edited"]["planes"] if p["name"] == run["moved_plane"]["name"])
     base = next(p for p in run["built"]["planes"] if p["name"] == run["moved_plane"]["name"])

@@ -27,6 +27,11 @@ def _meshes(result) -> dict:
     return {p.name: p.mesh for p in result.parts}
 
 
+def _unpinned(result) -> dict:
+    """The parts before their registration pins (the assembly's)."""
+    return {p.name: p.mesh for p in result.steps["assembly"].parts}
+
+
 def _same(a, b) -> bool:
     return a.vertices.shape == b.vertices.shape and np.array_equal(a.vertices, b.vertices) \
         and np.array_equal(a.faces, b.faces)
@@ -54,10 +59,15 @@ def test_moving_one_plane_changes_only_the_parts_it_splits(designed):
     planes = list(first.cutting_planes)
     planes[k] = replace(plane, origin=plane.origin + 0.5 * plane.normal, source="user")
     moved = run_design(case, planes=planes, previous=first)
-    before, after = _meshes(first), _meshes(moved)
+    before, after = _unpinned(first), _unpinned(moved)
     assert sorted(after) == sorted(before)
     changed = sorted(n for n in after if not _same(after[n], before[n]))
     assert changed == sorted(plane.into)  # the two halves of the moved plane, nothing else
+    # pinned, a part changes only where a pin or its hole joins it to one of the halves
+    partners = {q for r in (first, moved) for pair in r.pins.registered if set(pair.parts) & set(plane.into)
+                for q in pair.parts}
+    pinned = sorted(n for n in _meshes(moved) if not _same(_meshes(moved)[n], _meshes(first)[n]))
+    assert set(plane.into) <= set(pinned) <= set(plane.into) | partners, pinned
     # the halves traded material across the moved plane; together they are what they were
     v = {n: (before[n].volume(), after[n].volume()) for n in plane.into}
     assert all(abs(b - a) > 1.0 for b, a in v.values())
@@ -75,8 +85,9 @@ def test_a_disabled_plane_leaves_its_part_whole(designed):
     planes = [replace(p, enabled=False) if i == k else p for i, p in enumerate(first.cutting_planes)]
     fewer = run_design(case, planes=planes, previous=first)
     assert sorted(_meshes(fewer)) == sorted(set(_meshes(first)) - {plane.into[1]})
-    whole = _meshes(fewer)[plane.splits].volume()
-    assert whole == pytest.approx(sum(_meshes(first)[n].volume() for n in plane.into), rel=1e-6)
+    # before their pins (which change with the parts they join)
+    whole = _unpinned(fewer)[plane.splits].volume()
+    assert whole == pytest.approx(sum(_unpinned(first)[n].volume() for n in plane.into), rel=1e-6)
     assert fewer.cutting_planes[k].note == "disabled"
 
 

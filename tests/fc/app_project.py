@@ -37,6 +37,7 @@ def parts(project) -> dict:
 
 def state(doc, project) -> dict:
     from moldtools.fc import session
+    from moldtools.core.steps.s10_refine import AssessmentCache
     from moldtools.fc.mesh_bridge import from_fc_mesh
 
     steps = session.step_objects(project)
@@ -59,6 +60,9 @@ def state(doc, project) -> dict:
         "body_volume": steps["body"].Volume.Value,
         # the body the final parts fill: less the vent channels, the bolts' holes and the pins' clearances
         "final_body_volume": float(session.result(project, "pins").body.body.volume()),
+        # the parts before their pins (the assembly's), and the pairs the pins join
+        "unpinned": {p.name: AssessmentCache.digest(p.mesh).hex() for p in session.result(project, "assembly").parts},
+        "pin_pairs": [p.parts for p in session.result(project, "pins").report.registered],
         "touched": sorted(o.Name for o in doc.Objects if "Touched" in o.State),
         "invalid": sorted(o.Name for o in doc.Objects if "Invalid" in o.State),
         "group": [o.Name for o in project.Group],

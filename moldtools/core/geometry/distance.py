@@ -859,6 +859,15 @@ class MeshDistance:
         negative inside a closed outward mesh."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         dist, closest, face, code = self.query(p)
+        side = np.einsum("ij,ij->i", p - closest, self.feature_normals(face, code))
+        return np.where(side < 0, -dist, dist), closest, face
+
+    def feature_normals(self, face: np.ndarray, code: np.ndarray) -> np.ndarray:
+        """The mesh's pseudonormal (n,3; not unit) at the closest features `query` found
+        (face index, feature code; face >= 0): the face's normal inside it, the sum of both
+        faces' at an edge, the angle-weighted one at a vertex. Unlike the face index, it does
+        not depend on which of the faces meeting at an edge or vertex the search returned (a
+        tie that rounding breaks one way or the other)."""
         fn, en, vn = self._pseudonormals()
         normal = fn[face]
         for feature, edge in ((EDGE_AB, 0), (EDGE_BC, 1), (EDGE_CA, 2)):
@@ -867,8 +876,7 @@ class MeshDistance:
         for feature, corner in ((VERTEX_A, 0), (VERTEX_B, 1), (VERTEX_C, 2)):
             sel = code == feature
             normal[sel] = vn[self.mesh.faces[face[sel], corner]]
-        side = np.einsum("ij,ij->i", p - closest, normal)
-        return np.where(side < 0, -dist, dist), closest, face
+        return normal
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Signed distance (n,): positive outside, negative inside a closed outward mesh."""

@@ -169,11 +169,14 @@ def contact_faces(part, obstacle_distance, tol_mm: float = _CONTACT_TOL_MM) -> n
                           & (area >= _CONTACT_MIN_AREA_MM2))
     if len(near) == 0:
         return near
-    dist, _, face = obstacle_distance.closest_points(centroids[near], upper_bound=tol_mm * 2)
+    dist, _, face, code = obstacle_distance.query(centroids[near], upper_bound=tol_mm * 2)
     on = dist <= tol_mm
     n_part = part.face_normals()[near[on]]
-    n_obst = obstacle_distance.mesh.face_normals()[face[on]]
-    return near[on][np.einsum("ij,ij->i", n_part, n_obst) < -0.5]
+    # the obstacle's normal at its closest feature, not at the face the search returned: at
+    # an edge or corner two faces tie, and rounding (e.g. the scanner's coordinates) picks one
+    n_obst = obstacle_distance.feature_normals(face[on], code[on])
+    cos = np.einsum("ij,ij->i", n_part, n_obst) / np.maximum(np.linalg.norm(n_obst, axis=1), 1e-300)
+    return near[on][cos < -0.5]
 
 
 def contact_normals(part, obstacle_distance, min_area_mm2: float = 0.25, tol_mm: float = _CONTACT_TOL_MM) -> np.ndarray:

@@ -26,8 +26,8 @@ from moldtools.core.steps.s13_assembly import contact_faces
 SITE_SPACING_MM = 1.0
 # the face's edge is sampled this finely: the distance to it is then within 0.05 mm
 _EDGE_STEP_MM = 0.1
-# a fixed seed: the same face gives the same sites (a re-run is the same design)
-_SEED = 20240
+# the R2 sequence's steps (the plastic number's powers): evenly spread points in a triangle
+_R2 = (0.7548776662466927, 0.5698402909980532)
 
 
 @dataclass
@@ -74,18 +74,20 @@ def _edge_points(part: TriMesh, faces: np.ndarray) -> np.ndarray:
 
 
 def _sample(part: TriMesh, faces: np.ndarray, spacing_mm: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points spread uniformly over the faces (about one per spacing^2) and the face each is on;
-    at least one per face (its centroid), so a small face is still tried."""
-    area = part.face_areas()[faces]
-    rng = np.random.default_rng(_SEED)
-    n = int(np.ceil(area.sum() / spacing_mm**2))
-    pick = faces[rng.choice(len(faces), size=n, p=area / area.sum())] if n else faces[:0]
-    u, v = rng.random(n), rng.random(n)
+    """Points spread over the faces (about one per spacing^2) and the face each is on: each
+    triangle on its own, its centroid first, then a low-discrepancy sequence (R2) in it up to
+    ceil(area / spacing^2) points. A triangle's points depend on it alone, so a face
+    triangulated a little differently elsewhere (the booleans' rounding, e.g. at the scanner's
+    coordinates) keeps the sites of the triangles it shares."""
+    tri = part.triangles[faces]
+    count = np.maximum(np.ceil(part.face_areas()[faces] / spacing_mm**2).astype(np.int64), 1)
+    which = np.repeat(np.arange(len(faces)), count)
+    j = np.arange(len(which)) - np.repeat(np.cumsum(count) - count, count)  # index within its triangle
+    u, v = (1.0 / 3.0 + j * _R2[0]) % 1.0, (1.0 / 3.0 + j * _R2[1]) % 1.0
     flip = u + v > 1.0
     u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
-    tri = part.triangles
-    pts = tri[pick, 0] + u[:, None] * (tri[pick, 1] - tri[pick, 0]) + v[:, None] * (tri[pick, 2] - tri[pick, 0])
-    return np.vstack([pts, tri[faces].mean(axis=1)]), np.concatenate([pick, faces])
+    t = tri[which]
+    return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0]), faces[which]
 
 
 def pin_sites(part: TriMesh, face: SharedFace, d: np.ndarray, cavity: MeshDistance, reach_mm: float,

@@ -43,10 +43,12 @@ from moldtools.core.steps.s15_pin_sites import SharedFace, Site, pin_sites, shar
 # and ends this far past P's outside: no face of a cutter coincides with a face it cuts (as
 # the plate's cutters, s12)
 _PROUD_MM = 0.5
-# sites tried on the solids for each pin before the pair is given up: the sites come best
+# sites tried on the solids (booleans) for each pin before the pair is given up: the sites come best
 # first, so a face whose best ones fail is one the pin does not fit (measured on the sample:
 # the pins placed were found within the first 3 tries)
 _TRIES = 12
+# reasons `_fit` finds with one ray through P (microseconds): they do not count as tries
+_BY_RAY = ("exit", "thin")
 # P slides off its pins cleanly: what its hole's wall shares with a pin's sweep stays below
 # this (mm3; the booleans' rounding is ~1e-9), not only below the assembly's tolerance for
 # folds of the parting face
@@ -325,13 +327,16 @@ def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid:
     why: Counter = Counter()
     both = p_solid + q_solid
     while len(pins) < params.pins_per_pair:
-        pin = None
-        for site in _candidates(sites, pins, 2.0 * params.reach_mm)[:_TRIES]:
+        pin, tries = None, 0
+        for site in _candidates(sites, pins, 2.0 * params.reach_mm):
             fitted = _fit(site, p_solid, both, d, params, assembly)
             if isinstance(fitted, Pin):
                 pin = fitted
                 break
             why[fitted] += 1
+            tries += fitted not in _BY_RAY
+            if tries == _TRIES:
+                break
         if pin is None:
             break
         peg, hole = pin.solid(), pin.hole()
