@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
+from scipy.spatial import ConvexHull
 from test_tbt_shapes import FAST, lidc_case, sample_tree, synthetic_case
 
 from moldtools.core.steps.s04_main_body import BodyParams, build_main_body
@@ -20,11 +21,17 @@ def _check_body(frame, tbt: TBTResult, params: BodyParams = BodyParams()) -> Non
     lo, hi = body.local_min, body.local_max
     h = frame.to_local(tbt.top_point)[2]  # the disk's top face
 
-    # the box is axis-aligned in the main frame, with the reported bounds
+    # the box is axis-aligned in the main frame, with the reported bounds, its twelve edges
+    # chamfered at 45 deg: its corners are those of its six faces, each inset by the chamfer
     corners = np.array(list(itertools.product(*zip(lo, hi))))
+    c = params.chamfer_mm
+    inward = np.where(corners == lo, 1.0, -1.0) * c
+    expected_corners = np.vstack([corners + (1.0 - np.eye(3)[k]) * inward for k in range(3)]) if c else corners
     box_local = frame.to_local(body.box.vertices)
-    assert len(box_local) == 8
-    assert np.abs(box_local[:, None, :] - corners[None]).sum(axis=2).min(axis=1).max() < 1e-4
+    assert len(box_local) == len(expected_corners) == (24 if c else 8)
+    assert np.abs(box_local[:, None, :] - expected_corners[None]).sum(axis=2).min(axis=1).max() < 1e-4
+    assert body.box.volume() == pytest.approx(ConvexHull(expected_corners).volume, rel=1e-9)
+    assert np.allclose(box_local.min(axis=0), lo, atol=1e-4) and np.allclose(box_local.max(axis=0), hi, atol=1e-4)
     # it encloses the gross shape (offset lumen + disk, not just the centerline) by the
     # margin on five sides; the top is the disk top + the plate
     g = frame.to_local(tbt.gross.vertices)
@@ -67,6 +74,15 @@ def test_synthetic_body(kind):
 def test_other_margins_and_plate():
     _, frame, tbt = synthetic_case("square")
     _check_body(frame, tbt, BodyParams(margin_mm=8.0, plate_thickness_mm=6.0, plate_inset_mm=3.0))
+    _check_body(frame, tbt, BodyParams(chamfer_mm=0.0))  # sharp edges
+    _check_body(frame, tbt, BodyParams(chamfer_mm=2.0))
+
+
+def test_a_chamfer_the_margin_or_inset_cannot_hold_is_refused():
+    _, frame, tbt = synthetic_case("square")
+    for bad in (-0.5, 5.0, float("nan")):
+        with pytest.raises(InputError, match="chamfer_mm"):
+            build_main_body(tbt, frame, BodyParams(chamfer_mm=bad))
 
 
 def test_plate_inset_beyond_the_opening_is_refused():

@@ -53,3 +53,32 @@ def test_sample_checks_volumes_walls_and_demolding(design):
     assert checks.passed == (not checks.failures)
     report = checks.to_dict()
     assert set(report) >= {"passed", "failures", "volumes", "walls", "demolding", "timings_s"}
+
+
+@pytest.mark.slow
+def test_every_outer_edge_of_the_mold_is_chamfered(design):
+    """Each of the box's twelve edges is cut at 45 deg by the chamfer (0.5 mm on each face)
+    on the parts that reach it: no part has material beyond a chamfer plane, and the parts'
+    faces cover every chamfer strip."""
+    frame, body, c = design.frame, design.body, design.params.body.chamfer_mm
+    assert c == 0.5
+    lo, hi = body.local_min, body.local_max
+    covered = dict.fromkeys(range(12), 0.0)
+    for part in design.parts:
+        tri = frame.to_local(part.mesh.vertices)[part.mesh.faces]
+        centroid, area = tri.mean(axis=1), part.mesh.face_areas()
+        edge = 0
+        for i, j in ((0, 1), (0, 2), (1, 2)):
+            for a in (lo[i], hi[i]):
+                for b in (lo[j], hi[j]):
+                    # depth past the faces i = a and j = b, inward: the chamfer plane is depth sum = c
+                    di = np.abs(tri[..., i] - a)
+                    dj = np.abs(tri[..., j] - b)
+                    assert (di + dj).min() >= c - 1e-6, (part.name, edge)
+                    on = np.abs(np.abs(centroid[:, i] - a) + np.abs(centroid[:, j] - b) - c) < 1e-6
+                    covered[edge] += float(area[on].sum())
+                    edge += 1
+    # each strip is c * sqrt(2) wide along the whole edge (less the corners and the pocket's opening)
+    lengths = [hi[k] - lo[k] for k in (2, 2, 2, 2, 1, 1, 1, 1, 0, 0, 0, 0)]
+    for edge, area in covered.items():
+        assert area > 0.5 * c * np.sqrt(2) * lengths[edge], (edge, area)

@@ -70,6 +70,7 @@ TOOLTIPS: dict[str, str] = {
     "margin_mm": "Margin of the main body around the TBT gross shape",
     "plate_thickness_mm": "Thickness of the core plate",
     "plate_inset_mm": "Inset of the core plate from the body's top face",
+    "chamfer_mm": "45 deg chamfer of the main body's outer edges, so of every part's outside edges (paper: 0.5 mm; 0: sharp)",
     "grid_mm": "Grid spacing of the cutting mesh on the main plane (paper: 5 mm)",
     "overhang_mm": "How far the cutting-mesh grid extends past the body box",
     "tip_extension_mm": "Extension of the cutting mesh past each terminal end",

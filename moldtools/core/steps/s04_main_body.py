@@ -49,10 +49,17 @@ class BodyParams:
     # pocket's floor: as thick as the silicone's wall, the thinnest layer the design prints
     # anyway, so the rim's floor under the plate is not the weakest place of the mold
     rim_depth_mm: float = 2.0
+    # the box's twelve outer edges are chamfered this much at 45 deg (paper 3.3.2: 0.5 mm x 45
+    # deg on convex edges), so every part's outside edges are; 0: sharp
+    chamfer_mm: float = 0.5
 
     def validate(self) -> None:
         check_numbers(self, "main body", positive=("margin_mm", "plate_thickness_mm", "plate_inset_mm",
                                                     "rim_depth_mm"))
+        if not 0.0 <= self.chamfer_mm < min(self.margin_mm, self.plate_inset_mm):
+            raise InputError(f"main body: chamfer_mm {self.chamfer_mm:g} must be >= 0 and below the margin "
+                             f"({self.margin_mm:g} mm) and the plate inset ({self.plate_inset_mm:g} mm)",
+                             fix="give a chamfer of 0.5 mm (the paper's) or 0 for sharp edges")
 
 
 # the name suffix of the parts cut off as the rim of the plate's pocket ("A_rim", "B_rim")
@@ -85,9 +92,17 @@ def body_without(body: BodyResult, cutters: list[m3d.Manifold]) -> BodyResult:
                    solids={**body.solids, **solids})
 
 
-def _local_box(lo: np.ndarray, hi: np.ndarray, to_world: np.ndarray) -> m3d.Manifold:
-    size = tuple(float(s) for s in hi - lo)
-    return m3d.Manifold.cube(size).translate(tuple(float(c) for c in lo)).transform(to_world[:3, :])
+def _local_box(lo: np.ndarray, hi: np.ndarray, to_world: np.ndarray, chamfer_mm: float = 0.0) -> m3d.Manifold:
+    """The box lo-hi of the main frame in world coordinates; with `chamfer_mm`, its edges cut
+    at 45 deg that far along both faces (the hull of the six faces, each inset by it at its
+    edges: 6 faces, 12 chamfers, 8 corner triangles)."""
+    if chamfer_mm <= 0.0:
+        size = tuple(float(s) for s in hi - lo)
+        return m3d.Manifold.cube(size).translate(tuple(float(c) for c in lo)).transform(to_world[:3, :])
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    inward = np.where(corners == lo, 1.0, -1.0) * chamfer_mm
+    points = np.vstack([corners + (1.0 - np.eye(3)[k]) * inward for k in range(3)])  # on the face across k
+    return m3d.Manifold.hull_points(points).transform(to_world[:3, :])
 
 
 def build_main_body(tbt: TBTResult, frame: MainFrame, params: BodyParams = BodyParams()) -> BodyResult:
@@ -121,7 +136,7 @@ def build_main_body(tbt: TBTResult, frame: MainFrame, params: BodyParams = BodyP
             "core's loft would run into the mold", fix="give a plate_inset_mm no larger than margin_mm")
 
     to_world = frame.local_to_world()
-    box_m = _local_box(local_min, local_max, to_world)
+    box_m = _local_box(local_min, local_max, to_world, params.chamfer_mm)
     plate_m = _local_box(plate_lo, plate_hi, to_world)
     # the pocket is cut with a plate standing 1 mm proud of the box: no coinciding faces there
     pocket_m = _local_box(plate_lo, plate_hi + [0.0, 0.0, 1.0], to_world)
