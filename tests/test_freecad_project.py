@@ -98,7 +98,8 @@ def test_plane_edit_changes_only_its_side(run):
     partners = {q for pairs in (run["built"]["pin_pairs"], run["edited"]["pin_pairs"])
                 for pair in pairs if set(pair) & unpinned for q in pair}
     assert changed <= unpinned | partners, changed
-    assert sum(p["volume"] for p in after.values()) == pytest.approx(run["built"]["final_body_volume"], rel=1e-3)
+    # they fill the body less the clearances of the pins as edited
+    assert sum(p["volume"] for p in after.values()) == pytest.approx(run["edited"]["final_body_volume"], rel=1e-3)
     moved = next(p for p in run["edited"]["planes"] if p["name"] == run["moved_plane"]["name"])
     base = next(p for p in run["built"]["planes"] if p["name"] == run["moved_plane"]["name"])
     shift = sum((a - b) * n for a, b, n in zip(moved["origin"], base["origin"], base["normal"]))
