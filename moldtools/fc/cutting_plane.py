@@ -125,15 +125,16 @@ def edited_record(obj) -> PlaneRecord:
     return replace(rec, origin=origin, normal=normal, into_part=into_part, enabled=bool(obj.Enabled))
 
 
-def design_records(planes) -> list[PlaneRecord] | None:
-    """The design's records: None while no plane is edited, else every plane's edit."""
+def design_records(planes, deleted: bool = False) -> list[PlaneRecord] | None:
+    """The design's records: None while no plane is edited (nor one `deleted`: the automatic
+    plan would bring it back), else every plane's edit."""
     planes = list(planes)
-    if not any(is_edited(p) for p in planes):
+    if not deleted and not any(is_edited(p) for p in planes):
         return None
     return [edited_record(p) for p in planes]
 
 
-def _set_base(obj, rec: PlaneRecord, edge: CriticalEdge | None, main_normal: np.ndarray, size_mm: float) -> None:
+def set_base(obj, rec: PlaneRecord, edge: CriticalEdge | None, main_normal: np.ndarray, size_mm: float) -> None:
     import FreeCAD
 
     old = obj.RecordJson and base_record(obj)
@@ -149,6 +150,15 @@ def _set_base(obj, rec: PlaneRecord, edge: CriticalEdge | None, main_normal: np.
         obj.Theta, obj.ThetaMin = edge.theta_deg, edge.theta_min_deg
     obj.MainNormal = FreeCAD.Vector(*map(float, main_normal))
     obj.Size = size_mm
+
+
+def new_plane(doc, project):
+    """A new CuttingPlane object of `project` (its record set with `set_base`)."""
+    obj = doc.addObject("Part::FeaturePython", "CuttingPlane")
+    CuttingPlaneProxy(obj)
+    attach_view(obj)
+    project.addObject(obj)
+    return obj
 
 
 def sync_planes(holder, project, records: list[PlaneRecord], edges: list[CriticalEdge], main_normal: np.ndarray,
@@ -167,12 +177,9 @@ def sync_planes(holder, project, records: list[PlaneRecord], edges: list[Critica
         if i < len(existing) and existing[i].Source not in keep:
             obj = existing[i]
         else:
-            obj = doc.addObject("Part::FeaturePython", "CuttingPlane")
-            CuttingPlaneProxy(obj)
-            attach_view(obj)
-            project.addObject(obj)
+            obj = new_plane(doc, project)
         edge = by_edge.get(tuple(rec.edge)) if rec.edge is not None else None
-        _set_base(obj, rec, edge, main_normal, size_mm)
+        set_base(obj, rec, edge, main_normal, size_mm)
         obj.Label = plane_label(i, rec)
         objs.append(obj)
     gone = [p for p in existing if p not in objs and p not in kept]

@@ -103,13 +103,13 @@ def airway_case(project) -> AirwayCase:
 
 
 def planes(project):
-    """The design's plane records: None while no CuttingPlane was edited (then the theta
+    """The design's plane records: None while no CuttingPlane was edited or deleted (then the theta
     planes and the refinement's are the design, as in `run_design` without planes), else
     every plane's edited record, in order."""
     from moldtools.fc.cutting_plane import design_records
 
     holders = [o for o in step_objects(project).values() if "Planes" in o.PropertiesList]
-    return design_records(holders[0].Planes) if holders else None
+    return design_records(holders[0].Planes, bool(holders[0].DeletedPlanes)) if holders else None
 
 
 def result(project, step_name: str):

@@ -28,13 +28,17 @@ BASE_PROPS = (
     Prop("App::PropertyString", "Status", "Base", "Error of the last run, if it failed", read_only=True),
     Prop("App::PropertyStringList", "Warnings", "Base", "Warnings of the last run", read_only=True),
 )
-PLANES_PROP = Prop("App::PropertyLinkList", "Planes", "Base", "The cutting planes, in the order they cut",
-                   read_only=False, hidden=False)
+PLANES_PROPS = (
+    Prop("App::PropertyLinkList", "Planes", "Base", "The cutting planes, in the order they cut",
+         read_only=False, hidden=False),
+    Prop("App::PropertyStringList", "DeletedPlanes", "Base", "Planes of the plan the user deleted (until the planes "
+         "are planned again)", read_only=True),
+)
 
 
 def step_props(step_name: str) -> tuple[Prop, ...]:
     step = session.STEP_BY_NAME.get(step_name)
-    planes = (PLANES_PROP,) if step is not None and session.PLANE_STEP in step.inputs else ()
+    planes = PLANES_PROPS if step is not None and session.PLANE_STEP in step.inputs else ()
     params = tuple(q for p in fields_of(step_name) for q in p.props())
     return BASE_PROPS + planes + params + view_of(step_name).props
 

@@ -96,7 +96,7 @@ def _criticality(obj, r, project) -> None:
     obj.EdgeThetaMins = [float(e.theta_min_deg) for e in r.critical]
 
 
-def _plane_size(project) -> float:
+def plane_size(project) -> float:
     # a square a little longer than the airway's diagonal crosses every part it can split
     return 1.2 * project.Lumen.Mesh.BoundBox.DiagonalLength
 
@@ -110,22 +110,23 @@ def _cutting_planes(obj, r, project) -> None:
     from moldtools.fc import session
     from moldtools.fc.cutting_plane import base_record, is_edited, same_plane, sync_planes
 
-    holder = _plane_holder(project)
+    holder = plane_holder(project)
     theta = [p for p in holder.Planes if p.Source == "theta"]
     obj.PlaneCount = len(r)
     if len(theta) == len(r) and all(same_plane(base_record(p), rec) for p, rec in zip(theta, r)):
         return
-    edited = [p.Label for p in holder.Planes if is_edited(p) and p.Source != "user"]
+    edited = [p.Label for p in holder.Planes if is_edited(p) and p.Source != "user"] + list(holder.DeletedPlanes)
+    holder.DeletedPlanes = []
     if edited:
         FreeCAD.Console.PrintWarning(f"MoldTools: the cutting planes were planned again; the edits of "
                                      f"{', '.join(edited)} were dropped\n")
     for p in theta:
         p.Offset, p.Tilt, p.Enabled = 0.0, 0.0, True
     sync_planes(holder, project, list(r), session.result(project, "criticality").critical,
-                session.result(project, "frame").normal, _plane_size(project))
+                session.result(project, "frame").normal, plane_size(project))
 
 
-def _plane_holder(project):
+def plane_holder(project):
     from moldtools.fc import session
 
     return next(o for o in session.step_objects(project).values() if "Planes" in o.PropertiesList)
@@ -140,7 +141,7 @@ def _pulls(obj, r, project) -> None:
     from moldtools.fc import session
     from moldtools.fc.cutting_plane import set_notes, sync_planes
 
-    holder = _plane_holder(project)
+    holder = plane_holder(project)
     parts_step = session.result(project, "parts")
     applied = parts_step.planes + r.extra_planes
     if session.planes(project) is None:
@@ -148,7 +149,7 @@ def _pulls(obj, r, project) -> None:
         # refinement's extra cuts become the editable planes
         theta = session.result(project, "criticality")
         sync_planes(holder, project, applied, theta.critical, session.result(project, "frame").normal,
-                    _plane_size(project))
+                    plane_size(project))
         holder.purgeTouched()  # its Planes were set after it ran: its result stands
     else:
         set_notes(holder.Planes, applied)

@@ -80,14 +80,17 @@ class ExplodeCommand:
 
 
 def command_names() -> list[str]:
-    """Toolbar and menu order: import, the procedure's steps, export; then run all, explode."""
+    """Toolbar and menu order: import, the procedure's steps, export; then run all, explode,
+    and the cutting planes' add and delete."""
     from moldtools.gui.step_commands import procedure
 
     return (["MoldTools_ImportAirway"] + [p.command for p in procedure()]
-            + ["MoldTools_Export", "MoldTools_RunAll", "MoldTools_Explode"])
+            + ["MoldTools_Export", "MoldTools_RunAll", "MoldTools_Explode", "MoldTools_AddPlane",
+               "MoldTools_DeletePlane"])
 
 
 def register_commands() -> None:
+    from moldtools.gui.plane_commands import AddPlaneCommand, DeletePlaneCommand
     from moldtools.gui.step_commands import RunAllCommand, StepCommand, procedure
     from moldtools.gui.view_providers import register
 
@@ -98,3 +101,5 @@ def register_commands() -> None:
     Gui.addCommand("MoldTools_Export", ExportCommand())
     Gui.addCommand("MoldTools_RunAll", RunAllCommand())
     Gui.addCommand("MoldTools_Explode", ExplodeCommand())
+    Gui.addCommand("MoldTools_AddPlane", AddPlaneCommand())
+    Gui.addCommand("MoldTools_DeletePlane", DeletePlaneCommand())

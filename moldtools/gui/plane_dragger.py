@@ -5,18 +5,25 @@ Recipe of ARCHITECTURE ("Editing a plane in the 3D view"): coin's SoTranslate1Dr
 SoRotateDiscDragger under SoTransforms in the view's scene graph, their callbacks registered
 with `view.addDraggerCallback` (pivy's own `addFinishCallback` crashes FreeCAD) and removed
 with `removeDraggerCallback` before the nodes go (FreeCAD segfaults otherwise). A motion
-previews the plane alone; the finish recomputes the parts, in one undo transaction.
+previews the plane alone; the finish shows the split it makes at once, then recomputes
+the parts, in one undo transaction.
 """
 
 from __future__ import annotations
 
 import math
+import time
 
 import FreeCAD as App
+import FreeCADGui as Gui
 import numpy as np
 from pivy import coin
 
 from moldtools.fc.cutting_plane import base_record, edited_record, tilt_axis
+from moldtools.fc.plane_edit import split_preview
+from moldtools.fc.project import project_of
+from moldtools.fc.session import step_objects
+from moldtools.gui.split_preview import SplitPreviewView
 
 
 def _rotation(frm, to) -> "coin.SbRotation":
@@ -34,6 +41,7 @@ class PlaneDragger:
         self.scale = max(obj.Size.Value / 10.0, 1.0)
         self.start = (obj.Offset.Value, obj.Tilt.Value)
         self.open = False
+        self.preview, self.timings = None, {}
         self.root = coin.SoSeparator()
         self.move = coin.SoTranslate1Dragger()  # along its local x
         self.turn = coin.SoRotateDiscDragger()  # about its local z
@@ -68,13 +76,37 @@ class PlaneDragger:
         self.obj.recompute()
 
     def finished(self, dragger=None) -> None:
-        """Commit: the parts the plane cuts are made again (one undo step)."""
+        """Commit: first the preview of the split the plane now makes of the part it splits
+        (drawn at once), then the parts it cuts made again and checked (one undo step);
+        the status bar says which is on. `timings` (s from the release): preview shown,
+        parts updated; `preview`: the SplitPreview shown (None if the plane split nothing)."""
+        start = time.perf_counter()
         self.moved()
+        doc = self.obj.Document
+        bar = Gui.getMainWindow().statusBar()
+        project = project_of(self.obj)
+        self.preview = split_preview(self.obj)
+        shown = SplitPreviewView(self.view, self.preview, project) if self.preview is not None else None
+        what = (f"preview of {self.preview.part} split by {self.obj.Label}" if shown is not None
+                else f"{self.obj.Label} moved (it split no part)")
+        bar.showMessage(f"MoldTools: {what}; recomputing the parts and the checks ...")
+        self.view.redraw()
+        Gui.updateGui()
+        self.timings = {"preview_s": time.perf_counter() - start}
         App.Console.PrintMessage(f"MoldTools: {self.obj.Label} offset {self.obj.Offset.Value:.2f} mm, "
-                                 f"tilt {self.obj.Tilt.Value:.2f} deg; recomputing the parts\n")
-        self.obj.Document.recompute()
-        self.obj.Document.commitTransaction()
+                                 f"tilt {self.obj.Tilt.Value:.2f} deg; {what} shown in "
+                                 f"{self.timings['preview_s']:.2f} s; recomputing the parts\n")
+        try:
+            doc.recompute()
+        finally:
+            if shown is not None:
+                shown.remove()
+        doc.commitTransaction()
         self.open = False
+        self.timings["parts_s"] = time.perf_counter() - start
+        checks = step_objects(project).get("checks")
+        verdict = "" if checks is None else "; checks passed" if checks.Passed else "; checks FAILED"
+        bar.showMessage(f"MoldTools: parts updated in {self.timings['parts_s']:.1f} s{verdict}", 10000)
 
     def remove(self) -> None:
         """Callbacks first, then the nodes (see the module docstring)."""

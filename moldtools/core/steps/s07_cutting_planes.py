@@ -282,6 +282,24 @@ class PlaneRecord:
                    d.get("warning"))
 
 
+def split_solid(solid, plane: PlaneRecord, name: str = "the part"):
+    """One part (a manifold3d solid) split by the plane as a cut splits it (`_split`: strays
+    an infinite plane slices off far away given back): ([positive half, negative half],
+    (pieces on each side), strays given back), the halves manifold3d solids; None if the
+    plane misses it. What `apply_cuts` does to the part a plane splits, and what the
+    workbench previews while that plane is moved."""
+    import manifold3d as m3d
+
+    pos, neg, given = _split(solid, plane)
+    if not pos or not neg:
+        return None
+    # the pieces of a side are disjoint: their union is their concatenation
+    halves = [m3d.Manifold.batch_boolean(pos, m3d.OpType.Add), m3d.Manifold.batch_boolean(neg, m3d.OpType.Add)]
+    if any(h.status() != m3d.Error.NoError or h.is_empty() for h in halves):
+        raise GeometryError(f"cutting {name} by the plane at {np.round(plane.origin, 2).tolist()} left an invalid solid")
+    return halves, (len(pos), len(neg)), given
+
+
 def apply_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord | CuttingPlane]
                ) -> tuple[dict[str, TriMesh], list[PlaneRecord]]:
     """Cut, in order, only the sub-part each plane splits: the one it names (`splits`), else
@@ -292,8 +310,6 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord | CuttingPlan
     parts and the records as applied (copies; `splits`, `into`, `pieces` filled in). A
     `CuttingPlane` of `plan_cuts` is taken as its theta record.
     The solids stay manifold3d objects between cuts (manifold by construction, status checked)."""
-    import manifold3d as m3d
-
     solids = {k: v.to_manifold() for k, v in parts.items()}
     records: list[PlaneRecord] = []
     for plane in planes:
@@ -318,14 +334,11 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord | CuttingPlan
                 rec.note = f"no part {side}* lies on the {side} side of the edge"
                 continue
             holder = names[hit]
-        pos, neg, given = _split(solids[holder], rec)
-        if not pos or not neg:
+        cut = split_solid(solids[holder], rec, f"part {holder}")
+        if cut is None:
             rec.note = f"the plane misses part {holder}"
             continue
-        # the pieces of a side are disjoint: their union is their concatenation
-        halves = [m3d.Manifold.batch_boolean(pos, m3d.OpType.Add), m3d.Manifold.batch_boolean(neg, m3d.OpType.Add)]
-        if any(h.status() != m3d.Error.NoError or h.is_empty() for h in halves):
-            raise GeometryError(f"cutting part {holder} by the plane at {np.round(rec.origin, 2).tolist()} left an invalid solid")
+        halves, pieces, given = cut
         if rec.into is not None and holder == rec.splits:
             into = tuple(rec.into)
         elif holder == side:
@@ -339,6 +352,29 @@ def apply_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord | CuttingPlan
         del solids[holder]
         solids[into[0]], solids[into[1]] = halves
         rec.splits, rec.into = holder, into
-        rec.pieces = (len(pos), len(neg))
+        rec.pieces = pieces
         rec.strays_given_back = given
     return {k: TriMesh.from_manifold(v) for k, v in solids.items()}, records
+
+
+def user_plane(point: np.ndarray, tangent: np.ndarray, parts: dict[str, TriMesh], main_normal: np.ndarray,
+               side: str) -> PlaneRecord:
+    """A user's cutting plane through a centerline `point`, across the centerline there (its
+    normal the `tangent`), splitting the part of `side` that a ray from the point meets first
+    along the main normal (+ for A, - for B) laid into the plane: what a theta plane splits,
+    for a plane that need not contain the main normal. InputError if the centerline runs
+    along the main normal there, or no part of that side lies there."""
+    n = np.asarray(tangent, float) / np.linalg.norm(tangent)
+    m = np.asarray(main_normal, float) * (1.0 if side == "A" else -1.0)
+    into = m - (m @ n) * n
+    if np.linalg.norm(into) < 1e-6:
+        raise InputError(f"the centerline at {np.round(point, 2).tolist()} runs along the main plane's normal",
+                         fix="pick a point where the centerline runs across it")
+    into /= np.linalg.norm(into)
+    names = sorted(k for k in parts if k.startswith(side) and RIM not in k)
+    hit = _first_hit([parts[k].to_manifold() for k in names], np.asarray(point, float), into)
+    if hit is None:
+        raise InputError(f"no part {side}* lies on the {side} side of {np.round(point, 2).tolist()}",
+                         fix="pick a point on the centerline inside the mold")
+    return PlaneRecord(np.asarray(point, float), n, side, "user", names[hit], into_part=into,
+                       reason=f"added by the user at {np.round(point, 2).tolist()}")
