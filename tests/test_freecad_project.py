@@ -141,3 +141,17 @@ def test_export_writes_the_document_design(run):
         mesh = read_mesh(stl)
         assert mesh.is_watertight()
         assert mesh.volume() == pytest.approx(walled[part["name"]]["volume"], rel=1e-6)
+
+
+def test_core_plate_and_disk_are_part_shapes(run):
+    """The core plate (with its basin and bolt holes) and the connection disk are exact Part
+    shapes of the project, the volumes of the meshes cut from the same figures (0.01 mm
+    polygons), kept through save and reopen."""
+    for stage in ("built", "reopened"):
+        shapes = run[stage]["core_shapes"]
+        plate, disk = shapes["MoldTools::CorePlate"], shapes["MoldTools::ConnectionDisk"]
+        for s in (plate, disk):
+            assert s["type"] == "Part::Feature" and s["valid"] and s["solids"] == 1 and not s["touched"]
+        assert plate["volume"] == pytest.approx(shapes["plate_mesh_volume"], rel=1e-3)
+        assert disk["volume"] == pytest.approx(shapes["disk_mesh_volume"], rel=1e-3)
+        assert plate["faces"] > 6 + 4  # the box, the basin's faces, the holes' walls

@@ -139,3 +139,60 @@ def test_plane_dragged_in_the_view(gui):
         assert angle == pytest.approx(abs(tilt), abs=1e-6)  # the normal turned by the tilt
     assert r["drag_changed"]  # the parts it cuts were made again
     assert r["drag_undo"] == ["Move cutting plane"] and r["drag_touched"] == []
+
+
+def test_drag_preview_is_the_split_of_the_part_it_splits(gui):
+    """Released, the plane first shows the two halves it makes of the part it splits (that
+    part as the union of the current parts that came from it), before the recompute."""
+    r = gui.result
+    p = r["preview"]
+    assert p["members"] and p["part"]
+    pos, neg = p["halves"]
+    assert pos > 0 and neg > 0 and all(p["watertight"])
+    assert (pos + neg) == pytest.approx(p["whole"], rel=1e-6)  # the split keeps the volume
+    if p["strays"] == 0:  # each half on its own side of the plane as dragged (no piece given back)
+        assert p["sides"][0][0] >= -1e-6 and p["sides"][1][1] <= 1e-6
+    else:  # the pieces at the plane are on their sides; strays went across
+        assert p["sides"][0][1] > 0 and p["sides"][1][0] < 0
+    assert set(r["preview_timings"]) == {"preview_s", "parts_s"}
+    assert r["preview_timings"]["preview_s"] <= r["preview_timings"]["parts_s"]  # shown before the parts
+    assert r["scene_nodes"][0] == r["scene_nodes"][1]  # preview and draggers gone with the edit
+
+
+def test_add_plane_at_a_centerline_point(gui):
+    """MoldTools_AddPlane on a picked centerline edge: one user plane across the centerline,
+    one part more; only the part it splits changed (its two halves), the steps before the
+    cutting planes and the core not recomputed; one undo step."""
+    r = gui.result
+    add = r["add"]
+    assert r["add_active"] and not r["delete_active_on_centerline"]
+    assert add["planes"][1] == add["planes"][0] + 1 and add["parts"][1] == add["parts"][0] + 1
+    (plane,) = add["new_plane"]
+    assert plane["source"] == "user" and plane["splits"] and len(plane["into"]) == 2 and not plane["note"]
+    assert abs(np.dot(plane["normal"], add["branch_direction"])) > 0.7  # across the branch
+    assert add["changed"] == sorted(plane["into"]) and add["gone"] == []
+    assert plane["splits"] in plane["into"]  # the part keeps its name on one side
+    assert {"parts", "pulls", "assembly", "checks"} <= set(add["recomputed"])
+    assert not {"tree", "frame", "tbt", "body", "cutting_mesh", "criticality", "cutting_planes",
+                "core"} & set(add["recomputed"])
+    assert add["undo"] == ["Add cutting plane"] and add["status"] == []
+
+
+def test_cancel_leaves_the_document_as_it_was(gui):
+    """MoldTools_DeletePlane cancelled from its progress dialog while it recomputes: the
+    plane is back, parts, results and undo steps as they were, nothing left touched."""
+    c = gui.result["cancel"]
+    assert c["dialog"] and c["label"]
+    assert c["plane_back"] and c["planes"] == gui.result["add"]["planes"][1]
+    assert c["parts_same"] and c["stamps_same"] and c["undo_same"]
+    assert c["status"] == [] and c["touched"] == [] and c["deleted_planes"] == []
+
+
+def test_delete_plane(gui):
+    """MoldTools_DeletePlane on the user plane: the parts are those before it was added."""
+    d, add = gui.result["delete"], gui.result["add"]
+    assert gui.result["delete_active"]
+    assert d["plane_gone"] and d["planes"] == add["planes"][0] and d["parts"] == add["parts"][0]
+    assert d["same_as_before_add"]
+    assert "core" not in d["recomputed"] and "tbt" not in d["recomputed"] and "parts" in d["recomputed"]
+    assert d["undo"] == ["Delete cutting plane"] and d["status"] == [] and d["touched"] == []

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import time
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -45,11 +46,30 @@ class ProjectSession:
     """The results of one project's steps (see the module docstring)."""
 
     entries: dict[str, StepEntry] = field(default_factory=dict)
+    # the entry each step's last run replaced: the object's own again after an undo or an
+    # aborted (cancelled) recompute restores its stamp
+    replaced: dict[str, StepEntry] = field(default_factory=dict)
     case_key: tuple | None = None
     case: AirwayCase | None = None
 
 
 _SESSIONS: dict[tuple[str, str], ProjectSession] = {}
+
+
+def _direct(label: str, work: Callable[[], Any]) -> Any:
+    return work()
+
+
+# how a step's function is run: called directly (freecadcmd, scripts); the GUI sets a runner
+# (`set_runner`) that keeps the window responsive while it runs and raises KeyboardInterrupt
+# when the user cancels (the step object then records "cancelled", as run_steps' `cancelled`)
+_runner: Callable[[str, Callable[[], Any]], Any] = _direct
+
+
+def set_runner(runner: Callable[[str, Callable[[], Any]], Any] | None) -> None:
+    """`runner(label, work)` returns `work()`; None: the direct call again."""
+    global _runner
+    _runner = runner or _direct
 
 
 class _ClosedDocuments:
@@ -115,9 +135,10 @@ def planes(project):
 def result(project, step_name: str):
     """The result of a step of `project`: the cached one if it is the object's, else made now."""
     obj = step_objects(project)[step_name]
-    entry = session_for(project).entries.get(step_name)
-    if entry is not None and entry.stamp == obj.ResultStamp:
-        return entry.result
+    session = session_for(project)
+    for entry in (session.entries.get(step_name), session.replaced.get(step_name)):
+        if entry is not None and entry.stamp == obj.ResultStamp:
+            return entry.result
     return run(project, step_name, obj.ResultStamp).result
 
 
@@ -147,8 +168,10 @@ def run(project, step_name: str, stamp: str) -> StepEntry:
     previous = {**old.inputs, step_name: old.result} if same else None
     args = [previous if name == "previous" else inputs[name] for name in step.inputs]
     t0 = time.perf_counter()
-    value = step.run(*args)
+    value = _runner(step_name, lambda: step.run(*args))
     entry = StepEntry(stamp, value, inputs, params, time.perf_counter() - t0)
+    if old is not None:
+        session.replaced[step_name] = old
     session.entries[step_name] = entry
     return entry
 

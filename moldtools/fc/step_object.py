@@ -86,6 +86,10 @@ class StepProxy(Stateless):
         try:
             entry = session.run(project, obj.StepName, stamp)
             view_of(obj.StepName).write(obj, entry.result, project)
+        except KeyboardInterrupt:  # the user's Cancel (session.set_runner): no result, not an error
+            obj.Status, obj.ResultStamp = "cancelled", ""
+            FreeCAD.Console.PrintWarning(f"MoldTools: {obj.Label} cancelled\n")
+            return
         except (InputError, GeometryError) as exc:
             # no exception to FreeCAD: it would print a traceback for what is a user's error
             obj.Status = exc.message() if isinstance(exc, InputError) else str(exc)

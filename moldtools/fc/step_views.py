@@ -156,9 +156,36 @@ def _pulls(obj, r, project) -> None:
     obj.PartNames = [p.name for p in r.parts]
 
 
+def _shape_object(project, kind: str, label: str, shape):
+    """The project's Part::Feature of `kind` (its ObjectType; made if missing) set to `shape`."""
+    obj = next((o for o in project.Group if getattr(o, "ObjectType", "") == kind), None)
+    if obj is None:
+        obj = project.Document.addObject("Part::Feature", label)
+        obj.addProperty("App::PropertyString", "ObjectType", "Base", "MoldTools object type")
+        obj.setEditorMode("ObjectType", 2)
+        obj.ObjectType, obj.Label = kind, label
+        project.addObject(obj)
+    obj.Shape = shape
+    obj.purgeTouched()
+    return obj
+
+
 def _core(obj, r, project) -> None:
+    """The core's mesh, and its plate and the connection disk as exact Part shapes (B-rep
+    from the same figures, through the one OCP -> FreeCAD meeting point)."""
+    from moldtools.core.steps.s03_tbt_part import disk_brep
+    from moldtools.core.steps.s12_plate_features import plate_brep
+    from moldtools.fc import session
+    from moldtools.fc.brep_bridge import cq_to_part
+    from moldtools.fc.step_params import params_from_objects
+
     _mesh(obj, r.core)
     obj.NarrowestDiameter = float(r.narrowest_diameter_mm)
+    tbt, frame = session.result(project, "tbt"), session.result(project, "frame")
+    params = params_from_objects(session.step_objects(project)).core
+    plate = plate_brep(session.result(project, "body").plate_gross, tbt, frame, r.features, params)
+    _shape_object(project, "MoldTools::CorePlate", "CorePlate", cq_to_part(plate))
+    _shape_object(project, "MoldTools::ConnectionDisk", "ConnectionDisk", cq_to_part(disk_brep(tbt, frame)))
 
 
 def _assembly(obj, r, project) -> None:

@@ -45,13 +45,15 @@ def _parts_ready(project) -> bool:
 
 
 def _recompute(doc, what: str) -> None:
-    """The recompute of an edit, through Gui.doCommand; its time on the status bar."""
-    bar = Gui.getMainWindow().statusBar()
-    bar.showMessage(f"MoldTools: {what}; recomputing the parts and the checks ...")
-    Gui.updateGui()
+    """The recompute of an edit (Cancel undoes the edit too), then the transaction committed;
+    its time on the status bar."""
+    from moldtools.gui.progress import recompute
+
     start = time.perf_counter()
-    Gui.doCommand("App.ActiveDocument.recompute()")
-    bar.showMessage(f"MoldTools: {what}; parts updated in {time.perf_counter() - start:.1f} s", 10000)
+    if recompute(doc, what):
+        doc.commitTransaction()
+        Gui.getMainWindow().statusBar().showMessage(
+            f"MoldTools: {what}; parts updated in {time.perf_counter() - start:.1f} s", 10000)
 
 
 class AddPlaneCommand:
@@ -83,8 +85,7 @@ class AddPlaneCommand:
         Gui.doCommand("import moldtools.fc.plane_edit")
         Gui.doCommand(f"_plane = moldtools.fc.plane_edit.add_plane(App.ActiveDocument.getObject({project.Name!r}), "
                       f"App.Vector({point.x!r}, {point.y!r}, {point.z!r}))")
-        _recompute(doc, "cutting plane added")
-        doc.commitTransaction()
+        _recompute(doc, "Add cutting plane")
 
 
 class DeletePlaneCommand:
@@ -110,5 +111,4 @@ class DeletePlaneCommand:
         for plane in planes:
             Gui.doCommand(f"moldtools.fc.plane_edit.delete_plane(App.ActiveDocument.getObject({plane.Name!r}))")
         Gui.Selection.clearSelection()
-        _recompute(doc, f"{len(planes)} cutting plane(s) deleted")
-        doc.commitTransaction()
+        _recompute(doc, "Delete cutting plane")

@@ -23,6 +23,7 @@ from moldtools.fc.cutting_plane import base_record, edited_record, tilt_axis
 from moldtools.fc.plane_edit import split_preview
 from moldtools.fc.project import project_of
 from moldtools.fc.session import step_objects
+from moldtools.gui.progress import recompute
 from moldtools.gui.split_preview import SplitPreviewView
 
 
@@ -97,12 +98,14 @@ class PlaneDragger:
                                  f"tilt {self.obj.Tilt.Value:.2f} deg; {what} shown in "
                                  f"{self.timings['preview_s']:.2f} s; recomputing the parts\n")
         try:
-            doc.recompute()
+            done = recompute(doc, f"Move {self.obj.Label}")  # cancelled: the plane back where it was
         finally:
             if shown is not None:
                 shown.remove()
-        doc.commitTransaction()
         self.open = False
+        if not done:
+            return
+        doc.commitTransaction()
         self.timings["parts_s"] = time.perf_counter() - start
         checks = step_objects(project).get("checks")
         verdict = "" if checks is None else "; checks passed" if checks.Passed else "; checks FAILED"

@@ -12,7 +12,7 @@ from pivy import coin
 COLOURS = ((0.1, 0.75, 0.3), (0.85, 0.2, 0.75))
 
 
-def _mesh_node(mesh, colour) -> "coin.SoSeparator":
+def _mesh_node(mesh, colour) -> coin.SoSeparator:
     sep = coin.SoSeparator()
     material = coin.SoMaterial()
     material.diffuseColor = colour

@@ -141,12 +141,14 @@ class RunAllCommand:
         return inputs_ready(App.ActiveDocument, (STEP_NAMES[0],))
 
     def Activated(self) -> None:
+        from moldtools.gui.progress import recompute
         from moldtools.gui.step_panel import ensure_project_command, report_errors
 
         doc = App.ActiveDocument
         doc.openTransaction("Run all steps")
         ensure_project_command(doc)
-        Gui.doCommand("App.ActiveDocument.recompute()")
+        if not recompute(doc, "Run all steps"):
+            return
         doc.commitTransaction()
         errors = report_errors(active_project(doc))  # each is in the Report view already
         Gui.getMainWindow().statusBar().showMessage(f"MoldTools: {errors[0]}" if errors else

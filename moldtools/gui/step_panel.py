@@ -2,7 +2,9 @@
 
 The panel opens an undo transaction (the MoldProject is made in it if the document has
 none); OK writes the changed parameters and recomputes the step's objects (and what they
-need) through `Gui.doCommand`, so it replays as a macro, then commits: one undo step.
+need) through `Gui.doCommand`, so it replays as a macro, then commits: one undo step. The
+recompute shows a progress dialog with Cancel (`moldtools.gui.progress`): cancelled, the
+transaction is aborted and the panel closes.
 Cancel aborts the transaction: the document is as it was. A step that fails keeps the
 panel open with its one-line message (also in the Report view).
 """
@@ -11,10 +13,11 @@ from __future__ import annotations
 
 import FreeCAD as App
 import FreeCADGui as Gui
-from PySide import QtCore, QtGui
+from PySide import QtGui
 
 from moldtools.fc.session import step_objects
 from moldtools.fc.step_params import ParamField, fields_of
+from moldtools.gui.progress import recompute
 from moldtools.gui.step_commands import ProcedureStep, active_project, airway_objects
 
 # Gui::QuantitySpinBox unit of a property type (the value is shown and typed with it)
@@ -145,12 +148,10 @@ class StepPanel:
                 Gui.doCommand(f"App.ActiveDocument.getObject({obj.Name!r}).{field.prop} = {text}")
         targets = [self.objects[s] for s in self.step.steps if s in self.objects]
         Gui.getMainWindow().statusBar().showMessage(f"MoldTools: running {self.step.text} ...")
-        QtGui.QApplication.setOverrideCursor(QtCore.Qt.WaitCursor)
-        try:
-            names = ", ".join(f"App.ActiveDocument.getObject({o.Name!r})" for o in targets)
-            Gui.doCommand(f"App.ActiveDocument.recompute([{names}])")
-        finally:
-            QtGui.QApplication.restoreOverrideCursor()
+        names = ", ".join(f"App.ActiveDocument.getObject({o.Name!r})" for o in targets)
+        if not recompute(self.doc, self.step.text, f"App.ActiveDocument.recompute([{names}])"):
+            Gui.Control.closeDialog()  # cancelled: the transaction is aborted, edits and all
+            return True
         errors = report_errors(self.project)
         if errors:
             self.error.setText(errors[0])  # the panel stays open: correct the parameter, OK again

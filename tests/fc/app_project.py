@@ -62,7 +62,27 @@ def state(doc, project) -> dict:
         "touched": sorted(o.Name for o in doc.Objects if "Touched" in o.State),
         "invalid": sorted(o.Name for o in doc.Objects if "Invalid" in o.State),
         "group": [o.Name for o in project.Group],
+        "core_shapes": core_shapes(project),
     }
+    return out
+
+
+def core_shapes(project) -> dict:
+    """The core plate and the connection disk as Part shapes, with their mesh counterparts'
+    volumes (the plate: its gross box less the basin and the clearance holes)."""
+    from moldtools.fc import session
+
+    out = {}
+    for o in project.Group:
+        kind = getattr(o, "ObjectType", "")
+        if kind in ("MoldTools::CorePlate", "MoldTools::ConnectionDisk"):
+            out[kind] = {"type": o.TypeId, "volume": o.Shape.Volume, "valid": o.Shape.isValid(),
+                         "solids": len(o.Shape.Solids), "faces": len(o.Shape.Faces),
+                         "touched": "Touched" in o.State}
+    features = session.result(project, "core").features
+    plate = session.result(project, "body").plate_gross.to_manifold()
+    out["plate_mesh_volume"] = (plate - features.basin - features.plate_holes).volume()
+    out["disk_mesh_volume"] = session.result(project, "tbt").disk.volume()
     return out
 
 

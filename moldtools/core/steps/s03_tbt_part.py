@@ -238,3 +238,14 @@ def build_tbt(lumen: TriMesh, tree: CenterlineTree, frame: MainFrame,
         warnings=warnings,
         solids=solids,
     )
+
+
+def disk_brep(tbt: TBTResult, frame: MainFrame):
+    """The connection disk as an exact B-rep (a cadquery Solid, world mm): the cylinder
+    `build_tbt` makes as a polygon, its top face in the top plane P, centred on `top_point`."""
+    import cadquery as cq
+
+    top = frame.to_local(tbt.top_point)
+    r, t = tbt.params.disk_diameter_mm / 2, tbt.params.disk_thickness_mm
+    disk = cq.Solid.makeCylinder(r, t, cq.Vector(float(top[0]), float(top[1]), float(top[2] - t)), cq.Vector(0, 0, 1))
+    return disk.transformShape(cq.Matrix(frame.local_to_world().tolist()))

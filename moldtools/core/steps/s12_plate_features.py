@@ -174,3 +174,31 @@ def drill_parts(parts: dict[str, TriMesh], features: PlateFeatures) -> tuple[dic
         if not bolt.parts:
             raise GeometryError(f"the bolt at {np.round(bolt.at, 1).tolist()} enters no mold part")
     return out, bolts
+
+
+
+def plate_brep(plate: TriMesh, tbt: TBTResult, frame: MainFrame, features: PlateFeatures, params):
+    """The core plate as an exact B-rep (a cadquery Solid, world mm): its gross box less the
+    basin (the ring of `features.basin_radii_mm` less the `params.basin_bridge_mm` bridge
+    along the frame's +x) and the `params.bolt_clearance_mm` holes of `features.bolts`: what
+    `build_core` cuts from the same figures as 0.01 mm polygons, for CAD and the document's
+    Part shapes. `params`: the CoreParams."""
+    import cadquery as cq
+
+    local = frame.to_local(plate.vertices)
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    top = frame.to_local(tbt.top_point)
+    r_in, r_out = features.basin_radii_mm
+    height = float(hi[2] - lo[2]) + 2 * _PROUD_MM
+    up = cq.Vector(0, 0, 1)
+    base = cq.Vector(float(top[0]), float(top[1]), float(lo[2] - _PROUD_MM))
+    ring = cq.Solid.makeCylinder(r_out, height, base, up).cut(cq.Solid.makeCylinder(r_in, height, base, up))
+    bridge = cq.Solid.makeBox(r_out + 1.0, params.basin_bridge_mm, height + 1.0,
+                              base + cq.Vector(0, -params.basin_bridge_mm / 2, -0.5))
+    cutters = [ring.cut(bridge)]
+    for bolt in features.bolts:
+        x, y, _ = frame.to_local(bolt.at)
+        cutters.append(cq.Solid.makeCylinder(params.bolt_clearance_mm / 2, height,
+                                             cq.Vector(float(x), float(y), float(lo[2] - _PROUD_MM)), up))
+    solid = cq.Solid.makeBox(*map(float, hi - lo), cq.Vector(*map(float, lo))).cut(*cutters)
+    return solid.transformShape(cq.Matrix(frame.local_to_world().tolist()))

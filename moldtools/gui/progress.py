@@ -1,0 +1,98 @@
+"""Long recomputes with a Cancel button, the window responsive while they run.
+
+`cancellable(title)` is a context manager around a recompute: each step's function runs in a
+worker thread (`moldtools.fc.session.set_runner`; a step is a pure function of data and
+touches no FreeCAD object), while the main thread keeps Qt's events flowing and shows a
+progress dialog naming the step, with Cancel. Cancel lets the running step finish (its
+function cannot be stopped half-way; the dialog says so), then every step still to run
+records "cancelled"; `cancelled` is then True and the caller aborts its transaction, so the
+document is as it was.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from contextlib import contextmanager
+from typing import Any
+
+import FreeCADGui as Gui
+from PySide import QtCore, QtGui
+
+from moldtools.fc import session
+
+
+class CancellableRun:
+    """The runner of one recompute (see the module docstring)."""
+
+    def __init__(self, title: str) -> None:
+        self.title = title
+        self.cancelled = False
+        self.steps: list[str] = []
+        self.dialog = QtGui.QProgressDialog(f"{title} ...", "Cancel", 0, 0, Gui.getMainWindow())
+        self.dialog.setObjectName("MoldTools_Progress")
+        self.dialog.setWindowTitle("MoldTools")
+        self.dialog.setWindowModality(QtCore.Qt.ApplicationModal)  # no other command meanwhile
+        self.dialog.setMinimumDuration(0)
+        self.dialog.setAutoReset(False)
+
+    def __call__(self, label: str, work: Callable[[], Any]) -> Any:
+        if self.cancelled or self.dialog.wasCanceled():
+            self.cancelled = True
+            raise KeyboardInterrupt(f"cancelled before the {label} step")
+        self.steps.append(label)
+        self.dialog.setLabelText(f"{self.title}: {label.replace('_', ' ')} ...")
+        self.dialog.show()
+        out: dict[str, Any] = {}
+
+        def run() -> None:
+            try:
+                out["value"] = work()
+            except BaseException as exc:  # noqa: BLE001 - handed to the main thread, raised there
+                out["error"] = exc
+
+        worker = threading.Thread(target=run, name=f"MoldTools {label}", daemon=True)
+        worker.start()
+        while worker.is_alive():
+            QtGui.QApplication.processEvents(QtCore.QEventLoop.AllEvents, 50)
+            if self.dialog.wasCanceled() and not self.cancelled:
+                self.cancelled = True
+                self.dialog.setLabelText(f"Cancelling: the {label.replace('_', ' ')} step finishes first ...")
+                self.dialog.show()
+            worker.join(0.02)
+        if "error" in out:
+            raise out["error"]
+        if self.cancelled:
+            raise KeyboardInterrupt(f"cancelled during the {label} step")
+        return out["value"]
+
+    def close(self) -> None:
+        self.dialog.reset()
+        self.dialog.hide()
+        self.dialog.deleteLater()
+
+
+@contextmanager
+def cancellable(title: str):
+    """Run the block's recompute with the progress dialog; yields the CancellableRun."""
+    run = CancellableRun(title)
+    session.set_runner(run)
+    try:
+        yield run
+    finally:
+        session.set_runner(None)
+        run.close()
+
+
+def recompute(doc, title: str, command: str = "App.ActiveDocument.recompute()") -> bool:
+    """Run `command` (a recompute, through Gui.doCommand: it replays as a macro) inside
+    `cancellable(title)`; on Cancel abort `doc`'s open transaction, say so on the status bar
+    and return False (the caller's edit is undone with it)."""
+    with cancellable(title) as run:
+        Gui.doCommand(command)
+    if run.cancelled:
+        doc.abortTransaction()
+        doc.recompute()  # nothing to redo: the objects are as they were; clears the touched states
+        Gui.getMainWindow().statusBar().showMessage(f"MoldTools: {title} cancelled; the document is as it was",
+                                                    10000)
+    return not run.cancelled
