@@ -118,6 +118,15 @@ def main(args: dict) -> dict:
 
     from moldtools.fc.mold_part import part_objects
 
+    # the critical edges (red, labelled) on the lumen and the centerline; the toolbar
+    shown = {lumen.Name, project.Centerline.Name, objs["criticality"].Name}
+    for o in doc.Objects:
+        if o.ViewObject is not None and o is not project:
+            o.ViewObject.Visibility = o.Name in shown
+    out["shot_critical"] = shot("critical_edges")
+    out["shot_toolbar"] = f"{args['tmp']}/toolbar.png"
+    toolbar.grab().save(out["shot_toolbar"])
+
     parts = part_objects(project)
     out["part_vps"] = sorted({type(p.ViewObject.Proxy).__name__ for p in parts})
     out["arrows"] = [p.ViewObject.Proxy._arrow.getNumChildren() > 0 for p in parts if p.HasPull]
@@ -174,6 +183,9 @@ def main(args: dict) -> dict:
     out["drag_values"] = [plane.Offset.Value, plane.Tilt.Value]
     out["drag_normals"] = [normal_before, list(plane.Normal)]
     out["drag_shot"] = shot("plane_dragged")
+    lumen.ViewObject.Visibility = True  # the plane in its airway, the draggers still on
+    out["edit_shot"] = shot("plane_edited")
+    lumen.ViewObject.Visibility = False
     Gui.ActiveDocument.resetEdit()
     Gui.updateGui()
     out["drag_editor_after"] = plane.ViewObject.Proxy.editor is None
@@ -279,28 +291,33 @@ def plane_commands(doc, project, mw, shot) -> dict:
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(plane)
     out["delete_active"] = Gui.Command.get("MoldTools_DeletePlane").isActive()
-    seen: dict = {}
+    seen: dict = {"polls": 0}
 
-    def cancel() -> None:
+    def cancel() -> None:  # Cancel clicked once the progress dialog shows
+        seen["polls"] += 1
         dialog = mw.findChild(QtGui.QProgressDialog, "MoldTools_Progress")
-        seen["dialog"] = dialog is not None and dialog.isVisible()
-        seen["label"] = dialog.labelText() if dialog is not None else None
-        if dialog is not None:
+        if dialog is not None and dialog.isVisible():
+            seen["dialog"], seen["label"] = True, dialog.labelText()
             dialog.cancel()
+            poll.stop()
 
     undo_before = list(doc.UndoNames)
     stamps = {k: o.ResultStamp for k, o in objs.items()}
-    QtCore.QTimer.singleShot(300, cancel)
+    name = plane.Name
+    poll = QtCore.QTimer()
+    poll.timeout.connect(cancel)
+    poll.start(100)
     Gui.runCommand("MoldTools_DeletePlane")
+    poll.stop()
     Gui.updateGui()
-    out["cancel"] = {**seen, "planes": len(holder.Planes), "plane_back": doc.getObject(plane.Name) is not None,
+    out["cancel"] = {**seen, "planes": len(holder.Planes), "plane_back": doc.getObject(name) is not None,
                      "parts_same": parts() == after, "stamps_same": {k: o.ResultStamp for k, o in objs.items()} == stamps,
                      "status": [o.Status for o in objs.values() if o.Status],
                      "undo_same": list(doc.UndoNames) == undo_before,
                      "touched": [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State],
                      "deleted_planes": list(holder.DeletedPlanes)}
 
-    plane = doc.getObject(plane.Name)
+    plane = doc.getObject(name)
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(plane)
     watch.names.clear()
@@ -309,7 +326,7 @@ def plane_commands(doc, project, mw, shot) -> dict:
     Gui.updateGui()
     out["delete_seconds"] = time.perf_counter() - t
     final = parts()
-    out["delete"] = {"planes": len(holder.Planes), "parts": len(final), "plane_gone": doc.getObject(plane.Name) is None,
+    out["delete"] = {"planes": len(holder.Planes), "parts": len(final), "plane_gone": doc.getObject(name) is None,
                      "same_as_before_add": final == before, "recomputed": steps_recomputed(),
                      "undo": list(doc.UndoNames)[:1], "status": [o.Status for o in objs.values() if o.Status],
                      "touched": [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]}

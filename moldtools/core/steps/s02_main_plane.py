@@ -190,3 +190,14 @@ def fit_main_frame(tree: CenterlineTree, normal_hint: np.ndarray | None = None) 
     R1 = rotation_between(normal, np.array([0.0, 1.0, 0.0]))
     R2 = rotation @ R1.T
     return MainFrame(origin, normal, R1, R2)
+
+
+
+def brep_to_world(shape, frame: MainFrame):
+    """A cadquery Shape built in `frame`'s local coordinates (right-handed: x, y, normal),
+    moved rigidly to world coordinates."""
+    import cadquery as cq
+
+    r = frame.rotation
+    plane = cq.Plane(cq.Vector(*map(float, frame.origin)), cq.Vector(*map(float, r[0])), cq.Vector(*map(float, r[2])))
+    return shape.transformShape(plane.rG)

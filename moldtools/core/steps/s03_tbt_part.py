@@ -36,7 +36,7 @@ import manifold3d as m3d
 import numpy as np
 
 from moldtools.core.errors import GeometryError, InputError
-from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.steps.s02_main_plane import MainFrame, brep_to_world
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.offset import offset_surface
 from moldtools.core.params import WallParams, check_numbers
@@ -248,4 +248,4 @@ def disk_brep(tbt: TBTResult, frame: MainFrame):
     top = frame.to_local(tbt.top_point)
     r, t = tbt.params.disk_diameter_mm / 2, tbt.params.disk_thickness_mm
     disk = cq.Solid.makeCylinder(r, t, cq.Vector(float(top[0]), float(top[1]), float(top[2] - t)), cq.Vector(0, 0, 1))
-    return disk.transformShape(cq.Matrix(frame.local_to_world().tolist()))
+    return brep_to_world(disk, frame)

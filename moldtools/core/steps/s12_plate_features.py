@@ -30,7 +30,7 @@ import numpy as np
 
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.geometry.mesh import TriMesh
-from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.steps.s02_main_plane import MainFrame, brep_to_world
 from moldtools.core.steps.s03_tbt_part import TBTResult
 
 _CHORD_MM = 0.01
@@ -201,4 +201,4 @@ def plate_brep(plate: TriMesh, tbt: TBTResult, frame: MainFrame, features: Plate
         cutters.append(cq.Solid.makeCylinder(params.bolt_clearance_mm / 2, height,
                                              cq.Vector(float(x), float(y), float(lo[2] - _PROUD_MM)), up))
     solid = cq.Solid.makeBox(*map(float, hi - lo), cq.Vector(*map(float, lo))).cut(*cutters)
-    return solid.transformShape(cq.Matrix(frame.local_to_world().tolist()))
+    return brep_to_world(solid, frame)
