@@ -21,13 +21,22 @@ UPSTREAM = {"Lumen", "Centerline", "SimplifiedCenterline", "MainPlane", "TBTPart
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def fc_run(tmp_path_factory):
     from moldtools.core.sample import SampleParams, write_sample
 
     files = write_sample(tmp_path_factory.mktemp("sample"), SampleParams(target_triangles=60_000))
     args = {"lumen": str(files["lumen.stl"]), "centerline": str(files["centerline.csv"]),
             "offset_mm": OFFSET_MM, "wall_mm": WALL_MM}
-    return run_freecad("app_project.py", args, tmp_path_factory.mktemp("fc-project"), timeout_s=900).result
+    return run_freecad("app_project.py", args, tmp_path_factory.mktemp("fc-project"), timeout_s=900)
+
+
+@pytest.fixture(scope="module")
+def run(fc_run):
+    return fc_run.result
+
+
+def test_no_traceback(fc_run):
+    assert "Traceback" not in fc_run.log, fc_run.log[-3000:]
 
 
 def test_bad_parameter_refused_before_anything_is_added(run):

@@ -36,6 +36,16 @@ def run(main, gui: bool = False) -> None:
             os._exit(0)
 
 
+class Recomputed:
+    """Names of the objects FreeCAD recomputed (a document observer's slotRecomputedObject)."""
+
+    def __init__(self) -> None:
+        self.names: list[str] = []
+
+    def slotRecomputedObject(self, obj) -> None:
+        self.names.append(obj.Name)
+
+
 def screenshot(view, folder: str, name: str, size: tuple[int, int]) -> str:
     """The 3D view, isometric and fitted, saved as `folder/name.png`; its path."""
     import FreeCADGui as Gui

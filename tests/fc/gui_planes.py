@@ -1,0 +1,187 @@
+"""GUI under Xvfb: a cutting plane dragged in the 3D view (the preview of its split, then the
+parts), MoldTools_AddPlane at a picked centerline point, MoldTools_DeletePlane cancelled
+during its recompute and then done; called by gui_workbench after the whole procedure."""
+
+from __future__ import annotations
+
+import time
+
+from harness import Recomputed
+
+
+def drag_plane(doc, project, view, shot, lumen) -> dict:
+    """A theta plane dragged by its rotate disc (press, moves, release through the viewer's
+    event manager: the dragger's own callbacks do the rest): the preview its release showed,
+    the parts changed, the undo step; screenshots of the plane being edited."""
+    import FreeCADGui as Gui
+
+    from moldtools.fc.mold_part import part_objects
+    from moldtools.fc.session import step_objects
+
+    import numpy as np
+
+    from moldtools.gui.plane_dragger import drag, screen_point
+
+    out: dict = {}
+    objs = step_objects(project)
+    parts = part_objects(project)
+
+    plane = next(p for p in objs["parts"].Planes if p.Source == "theta")
+    for o in doc.Objects:
+        if o.ViewObject is not None and o is not plane and o is not project:
+            o.ViewObject.Visibility = False
+    plane.ViewObject.Visibility = True
+    view.viewIsometric()
+    view.fitAll()
+    Gui.updateGui()
+    digests = {p.PartName: p.Digest for p in parts}
+    normal_before = list(plane.Normal)
+    nodes_before_edit = view.getSceneGraph().getNumChildren()
+    Gui.ActiveDocument.setEdit(plane, 0)
+    Gui.updateGui()
+    editor = plane.ViewObject.Proxy.editor
+    out["drag_editor"] = type(editor).__name__
+    o, n = np.array(list(plane.Origin)), np.array(list(plane.Normal))
+    # from the rotate disc (around the edge, beside the plane) half a dragger away
+    start = screen_point(view, o - 0.5 * editor.scale * n)
+    t = time.perf_counter()
+    drag(view, start, (start[0] + 8, start[1] - 16))
+    Gui.updateGui()
+    out["drag_seconds"] = time.perf_counter() - t
+    out["drag_values"] = [plane.Offset.Value, plane.Tilt.Value]
+    out["drag_normals"] = [normal_before, list(plane.Normal)]
+    out["drag_shot"] = shot("plane_dragged")
+    lumen.ViewObject.Visibility = True  # the plane in its airway, the draggers still on
+    out["edit_shot"] = shot("plane_edited")
+    lumen.ViewObject.Visibility = False
+    Gui.ActiveDocument.resetEdit()
+    Gui.updateGui()
+    out["drag_editor_after"] = plane.ViewObject.Proxy.editor is None
+    parts = part_objects(project)
+    out["drag_changed"] = sorted(p.PartName for p in parts if digests.get(p.PartName) != p.Digest)
+    out["drag_undo"] = list(doc.UndoNames)[:1]
+    out["drag_touched"] = [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]
+
+    # the preview the release showed before the recompute: the split part and its halves
+    from moldtools.fc.cutting_plane import edited_record
+
+    preview = editor.preview
+    if preview is not None:
+        rec = edited_record(plane)
+        out["preview"] = {
+            "part": preview.part, "members": preview.members, "whole": preview.whole.volume(),
+            "halves": [h.volume() for h in preview.halves], "strays": preview.strays_given_back,
+            "watertight": [h.is_watertight() for h in preview.halves],
+            # signed distances of each half's vertices to the plane as dragged: (min, max)
+            "sides": [[float(d.min()), float(d.max())] for d in (rec.signed_distance(h.vertices)
+                                                                 for h in preview.halves)]}
+    out["preview_timings"] = editor.timings
+    out["scene_nodes"] = [nodes_before_edit, view.getSceneGraph().getNumChildren()]  # preview and draggers gone
+
+    return out
+
+
+def plane_commands(doc, project, mw, shot) -> dict:
+    """MoldTools_AddPlane at a picked centerline point, MoldTools_DeletePlane once cancelled
+    during its recompute (the document as it was) and once done: part counts, which parts
+    changed, which steps recomputed, the undo steps."""
+    import FreeCAD as App
+    import FreeCADGui as Gui
+    import numpy as np
+    import Part
+    from PySide import QtCore, QtGui
+
+    from moldtools.fc.mold_part import part_objects
+    from moldtools.fc.session import step_objects
+
+    out: dict = {}
+    objs = step_objects(project)
+    holder = objs["parts"]
+    watch = Recomputed()
+    App.addDocumentObserver(watch)
+
+    def parts() -> dict:
+        return {p.PartName: p.Digest for p in part_objects(project)}
+
+    def steps_recomputed() -> list:
+        names = {o.Name: k for k, o in step_objects(project).items()}
+        return sorted({names[n] for n in watch.names if n in names})
+
+    centerline = project.Centerline
+    # a point on a second-generation branch, half way along it, picked on its edge
+    tree = centerline.Proxy.tree(centerline)
+    branch = next(b for b in tree.branches if b.generation == 2)
+    point = branch.points[len(branch.points) // 2]
+    index = min(range(len(centerline.Shape.Edges)),
+                key=lambda i: centerline.Shape.Edges[i].distToShape(Part.Vertex(App.Vector(*point)))[0])
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(doc.Name, centerline.Name, f"Edge{index + 1}", *map(float, point))
+    out["add_active"] = Gui.Command.get("MoldTools_AddPlane").isActive()
+    out["delete_active_on_centerline"] = Gui.Command.get("MoldTools_DeletePlane").isActive()
+    before = parts()
+    planes_before = [p.Name for p in holder.Planes]
+    watch.names.clear()
+    t = time.perf_counter()
+    Gui.runCommand("MoldTools_AddPlane")
+    Gui.updateGui()
+    out["add_seconds"] = time.perf_counter() - t
+    added = [p for p in holder.Planes if p.Name not in planes_before]
+    after = parts()
+    out["add"] = {"planes": [len(planes_before), len(holder.Planes)], "parts": [len(before), len(after)],
+                  "new_plane": [{"source": p.Source, "splits": p.Splits, "into": list(p.Into), "note": p.Note,
+                                 "normal": list(p.Normal), "origin": list(p.Origin)} for p in added],
+                  "changed": sorted(n for n in after if before.get(n) != after[n]),
+                  "gone": sorted(set(before) - set(after)), "recomputed": steps_recomputed(),
+                  "undo": list(doc.UndoNames)[:1], "status": [o.Status for o in objs.values() if o.Status],
+                  "picked": list(map(float, point))}
+    # the plane normal against the centerline's direction there
+    d = np.diff(branch.points, axis=0)
+    out["add"]["branch_direction"] = (d.sum(axis=0) / np.linalg.norm(d.sum(axis=0))).tolist()
+    out["shot_added"] = shot("plane_added")
+
+    # Delete, cancelled while it recomputes: the plane stays, nothing changed
+    plane = added[0]
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(plane)
+    out["delete_active"] = Gui.Command.get("MoldTools_DeletePlane").isActive()
+    seen: dict = {"polls": 0}
+
+    def cancel() -> None:  # Cancel clicked once the progress dialog shows
+        seen["polls"] += 1
+        dialog = mw.findChild(QtGui.QProgressDialog, "MoldTools_Progress")
+        if dialog is not None and dialog.isVisible():
+            seen["dialog"], seen["label"] = True, dialog.labelText()
+            dialog.cancel()
+            poll.stop()
+
+    undo_before = list(doc.UndoNames)
+    stamps = {k: o.ResultStamp for k, o in objs.items()}
+    name = plane.Name
+    poll = QtCore.QTimer()
+    poll.timeout.connect(cancel)
+    poll.start(100)
+    Gui.runCommand("MoldTools_DeletePlane")
+    poll.stop()
+    Gui.updateGui()
+    out["cancel"] = {**seen, "planes": len(holder.Planes), "plane_back": doc.getObject(name) is not None,
+                     "parts_same": parts() == after, "stamps_same": {k: o.ResultStamp for k, o in objs.items()} == stamps,
+                     "status": [o.Status for o in objs.values() if o.Status],
+                     "undo_same": list(doc.UndoNames) == undo_before,
+                     "touched": [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State],
+                     "deleted_planes": list(holder.DeletedPlanes)}
+
+    plane = doc.getObject(name)
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(plane)
+    watch.names.clear()
+    t = time.perf_counter()
+    Gui.runCommand("MoldTools_DeletePlane")
+    Gui.updateGui()
+    out["delete_seconds"] = time.perf_counter() - t
+    final = parts()
+    out["delete"] = {"planes": len(holder.Planes), "parts": len(final), "plane_gone": doc.getObject(name) is None,
+                     "same_as_before_add": final == before, "recomputed": steps_recomputed(),
+                     "undo": list(doc.UndoNames)[:1], "status": [o.Status for o in objs.values() if o.Status],
+                     "touched": [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]}
+    App.removeDocumentObserver(watch)
+    return out
