@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from moldtools.core.steps.s06_criticality import CriticalEdge
-from moldtools.core.steps.s07_cutting_planes import apply_cuts, plan_cuts, plane_for_edge
+from moldtools.core.errors import InputError
+from moldtools.core.steps.s07_cutting_planes import (PlaneRecord, apply_cuts, plan_cuts, plane_for_edge, split_solid,
+                                                     user_plane)
 from moldtools.core.geometry.mesh import TriMesh
 from tests.test_cutting_cases import frame_from_axes
 
@@ -205,3 +207,42 @@ def test_plane_cut_stays_local_on_a_non_convex_part():
     assert small.bbox()[1][0] == pytest.approx(-20.0)
     assert big.volume() + small.volume() == pytest.approx(u.volume(), rel=1e-9)
     assert len(big.to_manifold().decompose()) == 1
+
+
+def test_split_solid_is_the_cut_apply_cuts_makes():
+    """split_solid (the drag preview's cut) halves a part as apply_cuts does: the same two
+    volumes, positive side first, the volume kept; None for a plane that misses the part."""
+    parts = _parts()
+    rec = PlaneRecord([10.0, -10.0, 0.0], [1.0, 0.0, 0.0], "B", "user", "B", into_part=[0.0, -1.0, 0.0])
+    halves, pieces, given = split_solid(parts["B"].to_manifold(), rec)
+    assert pieces == (1, 1) and given == 0
+    assert halves[0].volume() == pytest.approx(20 * 20 * 60, rel=1e-9)  # x > 10
+    assert halves[1].volume() == pytest.approx(40 * 20 * 60, rel=1e-9)  # x < 10
+    assert TriMesh.from_manifold(halves[0]).bbox()[0][0] == pytest.approx(10.0)
+    cut, _ = apply_cuts(parts, [rec])
+    assert sorted(m.volume() for n, m in cut.items() if n.startswith("B")) == pytest.approx(
+        sorted(h.volume() for h in halves), rel=1e-9)
+    far = PlaneRecord([50.0, -10.0, 0.0], [1.0, 0.0, 0.0], "B", "user", "B")
+    assert split_solid(parts["B"].to_manifold(), far) is None
+
+
+def test_user_plane_across_the_centerline_splits_the_part_of_its_side():
+    """A user plane at a centerline point: normal along the tangent, the part it splits the
+    first of its side met from the point along the main normal (- for B), laid into the
+    plane; refused where the centerline runs along the main normal or no part lies there."""
+    # B cut in two along z: B1 (z < 0) and B2 (z > 0); the centerline runs along x at y = 0.5
+    parts = {"A": _box([-30, 0, -30], [30, 20, 30]), "B1": _box([-30, -20, -30], [30, 0, 0]),
+             "B2": _box([-30, -20, 0], [30, 0, 30]), "B_rim": _box([-40, -20, -40], [-30, 0, 40])}
+    rec = user_plane(np.array([5.0, 0.5, 10.0]), np.array([2.0, 0.0, 0.0]), parts, FLAT.normal, "B")
+    assert rec.source == "user" and rec.side == "B" and rec.splits == "B2"
+    assert np.allclose(rec.normal, [1, 0, 0]) and np.allclose(rec.into_part, [0, -1, 0])
+    assert user_plane(np.array([5.0, 0.5, -10.0]), np.array([1.0, 0.0, 0.0]), parts, FLAT.normal, "B").splits == "B1"
+    assert user_plane(np.array([5.0, -0.5, 10.0]), np.array([1.0, 0.0, 0.0]), parts, FLAT.normal, "A").splits == "A"
+    # tilted 30 deg out of the main plane: into the part is the main normal laid into the plane
+    t = np.array([np.cos(np.pi / 6), np.sin(np.pi / 6), 0.0])
+    tilted = user_plane(np.array([5.0, 0.5, 10.0]), t, parts, FLAT.normal, "B")
+    assert tilted.into_part @ t == pytest.approx(0.0, abs=1e-12) and tilted.into_part[1] < 0
+    with pytest.raises(InputError):  # along the main normal
+        user_plane(np.array([5.0, 0.5, 10.0]), np.array([0.0, 1.0, 0.0]), parts, FLAT.normal, "B")
+    with pytest.raises(InputError):  # outside the mold: no part of B below the point
+        user_plane(np.array([100.0, 0.5, 10.0]), np.array([1.0, 0.0, 0.0]), parts, FLAT.normal, "B")

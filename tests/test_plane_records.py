@@ -89,6 +89,17 @@ def test_a_record_survives_json():
     assert (back.splits, back.into, back.source, back.edge) == ("B2", ("B2", "B7"), "refinement", (4, 1))
 
 
+def test_a_user_record_keeps_the_part_it_splits_through_json():
+    """A plane the user adds names the part it splits before it is applied (no `into` yet):
+    the FreeCAD CuttingPlane keeps its record as JSON, so that name must survive it."""
+    rec = PlaneRecord([8.5, -0.8, -13.8], [0.0, 0.0, 1.0], "A", "user", "A5", into_part=[0.0, 1.0, 0.0])
+    back = PlaneRecord.from_dict(json.loads(json.dumps(rec.to_dict())))
+    assert (back.splits, back.into, back.source) == ("A5", None, "user")
+    assert back.to_dict() == rec.to_dict()
+    theta = PlaneRecord([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], "B")  # not applied yet: found from its edge
+    assert theta.to_dict()["splits"] is None and PlaneRecord.from_dict(theta.to_dict()).splits is None
+
+
 @pytest.mark.parametrize("kwargs", [{"normal": [0.0, 0.0, 0.0]}, {"origin": [np.nan, 0.0, 0.0]}, {"side": "C"},
                                     {"source": "guess"}])
 def test_a_record_that_is_no_plane_is_refused(kwargs):
