@@ -182,7 +182,9 @@ def test_cancel_leaves_the_document_as_it_was(gui):
     """MoldTools_DeletePlane cancelled from its progress dialog while it recomputes: the
     plane is back, parts, results and undo steps as they were, nothing left touched."""
     c = gui.result["cancel"]
-    assert c["dialog"] and c["label"]
+    assert c["dialog"] and "vents" in c["label"]  # cancelled during the vents step
+    # the parts had been made again and written to the document (pulls) before the Cancel
+    assert {"parts", "pulls"} <= set(c["recomputed"])
     assert c["plane_back"] and c["planes"] == gui.result["add"]["planes"][1]
     assert c["parts_same"] and c["stamps_same"] and c["undo_same"]
     assert c["status"] == [] and c["touched"] == [] and c["deleted_planes"] == []
@@ -196,3 +198,4 @@ def test_delete_plane(gui):
     assert d["same_as_before_add"]
     assert "core" not in d["recomputed"] and "tbt" not in d["recomputed"] and "parts" in d["recomputed"]
     assert d["undo"] == ["Delete cutting plane"] and d["status"] == [] and d["touched"] == []
+    assert gui.result["progress_dialogs_left"] == 0  # each recompute's dialog gone with it

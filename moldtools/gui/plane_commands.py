@@ -11,6 +11,7 @@ import FreeCAD as App
 import FreeCADGui as Gui
 
 from moldtools.gui.icons import icon_path
+from moldtools.gui.progress import open_edit
 
 CENTERLINES = ("MoldTools::Centerline", "tree")  # the imported centerline, the simplified one
 
@@ -81,7 +82,7 @@ class AddPlaneCommand:
             Gui.getMainWindow().statusBar().showMessage(f"MoldTools: {exc.message()}", 10000)
             return
         doc = project.Document
-        doc.openTransaction("Add cutting plane")
+        open_edit(doc, "Add cutting plane")
         Gui.doCommand("import moldtools.fc.plane_edit")
         Gui.doCommand(f"_plane = moldtools.fc.plane_edit.add_plane(App.ActiveDocument.getObject({project.Name!r}), "
                       f"App.Vector({point.x!r}, {point.y!r}, {point.z!r}))")
@@ -106,7 +107,7 @@ class DeletePlaneCommand:
     def Activated(self) -> None:
         planes = self._selected()
         doc = planes[0].Document
-        doc.openTransaction("Delete cutting plane")
+        open_edit(doc, "Delete cutting plane")
         Gui.doCommand("import moldtools.fc.plane_edit")
         for plane in planes:
             Gui.doCommand(f"moldtools.fc.plane_edit.delete_plane(App.ActiveDocument.getObject({plane.Name!r}))")

@@ -23,7 +23,7 @@ from moldtools.fc.cutting_plane import base_record, edited_record, tilt_axis
 from moldtools.fc.plane_edit import split_preview
 from moldtools.fc.project import project_of
 from moldtools.fc.session import step_objects
-from moldtools.gui.progress import recompute
+from moldtools.gui.progress import open_edit, recompute
 from moldtools.gui.split_preview import SplitPreviewView
 
 
@@ -71,7 +71,7 @@ class PlaneDragger:
     def moved(self, dragger=None) -> None:
         """Preview: the plane alone follows (the parts wait for the finish)."""
         if not self.open:
-            self.obj.Document.openTransaction("Move cutting plane")
+            open_edit(self.obj.Document, "Move cutting plane")
             self.open = True
         self.obj.Offset, self.obj.Tilt = self.values()
         self.obj.recompute()

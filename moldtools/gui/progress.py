@@ -6,7 +6,10 @@ touches no FreeCAD object), while the main thread keeps Qt's events flowing and 
 progress dialog naming the step, with Cancel. Cancel lets the running step finish (its
 function cannot be stopped half-way; the dialog says so), then every step still to run
 records "cancelled"; `cancelled` is then True and the caller aborts its transaction, so the
-document is as it was.
+document is as it was. An edit that may be cancelled opens its transaction with `open_edit`:
+the objects it found touched are the only ones left touched after the abort (the abort
+restores every other object's properties, its ResultStamp included, and FreeCAD marks them
+touched for that; their results are the ones they had, see `session.result`).
 """
 
 from __future__ import annotations
@@ -20,6 +23,19 @@ import FreeCADGui as Gui
 from PySide import QtCore, QtGui
 
 from moldtools.fc import session
+
+# per document: the names of the objects touched (or invalid) when its open edit began
+_TOUCHED_AT_OPEN: dict[str, set[str]] = {}
+
+
+def touched_names(doc) -> set[str]:
+    return {o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State}
+
+
+def open_edit(doc, name: str) -> None:
+    """`doc.openTransaction(name)`, noting what was touched then (see the module docstring)."""
+    doc.openTransaction(name)
+    _TOUCHED_AT_OPEN[doc.Name] = touched_names(doc)
 
 
 class CancellableRun:
@@ -69,6 +85,9 @@ class CancellableRun:
     def close(self) -> None:
         self.dialog.reset()
         self.dialog.hide()
+        # off the main window at once: deleteLater waits for the event loop, which a script
+        # or a nested recompute may not return to (the next run's dialog is the one found)
+        self.dialog.setParent(None)
         self.dialog.deleteLater()
 
 
@@ -87,12 +106,20 @@ def cancellable(title: str):
 def recompute(doc, title: str, command: str = "App.ActiveDocument.recompute()") -> bool:
     """Run `command` (a recompute, through Gui.doCommand: it replays as a macro) inside
     `cancellable(title)`; on Cancel abort `doc`'s open transaction, say so on the status bar
-    and return False (the caller's edit is undone with it)."""
+    and return False (the caller's edit is undone with it). The touched states the abort
+    leaves are cleared but for the objects touched when the edit began (`open_edit`; without
+    it, those touched when this recompute began): nothing is recomputed after a Cancel."""
+    before = _TOUCHED_AT_OPEN.get(doc.Name)
+    if before is None:
+        before = touched_names(doc)
     with cancellable(title) as run:
         Gui.doCommand(command)
     if run.cancelled:
         doc.abortTransaction()
-        doc.recompute()  # nothing to redo: the objects are as they were; clears the touched states
+        _TOUCHED_AT_OPEN.pop(doc.Name, None)
+        for obj in doc.Objects:
+            if obj.Name not in before and ("Touched" in obj.State or "Invalid" in obj.State):
+                obj.purgeTouched()
         Gui.getMainWindow().statusBar().showMessage(f"MoldTools: {title} cancelled; the document is as it was",
                                                     10000)
     return not run.cancelled

@@ -141,11 +141,11 @@ class RunAllCommand:
         return inputs_ready(App.ActiveDocument, (STEP_NAMES[0],))
 
     def Activated(self) -> None:
-        from moldtools.gui.progress import recompute
+        from moldtools.gui.progress import open_edit, recompute
         from moldtools.gui.step_panel import ensure_project_command, report_errors
 
         doc = App.ActiveDocument
-        doc.openTransaction("Run all steps")
+        open_edit(doc, "Run all steps")
         ensure_project_command(doc)
         if not recompute(doc, "Run all steps"):
             return

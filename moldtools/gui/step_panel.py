@@ -17,7 +17,7 @@ from PySide import QtGui
 
 from moldtools.fc.session import step_objects
 from moldtools.fc.step_params import ParamField, fields_of
-from moldtools.gui.progress import recompute
+from moldtools.gui.progress import open_edit, recompute
 from moldtools.gui.step_commands import ProcedureStep, active_project, airway_objects
 
 # Gui::QuantitySpinBox unit of a property type (the value is shown and typed with it)
@@ -92,7 +92,7 @@ class StepPanel:
     def __init__(self, step: ProcedureStep) -> None:
         self.step = step
         self.doc = App.ActiveDocument
-        self.doc.openTransaction(step.text)
+        open_edit(self.doc, step.text)
         ensure_project_command(self.doc)
         self.project = active_project(self.doc)
         self.objects = step_objects(self.project)

@@ -139,20 +139,27 @@ def plane_commands(doc, project, mw, shot) -> dict:
     out["add"]["branch_direction"] = (d.sum(axis=0) / np.linalg.norm(d.sum(axis=0))).tolist()
     out["shot_added"] = shot("plane_added")
 
-    # Delete, cancelled while it recomputes: the plane stays, nothing changed
+    # Delete, cancelled while it recomputes, once the parts were made again and written to
+    # the document (during the vents step): the plane stays, nothing changed
     plane = added[0]
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(plane)
     out["delete_active"] = Gui.Command.get("MoldTools_DeletePlane").isActive()
-    seen: dict = {"polls": 0}
+    seen: dict = {"polls": 0, "labels": []}
 
-    def cancel() -> None:  # Cancel clicked once the progress dialog shows
+    def cancel() -> None:  # Cancel clicked once the progress dialog names the vents step
         seen["polls"] += 1
-        dialog = mw.findChild(QtGui.QProgressDialog, "MoldTools_Progress")
-        if dialog is not None and dialog.isVisible():
-            seen["dialog"], seen["label"] = True, dialog.labelText()
-            dialog.cancel()
-            poll.stop()
+        shown = [d for d in mw.findChildren(QtGui.QProgressDialog) if d.objectName() == "MoldTools_Progress"
+                 and d.isVisible()]
+        if shown:
+            seen["dialog"] = True
+            label = shown[0].labelText()
+            if label not in seen["labels"]:
+                seen["labels"].append(label)
+            if "vents" in label:
+                seen["label"] = label
+                shown[0].cancel()
+                poll.stop()
 
     undo_before = list(doc.UndoNames)
     stamps = {k: o.ResultStamp for k, o in objs.items()}
@@ -160,10 +167,13 @@ def plane_commands(doc, project, mw, shot) -> dict:
     poll = QtCore.QTimer()
     poll.timeout.connect(cancel)
     poll.start(100)
+    watch.names.clear()
+    t = time.perf_counter()
     Gui.runCommand("MoldTools_DeletePlane")
+    seconds = time.perf_counter() - t
     poll.stop()
     Gui.updateGui()
-    out["cancel"] = {**seen, "planes": len(holder.Planes), "plane_back": doc.getObject(name) is not None,
+    out["cancel"] = {**seen, "seconds": seconds, "recomputed": steps_recomputed(), "planes": len(holder.Planes), "plane_back": doc.getObject(name) is not None,
                      "parts_same": parts() == after, "stamps_same": {k: o.ResultStamp for k, o in objs.items()} == stamps,
                      "status": [o.Status for o in objs.values() if o.Status],
                      "undo_same": list(doc.UndoNames) == undo_before,
@@ -171,6 +181,9 @@ def plane_commands(doc, project, mw, shot) -> dict:
                      "deleted_planes": list(holder.DeletedPlanes)}
 
     plane = doc.getObject(name)
+    if plane is None:  # not cancelled: nothing more to delete
+        App.removeDocumentObserver(watch)
+        return out
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(plane)
     watch.names.clear()
@@ -183,5 +196,7 @@ def plane_commands(doc, project, mw, shot) -> dict:
                      "same_as_before_add": final == before, "recomputed": steps_recomputed(),
                      "undo": list(doc.UndoNames)[:1], "status": [o.Status for o in objs.values() if o.Status],
                      "touched": [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]}
+    # the progress dialogs of every recompute so far are gone from the main window
+    out["progress_dialogs_left"] = len(mw.findChildren(QtGui.QProgressDialog))
     App.removeDocumentObserver(watch)
     return out
