@@ -130,9 +130,9 @@ def main(args: dict) -> dict:
     parts = part_objects(project)
     out["part_vps"] = sorted({type(p.ViewObject.Proxy).__name__ for p in parts})
     out["arrows"] = [p.ViewObject.Proxy._arrow.getNumChildren() > 0 for p in parts if p.HasPull]
-    for o in doc.Objects:  # the parts alone
-        if o.ViewObject is not None and o not in parts and o is not project:
-            o.ViewObject.Visibility = False
+    for o in doc.Objects:  # the parts alone (the critical-edge shot hid them)
+        if o.ViewObject is not None and o is not project:
+            o.ViewObject.Visibility = o in parts
     out["shot_parts"] = shot("parts")
     Gui.runCommand("MoldTools_Explode")
     Gui.updateGui()
