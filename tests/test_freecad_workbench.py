@@ -199,3 +199,12 @@ def test_delete_plane(gui):
     assert "core" not in d["recomputed"] and "tbt" not in d["recomputed"] and "parts" in d["recomputed"]
     assert d["undo"] == ["Delete cutting plane"] and d["status"] == [] and d["touched"] == []
     assert gui.result["progress_dialogs_left"] == 0  # each recompute's dialog gone with it
+
+
+def test_the_worker_thread_touches_no_document_object(gui):
+    """The steps' functions run in a worker thread (gui/progress.py) during the add, the
+    cancelled delete and the delete: every object property was changed in the main thread."""
+    ran = gui.result["steps_run"]
+    assert {"parts", "pulls", "vents"} <= {label for label, _ in ran}
+    assert all(in_worker for _, in_worker in ran), ran
+    assert gui.result["changed_off_main_thread"] == []

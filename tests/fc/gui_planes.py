@@ -94,11 +94,26 @@ def plane_commands(doc, project, mw, shot) -> dict:
     from moldtools.fc.mold_part import part_objects
     from moldtools.fc.session import step_objects
 
+    import threading
+
+    from moldtools.gui import progress
+
     out: dict = {}
     objs = step_objects(project)
     holder = objs["parts"]
     watch = Recomputed()
     App.addDocumentObserver(watch)
+    # which thread runs each step's function (progress.CancellableRun hands it to a worker)
+    ran: list = []
+    call = progress.CancellableRun.__call__
+
+    def spy(self, label, work):
+        def noted():
+            ran.append([label, threading.current_thread() is not threading.main_thread()])
+            return work()
+        return call(self, label, noted)
+
+    progress.CancellableRun.__call__ = spy
 
     def parts() -> dict:
         return {p.PartName: p.Digest for p in part_objects(project)}
@@ -183,6 +198,7 @@ def plane_commands(doc, project, mw, shot) -> dict:
     plane = doc.getObject(name)
     if plane is None:  # not cancelled: nothing more to delete
         App.removeDocumentObserver(watch)
+        progress.CancellableRun.__call__ = call
         return out
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(plane)
@@ -198,5 +214,8 @@ def plane_commands(doc, project, mw, shot) -> dict:
                      "touched": [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]}
     # the progress dialogs of every recompute so far are gone from the main window
     out["progress_dialogs_left"] = len(mw.findChildren(QtGui.QProgressDialog))
+    out["changed_off_main_thread"] = watch.off_main[:20]
+    out["steps_run"] = ran
+    progress.CancellableRun.__call__ = call
     App.removeDocumentObserver(watch)
     return out

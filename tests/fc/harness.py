@@ -37,13 +37,25 @@ def run(main, gui: bool = False) -> None:
 
 
 class Recomputed:
-    """Names of the objects FreeCAD recomputed (a document observer's slotRecomputedObject)."""
+    """Names of the objects FreeCAD recomputed (a document observer's slotRecomputedObject),
+    and every object property changed from a thread other than the main one (FreeCAD calls
+    an observer in the thread that made the change: a worker must change none)."""
 
     def __init__(self) -> None:
+        import threading
+
         self.names: list[str] = []
+        self.off_main: list[str] = []
+        self._main = threading.main_thread()
 
     def slotRecomputedObject(self, obj) -> None:
         self.names.append(obj.Name)
+
+    def slotChangedObject(self, obj, prop) -> None:
+        import threading
+
+        if threading.current_thread() is not self._main:
+            self.off_main.append(f"{obj.Name}.{prop} in {threading.current_thread().name}")
 
 
 def screenshot(view, folder: str, name: str, size: tuple[int, int]) -> str:
