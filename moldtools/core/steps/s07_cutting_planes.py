@@ -259,9 +259,9 @@ class PlaneRecord:
         """The report's form (JSON); `from_dict` reads it back."""
         d = {"origin": self.origin.tolist(), "normal": self.normal.tolist(), "side": self.side,
              "source": self.source, "enabled": self.enabled,
-             # a user's plane names the part it splits before it is applied (no `into` yet)
+             # a user's plane names the part it splits before it is applied ("into": [] till then)
              "splits": (None if self.splits is None and self.into is None else
-                        {"from": self.splits, "into": None if self.into is None else list(self.into)}),
+                        {"from": self.splits, "into": list(self.into or ())}),
              "into_part": self.into_part.tolist(),
              "edge": None if self.edge is None else {"branch": self.edge[0], "edge": self.edge[1], "cut": self.side},
              "covers": [list(c) for c in self.covers]}
