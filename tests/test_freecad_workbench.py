@@ -161,8 +161,9 @@ def test_drag_preview_is_the_split_of_the_part_it_splits(gui):
 
 def test_add_plane_at_a_centerline_point(gui):
     """MoldTools_AddPlane on a picked centerline edge: one user plane across the centerline,
-    one part more; only the part it splits changed (its two halves), the steps before the
-    cutting planes and the core not recomputed; one undo step."""
+    one part more; before their pins only the part it splits changed (its two halves), with
+    them only those and the parts a pin joins to them; the steps before the cutting planes
+    and the core not recomputed; one undo step."""
     r = gui.result
     add = r["add"]
     assert r["add_active"] and not r["delete_active_on_centerline"]
@@ -170,9 +171,11 @@ def test_add_plane_at_a_centerline_point(gui):
     (plane,) = add["new_plane"]
     assert plane["source"] == "user" and plane["splits"] and len(plane["into"]) == 2 and not plane["note"]
     assert abs(np.dot(plane["normal"], add["branch_direction"])) > 0.7  # across the branch
-    assert add["changed"] == sorted(plane["into"]) and add["gone"] == []
+    assert add["unpinned_changed"] == sorted(plane["into"]) and add["gone"] == []
+    partners = {q for pairs in add["pin_pairs"] for pair in pairs if set(pair) & set(plane["into"]) for q in pair}
+    assert set(plane["into"]) <= set(add["changed"]) <= set(plane["into"]) | partners, add["changed"]
     assert plane["splits"] in plane["into"]  # the part keeps its name on one side
-    assert {"parts", "pulls", "assembly", "checks"} <= set(add["recomputed"])
+    assert {"parts", "pulls", "assembly", "pins", "checks"} <= set(add["recomputed"])
     assert not {"tree", "frame", "tbt", "body", "cutting_mesh", "criticality", "cutting_planes",
                 "core"} & set(add["recomputed"])
     assert add["undo"] == ["Add cutting plane"] and add["status"] == []

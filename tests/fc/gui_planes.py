@@ -118,6 +118,17 @@ def plane_commands(doc, project, mw, shot) -> dict:
     def parts() -> dict:
         return {p.PartName: p.Digest for p in part_objects(project)}
 
+    def unpinned() -> dict:  # the parts before their registration pins (the assembly's)
+        from moldtools.core.steps.s10_refine import AssessmentCache
+        from moldtools.fc import session
+
+        return {p.name: AssessmentCache.digest(p.mesh).hex() for p in session.result(project, "assembly").parts}
+
+    def pin_pairs() -> list:
+        from moldtools.fc import session
+
+        return [list(p.parts) for p in session.result(project, "pins").report.registered]
+
     def steps_recomputed() -> list:
         names = {o.Name: k for k, o in step_objects(project).items()}
         return sorted({names[n] for n in watch.names if n in names})
@@ -133,7 +144,7 @@ def plane_commands(doc, project, mw, shot) -> dict:
     Gui.Selection.addSelection(doc.Name, centerline.Name, f"Edge{index + 1}", *map(float, point))
     out["add_active"] = Gui.Command.get("MoldTools_AddPlane").isActive()
     out["delete_active_on_centerline"] = Gui.Command.get("MoldTools_DeletePlane").isActive()
-    before = parts()
+    before, unpinned_before, pairs_before = parts(), unpinned(), pin_pairs()
     planes_before = [p.Name for p in holder.Planes]
     watch.names.clear()
     t = time.perf_counter()
@@ -141,8 +152,9 @@ def plane_commands(doc, project, mw, shot) -> dict:
     Gui.updateGui()
     out["add_seconds"] = time.perf_counter() - t
     added = [p for p in holder.Planes if p.Name not in planes_before]
-    after = parts()
-    out["add"] = {"planes": [len(planes_before), len(holder.Planes)], "parts": [len(before), len(after)],
+    after, unpinned_after = parts(), unpinned()
+    out["add"] = {"unpinned_changed": sorted(n for n in unpinned_after if unpinned_before.get(n) != unpinned_after[n]),
+                  "pin_pairs": [pairs_before, pin_pairs()], "planes": [len(planes_before), len(holder.Planes)], "parts": [len(before), len(after)],
                   "new_plane": [{"source": p.Source, "splits": p.Splits, "into": list(p.Into), "note": p.Note,
                                  "normal": list(p.Normal), "origin": list(p.Origin)} for p in added],
                   "changed": sorted(n for n in after if before.get(n) != after[n]),
