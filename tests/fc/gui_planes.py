@@ -1,6 +1,7 @@
 """GUI under Xvfb: a cutting plane dragged in the 3D view (the preview of its split, then the
 parts), MoldTools_AddPlane at a picked centerline point, MoldTools_DeletePlane cancelled
-during its recompute and then done; called by gui_workbench after the whole procedure."""
+during its recompute and then done; called by gui_workbench after the whole procedure and
+by gui_plane_timing on a project made by make_project (for the figures)."""
 
 from __future__ import annotations
 
