@@ -173,7 +173,12 @@ def test_add_plane_at_a_centerline_point(gui):
     assert abs(np.dot(plane["normal"], add["branch_direction"])) > 0.7  # across the branch
     assert add["unpinned_changed"] == sorted(plane["into"]) and add["gone"] == []
     partners = {q for pairs in add["pin_pairs"] for pair in pairs if set(pair) & set(plane["into"]) for q in pair}
-    assert set(plane["into"]) <= set(add["changed"]) <= set(plane["into"]) | partners, add["changed"]
+    assert set(plane["into"]) <= set(add["changed"])
+    # any other part is the same to float noise: a neighbour of a half whose pull the
+    # assembly found again (equal to 1e-9) has its pins made again, their lengths ~1e-15 off
+    others = set(add["changed"]) - set(plane["into"]) - partners
+    assert all(add["moved_mm"][n] is not None and add["moved_mm"][n] < 1e-9 for n in others), \
+        {n: add["moved_mm"][n] for n in others}
     assert plane["splits"] in plane["into"]  # the part keeps its name on one side
     assert {"parts", "pulls", "assembly", "pins", "checks"} <= set(add["recomputed"])
     assert not {"tree", "frame", "tbt", "body", "cutting_mesh", "criticality", "cutting_planes",

@@ -130,6 +130,20 @@ def plane_commands(doc, project, mw, shot) -> dict:
 
         return [list(p.parts) for p in session.result(project, "pins").report.registered]
 
+    def pinned() -> dict:  # the final parts (with their pins), as the pins step made them
+        from moldtools.fc import session
+
+        return {p.name: p.mesh for p in session.result(project, "pins").parts}
+
+    def moved_by(a: dict, b: dict) -> dict:
+        """Per part in both: the largest vertex move (mm) from a to b, None if the meshes do
+        not have the same vertices and faces."""
+        out = {}
+        for n in set(a) & set(b):
+            same = a[n].vertices.shape == b[n].vertices.shape and np.array_equal(a[n].faces, b[n].faces)
+            out[n] = float(np.abs(a[n].vertices - b[n].vertices).max()) if same else None
+        return out
+
     def steps_recomputed() -> list:
         names = {o.Name: k for k, o in step_objects(project).items()}
         return sorted({names[n] for n in watch.names if n in names})
@@ -145,7 +159,7 @@ def plane_commands(doc, project, mw, shot) -> dict:
     Gui.Selection.addSelection(doc.Name, centerline.Name, f"Edge{index + 1}", *map(float, point))
     out["add_active"] = Gui.Command.get("MoldTools_AddPlane").isActive()
     out["delete_active_on_centerline"] = Gui.Command.get("MoldTools_DeletePlane").isActive()
-    before, unpinned_before, pairs_before = parts(), unpinned(), pin_pairs()
+    before, unpinned_before, pairs_before, pinned_before = parts(), unpinned(), pin_pairs(), pinned()
     planes_before = [p.Name for p in holder.Planes]
     watch.names.clear()
     t = time.perf_counter()
@@ -155,7 +169,8 @@ def plane_commands(doc, project, mw, shot) -> dict:
     added = [p for p in holder.Planes if p.Name not in planes_before]
     after, unpinned_after = parts(), unpinned()
     out["add"] = {"unpinned_changed": sorted(n for n in unpinned_after if unpinned_before.get(n) != unpinned_after[n]),
-                  "pin_pairs": [pairs_before, pin_pairs()], "planes": [len(planes_before), len(holder.Planes)], "parts": [len(before), len(after)],
+                  "pin_pairs": [pairs_before, pin_pairs()], "moved_mm": moved_by(pinned_before, pinned()),
+                  "planes": [len(planes_before), len(holder.Planes)], "parts": [len(before), len(after)],
                   "new_plane": [{"source": p.Source, "splits": p.Splits, "into": list(p.Into), "note": p.Note,
                                  "normal": list(p.Normal), "origin": list(p.Origin)} for p in added],
                   "changed": sorted(n for n in after if before.get(n) != after[n]),
