@@ -21,13 +21,22 @@ UPSTREAM = {"Lumen", "Centerline", "SimplifiedCenterline", "MainPlane", "TBTPart
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def fc_run(tmp_path_factory):
     from moldtools.core.sample import SampleParams, write_sample
 
     files = write_sample(tmp_path_factory.mktemp("sample"), SampleParams(target_triangles=60_000))
     args = {"lumen": str(files["lumen.stl"]), "centerline": str(files["centerline.csv"]),
             "offset_mm": OFFSET_MM, "wall_mm": WALL_MM}
-    return run_freecad("app_project.py", args, tmp_path_factory.mktemp("fc-project"), timeout_s=900).result
+    return run_freecad("app_project.py", args, tmp_path_factory.mktemp("fc-project"), timeout_s=900)
+
+
+@pytest.fixture(scope="module")
+def run(fc_run):
+    return fc_run.result
+
+
+def test_no_traceback(fc_run):
+    assert "Traceback" not in fc_run.log, fc_run.log[-3000:]
 
 
 def test_bad_parameter_refused_before_anything_is_added(run):
@@ -148,3 +157,17 @@ def test_export_writes_the_document_design(run):
         mesh = read_mesh(stl)
         assert mesh.is_watertight()
         assert mesh.volume() == pytest.approx(walled[part["name"]]["volume"], rel=1e-6)
+
+
+def test_core_plate_and_disk_are_part_shapes(run):
+    """The core plate (with its basin and bolt holes) and the connection disk are exact Part
+    shapes of the project, the volumes of the meshes cut from the same figures (0.01 mm
+    polygons), kept through save and reopen."""
+    for stage in ("built", "reopened"):
+        shapes = run[stage]["core_shapes"]
+        plate, disk = shapes["MoldTools::CorePlate"], shapes["MoldTools::ConnectionDisk"]
+        for s in (plate, disk):
+            assert s["type"] == "Part::Feature" and s["valid"] and s["solids"] == 1 and not s["touched"]
+        assert plate["volume"] == pytest.approx(shapes["plate_mesh_volume"], rel=1e-3)
+        assert disk["volume"] == pytest.approx(shapes["disk_mesh_volume"], rel=1e-3)
+        assert plate["faces"] > 6 + 4  # the box, the basin's faces, the holes' walls

@@ -96,7 +96,7 @@ def _criticality(obj, r, project) -> None:
     obj.EdgeThetaMins = [float(e.theta_min_deg) for e in r.critical]
 
 
-def _plane_size(project) -> float:
+def plane_size(project) -> float:
     # a square a little longer than the airway's diagonal crosses every part it can split
     return 1.2 * project.Lumen.Mesh.BoundBox.DiagonalLength
 
@@ -110,22 +110,23 @@ def _cutting_planes(obj, r, project) -> None:
     from moldtools.fc import session
     from moldtools.fc.cutting_plane import base_record, is_edited, same_plane, sync_planes
 
-    holder = _plane_holder(project)
+    holder = plane_holder(project)
     theta = [p for p in holder.Planes if p.Source == "theta"]
     obj.PlaneCount = len(r)
     if len(theta) == len(r) and all(same_plane(base_record(p), rec) for p, rec in zip(theta, r)):
         return
-    edited = [p.Label for p in holder.Planes if is_edited(p) and p.Source != "user"]
+    edited = [p.Label for p in holder.Planes if is_edited(p) and p.Source != "user"] + list(holder.DeletedPlanes)
+    holder.DeletedPlanes = []
     if edited:
         FreeCAD.Console.PrintWarning(f"MoldTools: the cutting planes were planned again; the edits of "
                                      f"{', '.join(edited)} were dropped\n")
     for p in theta:
         p.Offset, p.Tilt, p.Enabled = 0.0, 0.0, True
     sync_planes(holder, project, list(r), session.result(project, "criticality").critical,
-                session.result(project, "frame").normal, _plane_size(project))
+                session.result(project, "frame").normal, plane_size(project))
 
 
-def _plane_holder(project):
+def plane_holder(project):
     from moldtools.fc import session
 
     return next(o for o in session.step_objects(project).values() if "Planes" in o.PropertiesList)
@@ -140,7 +141,7 @@ def _pulls(obj, r, project) -> None:
     from moldtools.fc import session
     from moldtools.fc.cutting_plane import set_notes, sync_planes
 
-    holder = _plane_holder(project)
+    holder = plane_holder(project)
     parts_step = session.result(project, "parts")
     applied = parts_step.planes + r.extra_planes
     if session.planes(project) is None:
@@ -148,16 +149,43 @@ def _pulls(obj, r, project) -> None:
         # refinement's extra cuts become the editable planes
         theta = session.result(project, "criticality")
         sync_planes(holder, project, applied, theta.critical, session.result(project, "frame").normal,
-                    _plane_size(project))
+                    plane_size(project))
         holder.purgeTouched()  # its Planes were set after it ran: its result stands
     else:
         set_notes(holder.Planes, applied)
     obj.PartNames = [p.name for p in r.parts]
 
 
+def _shape_object(project, kind: str, label: str, shape):
+    """The project's Part::Feature of `kind` (its ObjectType; made if missing) set to `shape`."""
+    obj = next((o for o in project.Group if getattr(o, "ObjectType", "") == kind), None)
+    if obj is None:
+        obj = project.Document.addObject("Part::Feature", label)
+        obj.addProperty("App::PropertyString", "ObjectType", "Base", "MoldTools object type")
+        obj.setEditorMode("ObjectType", 2)
+        obj.ObjectType, obj.Label = kind, label
+        project.addObject(obj)
+    obj.Shape = shape
+    obj.purgeTouched()
+    return obj
+
+
 def _core(obj, r, project) -> None:
+    """The core's mesh, and its plate and the connection disk as exact Part shapes (B-rep
+    from the same figures, through the one OCP -> FreeCAD meeting point)."""
+    from moldtools.core.steps.s03_tbt_part import disk_brep
+    from moldtools.core.steps.s12_plate_features import plate_brep
+    from moldtools.fc import session
+    from moldtools.fc.brep_bridge import cq_to_part
+    from moldtools.fc.step_params import params_from_objects
+
     _mesh(obj, r.core)
     obj.NarrowestDiameter = float(r.narrowest_diameter_mm)
+    tbt, frame = session.result(project, "tbt"), session.result(project, "frame")
+    params = params_from_objects(session.step_objects(project)).core
+    plate = plate_brep(session.result(project, "body").plate_gross, tbt, frame, r.features, params)
+    _shape_object(project, "MoldTools::CorePlate", "CorePlate", cq_to_part(plate))
+    _shape_object(project, "MoldTools::ConnectionDisk", "ConnectionDisk", cq_to_part(disk_brep(tbt, frame)))
 
 
 def _assembly(obj, r, project) -> None:

@@ -118,12 +118,21 @@ def main(args: dict) -> dict:
 
     from moldtools.fc.mold_part import part_objects
 
+    # the critical edges (red, labelled) on the lumen and the centerline; the toolbar
+    shown = {lumen.Name, project.Centerline.Name, objs["criticality"].Name}
+    for o in doc.Objects:
+        if o.ViewObject is not None and o is not project:
+            o.ViewObject.Visibility = o.Name in shown
+    out["shot_critical"] = shot("critical_edges")
+    out["shot_toolbar"] = f"{args['tmp']}/toolbar.png"
+    toolbar.grab().save(out["shot_toolbar"])
+
     parts = part_objects(project)
     out["part_vps"] = sorted({type(p.ViewObject.Proxy).__name__ for p in parts})
     out["arrows"] = [p.ViewObject.Proxy._arrow.getNumChildren() > 0 for p in parts if p.HasPull]
-    for o in doc.Objects:  # the parts alone
-        if o.ViewObject is not None and o not in parts and o is not project:
-            o.ViewObject.Visibility = False
+    for o in doc.Objects:  # the parts alone (the critical-edge shot hid them)
+        if o.ViewObject is not None and o is not project:
+            o.ViewObject.Visibility = o in parts
     out["shot_parts"] = shot("parts")
     Gui.runCommand("MoldTools_Explode")
     Gui.updateGui()
@@ -143,43 +152,11 @@ def main(args: dict) -> dict:
     out["export_files"] = sorted(os.listdir(folder)) if os.path.isdir(folder) else []
     out["parts"] = {p.PartName: p.Volume.Value for p in parts}
 
-    # a cutting plane dragged in the 3D view: a press on its dragger, moves, a release, sent
-    # through the viewer's event manager (the dragger's own callbacks do the rest)
-    import numpy as np
+    # a cutting plane dragged in the 3D view, added, deleted (cancelled once)
+    from gui_planes import drag_plane, plane_commands
 
-    from moldtools.gui.plane_dragger import drag, screen_point
-
-    plane = next(p for p in objs["parts"].Planes if p.Source == "theta")
-    for o in doc.Objects:
-        if o.ViewObject is not None and o is not plane and o is not project:
-            o.ViewObject.Visibility = False
-    plane.ViewObject.Visibility = True
-    view.viewIsometric()
-    view.fitAll()
-    Gui.updateGui()
-    digests = {p.PartName: p.Digest for p in parts}
-    normal_before = list(plane.Normal)
-    Gui.ActiveDocument.setEdit(plane, 0)
-    Gui.updateGui()
-    editor = plane.ViewObject.Proxy.editor
-    out["drag_editor"] = type(editor).__name__
-    o, n = np.array(list(plane.Origin)), np.array(list(plane.Normal))
-    # from the rotate disc (around the edge, beside the plane) half a dragger away
-    start = screen_point(view, o - 0.5 * editor.scale * n)
-    t = time.perf_counter()
-    drag(view, start, (start[0] + 8, start[1] - 16))
-    Gui.updateGui()
-    out["drag_seconds"] = time.perf_counter() - t
-    out["drag_values"] = [plane.Offset.Value, plane.Tilt.Value]
-    out["drag_normals"] = [normal_before, list(plane.Normal)]
-    out["drag_shot"] = shot("plane_dragged")
-    Gui.ActiveDocument.resetEdit()
-    Gui.updateGui()
-    out["drag_editor_after"] = plane.ViewObject.Proxy.editor is None
-    parts = part_objects(project)
-    out["drag_changed"] = sorted(p.PartName for p in parts if digests.get(p.PartName) != p.Digest)
-    out["drag_undo"] = list(doc.UndoNames)[:1]
-    out["drag_touched"] = [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]
+    out.update(drag_plane(doc, project, view, shot, lumen))
+    out.update(plane_commands(doc, project, mw, shot))
 
     Gui.updateGui()
     report = mw.findChild(QtGui.QTextEdit, "Report view")
