@@ -67,6 +67,11 @@ def test_pins_register_the_block_pair_and_name_why_the_others_have_none(blocks):
     assert pairs[("T", "P")].why == "edge"  # too small for a pin with its wall
     assert all(p.reason for p in pinned.report.unregistered)
     assert pinned.report.summary().startswith("pins: 1 pairs registered (2 pins), 3 not (2 slides along the face, ")
+    # one warning for the three, naming each pair and its reason
+    (warning,) = pinned.report.warnings
+    assert warning.startswith("pins: 3 of 4 pairs of parts sharing a parting face are not registered")
+    assert all(f"{a}-{b} (" in warning for a, b in (("S", "P"), ("S", "Q"), ("T", "P")))
+    assert "T-P (face too small)" in warning
     # only P and Q changed; the others are the same objects
     assert {n for n in parts if pinned.parts[n] is not parts[n]} == {"P", "Q"}
 

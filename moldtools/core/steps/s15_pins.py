@@ -421,10 +421,12 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
             if current[n] not in finals:
                 finals[current[n]] = printable(n, TriMesh.from_manifold(solids[n]))
             out[n] = finals[current[n]]
-    for pair in pairs:
-        if not pair.pins:
-            warnings.append(f"pins: parts {pair.hole_in} and {pair.pin_on} are not registered: {pair.hole_in} (off "
-                            f"first) {pair.reason}")
+    # one line for all of them (the reasons in full are in report.json["registration"])
+    bare = [f"{p.hole_in}-{p.pin_on} ({_WHY[p.why][0]})" for p in pairs if not p.pins]
+    if bare:
+        warnings.append(f"pins: {len(bare)} of {len(pairs)} pairs of parts sharing a parting face are not registered "
+                        f"(nothing keeps them from shifting sideways there; report.json registration says why): "
+                        + ", ".join(bare))
     moves = check_pin_moves(pairs, out, pulls, order, assembly)
     report = PinReport(pairs, moves, params.pin_diameter_mm, time.perf_counter() - t0, warnings)
     return PinnedMold(out, clearances, report)
