@@ -12,7 +12,7 @@ import pytest
 
 from moldtools.core.case import load_case
 from moldtools.core.design_params import DesignParams
-from moldtools.core.geometry.distance import across_frame
+from moldtools.core.geometry.distance import MeshDistance, across_frame
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.printable import as_written
 from moldtools.core.geometry.solids import cylinder
@@ -39,7 +39,7 @@ def _blocks():
               "S": _box((40, 0, 0), (60, 40, 20)), "T": _box((-2, 0, 14), (0, 2, 16))}
     parts = {n: TriMesh.from_manifold(s) for n, s in solids.items()}
     pulls = {"P": Z, "Q": -Z, "S": Z, "T": -X}
-    return parts, pulls, ["T", "S", "P", "Q"], TriMesh.from_manifold(cavity)
+    return parts, pulls, ["T", "S", "P", "Q"], MeshDistance(TriMesh.from_manifold(cavity))
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +115,7 @@ def _check_pinned_pair(before: dict[str, TriMesh], after: dict[str, TriMesh], pa
 def test_block_pins_stand_on_q_in_through_holes_of_p_that_slide_off_and_register(blocks):
     parts, pulls, _, cavity, pinned = blocks
     pair = _pairs(pinned.report)[("P", "Q")]
-    _check_pinned_pair(parts, pinned.parts, pair, pulls, cavity.to_manifold(), PARAMS)
+    _check_pinned_pair(parts, pinned.parts, pair, pulls, cavity.mesh.to_manifold(), PARAMS)
     # the hole goes through P (10 mm along +z), the pin reaches pin_length_mm into it
     for pin in pair.pins:
         assert pin.hole_to_mm > 10.0 and pin.tip_mm == pytest.approx(PARAMS.pin_length_mm)

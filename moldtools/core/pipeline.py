@@ -318,7 +318,7 @@ def _pins(assembly: AssemblyStep, bolts: BoltsStep, params: DesignParams, previo
     memo = previous["pins"].memo if previous is not None and "pins" in previous else {}
     meshes = {p.name: p.mesh for p in assembly.parts}
     pinned = pin_mold(meshes, {p.name: p.pull.direction for p in assembly.parts}, assembly.report.order,
-                      bolts.pulls.tbt.gross, params.pins, params.assembly, memo)
+                      assembly.memo["cavity"].distance, params.pins, params.assembly, memo)
     parts = [p if pinned.parts[p.name] is p.mesh else replace(p, mesh=pinned.parts[p.name]) for p in assembly.parts]
     demolds = {n: d for n, d in assembly.demolds.items() if pinned.parts[n] is meshes[n]}
     return PinsStep(parts, body_without(bolts.body, pinned.clearances), demolds, pinned.report, memo)

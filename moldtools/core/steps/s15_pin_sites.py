@@ -6,7 +6,7 @@ the assembly finds them). It is sampled at points; a point is a site for a pin a
 d when d leaves the face into P steeply enough (`min_cos`: the pin's tilt from the face normal)
 and the pin's hole with its wall (radius `reach_mm`) keeps clear of the face's edge (where P
 and Q stop touching: the cavity, another part or the outside) and of the cavity. A site's
-margin is how much room is left beyond that; `pin_stage` checks the whole pin and hole on the
+margin is how much room is left beyond that; `s15_pins` checks the whole pin and hole on the
 solids.
 """
 

@@ -245,13 +245,12 @@ class PinnedMold:
     report: PinReport
 
 
-def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, params: PinParams,
+def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, far: float, params: PinParams,
          assembly: AssemblyParams) -> Pin | str:
-    """The pin at `site` if it fits P (`p_solid`) and P with Q (`both`), else why not."""
+    """The pin at `site` if it fits P (`p_solid`) and P with Q (`both`), else why not; `far`
+    bounds any path through P (its box's diagonal and more)."""
     r, rh, reach = params.radius_mm, params.hole_radius_mm, params.reach_mm
     tan = math.sqrt(max(1.0 - site.cos_tilt**2, 0.0)) / site.cos_tilt
-    lo, hi = solid_box(p_solid)
-    far = float(np.linalg.norm(hi - lo)) + 1.0
     inside = 1e-3  # the ray starts just inside P: its first crossing is where it leaves P
     hits = p_solid.ray_cast(tuple(site.point + inside * d), tuple(site.point + far * d))
     out = next((h for h in hits if h.crossing < 0), None)
@@ -326,10 +325,12 @@ def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid:
     clearances: list[m3d.Manifold] = []
     why: Counter = Counter()
     both = p_solid + q_solid
+    lo, hi = solid_box(p_solid)  # the holes only take from P: its first box bounds every ray
+    far = float(np.linalg.norm(hi - lo)) + 1.0
     while len(pins) < params.pins_per_pair:
         pin, tries = None, 0
         for site in _candidates(sites, pins, 2.0 * params.reach_mm):
-            fitted = _fit(site, p_solid, both, d, params, assembly)
+            fitted = _fit(site, p_solid, both, d, far, params, assembly)
             if isinstance(fitted, Pin):
                 pin = fitted
                 break
@@ -358,19 +359,20 @@ def _key(*parts: bytes) -> bytes:
 
 
 def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], order: list[str],
-             cavity: TriMesh, params: PinParams, assembly: AssemblyParams, memo: dict | None = None) -> PinnedMold:
+             cavity: MeshDistance, params: PinParams, assembly: AssemblyParams, memo: dict | None = None
+             ) -> PinnedMold:
     """Pins for every pair of `parts` sharing a parting face (see the module docstring); `order`
-    the removal order (parts not in it are locked), `cavity` the TBT gross shape. `memo` (kept
-    by the caller between runs) lets a pair whose parts did not change keep its pins."""
+    the removal order (parts not in it are locked), `cavity` the TBT gross shape's distance (the
+    assembly's, built once per design). `memo` (kept by the caller between runs) lets a pair
+    whose parts did not change keep its pins."""
     # here, not at the top: s10_refine imports the design parameters, which hold PinParams
     from moldtools.core.steps.s10_refine import AssessmentCache
 
     t0 = time.perf_counter()
     memo = {} if memo is None else memo
-    if memo.get("cavity") is None or memo["cavity"].mesh is not cavity:
+    if memo.get("cavity") is not cavity:
         memo.clear()
-        memo["cavity"] = MeshDistance(cavity)
-    cav = memo["cavity"]
+        memo["cavity"] = cavity
     rank = {n: i for i, n in enumerate(list(order) + sorted(set(parts) - set(order)))}
     keys = {n: AssessmentCache.digest(m) for n, m in parts.items()}
     param_key = repr(params).encode()
@@ -404,7 +406,7 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
                     for n in (p, q):
                         if n not in solids:
                             solids[n] = parts[n].to_manifold()
-                    done = _pin_pair(face, parts[p], solids[p], solids[q], np.asarray(d, float), cav, params, assembly)
+                    done = _pin_pair(face, parts[p], solids[p], solids[q], np.asarray(d, float), cavity, params, assembly)
                 known_pairs[key] = done
             pins, reason, p_after, q_after, cut = done
             pairs.append(PairPins(p, q, face.area_mm2, list(pins), reason, locked))
