@@ -41,8 +41,14 @@ class DesignParams:
     materials: MaterialsParams = field(default_factory=MaterialsParams)
     # theta is checked only at centerline edges: a part that still fails (no pull cone, or it
     # comes too close to the cast when pulled) is cut again through where it fails
-    # (`_fix_planes`), at most this many extra cuts in all
+    # (`fix_planes`), at most this many extra cuts in all
     max_extra_cuts: int = 10
+    # parts can still hold each other among rigid neighbours (no removal order): a locked part
+    # is cut through where it is held (`s13_unlock`), at most this many cuts in all. Each kept
+    # cut frees at least a min_extra_part_mm3 piece, so the budget bounds the time (a removal
+    # plan a candidate, ~3 s at 200k); 12 is about the parts a child airway's mold has (13-16
+    # on the sample), i.e. room to cut each once
+    max_unlock_cuts: int = 12
     # an extra cut must not leave a crumb: both halves at least this big (a piece of a few mm3
     # is hard to print, to find and to place)
     min_extra_part_mm3: float = 100.0
@@ -50,9 +56,11 @@ class DesignParams:
     def validate(self) -> None:
         """InputError naming the first parameter, of any step, that makes no sense."""
         check_numbers(self, "design", non_negative=("simplify_tol_mm", "min_extra_part_mm3"))
-        if not (isinstance(self.max_extra_cuts, int) and self.max_extra_cuts >= 0):
-            raise InputError(f"design parameter max_extra_cuts = {self.max_extra_cuts!r} must be a whole number >= 0",
-                             fix="give max_extra_cuts as 0 or more (its default: 10)")
+        for name, default in (("max_extra_cuts", 10), ("max_unlock_cuts", 12)):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
+                raise InputError(f"design parameter {name} = {value!r} must be a whole number >= 0",
+                                 fix=f"give {name} as 0 or more (its default: {default})")
         for step in (self.wall, self.tbt, self.body, self.cutting, self.criticality, self.clean, self.pull,
                      self.core, self.assembly, self.checks, self.vents, self.pins, self.materials):
             step.validate()

@@ -47,6 +47,7 @@ from moldtools.core.steps.s12_core import CoreResult, build_core
 from moldtools.core.steps.s12_plate_features import Bolt, drill_parts
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s13_disassembly import PLATE, plan_disassembly
+from moldtools.core.steps.s13_unlock import unlock_parts
 from moldtools.core.steps.s14_vents import VentReport, vent_mold
 from moldtools.core.steps.s15_pins import PinReport, pin_mold
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
@@ -108,6 +109,9 @@ class PullsStep:
     warnings: list[str]
     lumen_distance: LumenDistance = field(repr=False)
     assessments: AssessmentCache = field(repr=False)
+    # the cavity surface, cones and removal plans by content the unlocking search made: the
+    # assembly step's memo to start from (empty when no search ran)
+    plans: dict = field(default_factory=dict, repr=False)
 
 
 @dataclass(frozen=True)
@@ -193,14 +197,26 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
                            cache=cache)
     # an extra cut can leave an enclosed island too (it touches no part: no pull is affected)
     final, tbt, notes = fill_enclosed_islands(refined.parts, parts.tbt, body, frame)
+    found_pulls, found_demolds, records, warnings = refined.pulls, refined.demolds, refined.records, refined.warnings
+    plans: dict = {}
+    if planes is None:  # the cuts that free parts holding each other, searched like the refinement's
+        cavity = CavitySurface(tbt.gross)
+        unlocked = unlock_parts(final, refined.pulls, refined.demolds, cavity, body.plate_gross, frame, tree.tree,
+                                lumen, params, cache)
+        if unlocked.records:
+            final, tbt, more = fill_enclosed_islands(unlocked.parts, tbt, body, frame)
+            notes += more
+        found_pulls, found_demolds = unlocked.pulls, unlocked.demolds
+        records, warnings = records + unlocked.records, warnings + unlocked.warnings
+        if cavity.mesh is tbt.gross:  # what the assembly step can start from
+            plans = {"cavity": cavity, "cones": unlocked.cones, "disassembly": unlocked.memo}
     # checked as they will be written (see moldtools.core.geometry.printable)
-    mold = [MoldPart(name, printable(name, mesh), refined.pulls[name]) for name, mesh in final.items()]
+    mold = [MoldPart(name, printable(name, mesh), found_pulls[name]) for name, mesh in final.items()]
     tbt = replace(tbt, part=printable("tbt_part", tbt.part))
     # the refinement already moved every final part along its pull: reuse that unless
     # printable changed the mesh
-    demolds = {p.name: refined.demolds[p.name] for p in mold
-               if p.mesh is final[p.name] and p.name in refined.demolds}
-    return PullsStep(mold, tbt, refined.records, demolds, refined.warnings + notes, lumen, cache)
+    demolds = {p.name: found_demolds[p.name] for p in mold if p.mesh is final[p.name] and p.name in found_demolds}
+    return PullsStep(mold, tbt, records, demolds, warnings + notes, lumen, cache, plans)
 
 
 def _core(tbt: TBTResult, body, tree: TreeStep, frame, params: DesignParams) -> CoreResult:
@@ -278,7 +294,7 @@ def _assembly(bolts: BoltsStep, frame, tree: TreeStep, params: DesignParams, pre
     lies inside the silicone, which keeps every mold part >= the wall away from it. The bolts
     are out before the mold is opened."""
     pulls, body = bolts.pulls, bolts.body
-    memo = previous["assembly"].memo if previous is not None and "assembly" in previous else {}
+    memo = previous["assembly"].memo if previous is not None and "assembly" in previous else dict(pulls.plans)
     meshes = {p.name: p.mesh for p in pulls.parts}
     cavity = memo.get("cavity")
     if cavity is None or cavity.mesh is not pulls.tbt.gross:

@@ -49,7 +49,7 @@ class CuttingPlaneProxy(StatelessProxy):
         Prop("App::PropertyBool", "Enabled", GROUP, "Cut with this plane (a disabled plane is kept and skipped)"),
         Prop("App::PropertyDistance", "Offset", GROUP, "Move the plane along its normal"),
         Prop("App::PropertyAngle", "Tilt", GROUP, "Turn the plane about its critical edge"),
-        Prop("App::PropertyString", "Source", GROUP, "theta (a critical edge), refinement or user", read_only=True),
+        Prop("App::PropertyString", "Source", GROUP, "theta (a critical edge), refinement (a part the cast holds), assembly (parts that hold each other) or user", read_only=True),
         Prop("App::PropertyString", "Side", GROUP, "Part side it cuts: A (+ main normal) or B", read_only=True),
         Prop("App::PropertyString", "Splits", GROUP, "Sub-part it splits (once applied)", read_only=True),
         Prop("App::PropertyStringList", "Into", GROUP, "Names of the two halves (positive side first)",

@@ -20,12 +20,13 @@ from moldtools.core.errors import InputError
 from moldtools.fc.properties import Prop
 
 # DesignParams field -> the step that first reads it (see the module docstring). `checks` and
-# `pull` are read by the refinement inside the pulls step; the extra-cut limits also by the
+# `pull` are read by the refinement inside the pulls step, `assembly` by its removal plans; the extra-cut limits also by the
 # parts step, which replays the extra cuts of an edited design.
 OWNERS: dict[str, str] = {
     "simplify_tol_mm": "tree", "wall": "tbt", "tbt": "tbt", "body": "body", "cutting": "cutting_mesh",
-    "criticality": "criticality", "clean": "parts", "max_extra_cuts": "parts", "min_extra_part_mm3": "parts",
-    "pull": "pulls", "checks": "pulls", "core": "core", "assembly": "assembly", "vents": "vents",
+    "criticality": "criticality", "clean": "parts", "max_extra_cuts": "parts", "max_unlock_cuts": "parts",
+    "min_extra_part_mm3": "parts",
+    "pull": "pulls", "checks": "pulls", "core": "core", "assembly": "pulls", "vents": "vents",
     "pins": "pins",
     # read by no step, only by the report: on the last step, so a change re-runs the least
     "materials": "checks",
@@ -80,6 +81,7 @@ TOOLTIPS: dict[str, str] = {
     "sliver_mm3": "Pieces of the booleans smaller than this are dropped as debris",
     "min_contact_mm2": "Least shared face area that counts as two pieces touching",
     "max_extra_cuts": "Most extra cuts the refinement may add where a part does not come off",
+    "max_unlock_cuts": "Most extra cuts made where the parts hold each other (no removal order)",
     "min_extra_part_mm3": "An extra cut must leave both halves at least this big",
     "radius_mm": "Branch radius of Eq. 1 for every facet (automatic: the nearest branch's)",
     "facet_tol_mm": "A part face is a cavity facet if it lies this close to the cavity",

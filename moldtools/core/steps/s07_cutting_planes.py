@@ -194,8 +194,9 @@ def _split(solid, plane: PlaneRecord) -> tuple[list, list, int]:
 
 
 # where a plane came from: a critical edge's theta (paper 3.3.1), the refinement of a part
-# that still did not come off (moldtools.core.steps.s10_refine), or a user who added it
-SOURCES = ("theta", "refinement", "user")
+# that still did not come off the cast (moldtools.core.steps.s10_refine), a cut that frees
+# parts holding each other (s13_unlock), or a user who added it
+SOURCES = ("theta", "refinement", "assembly", "user")
 
 
 @dataclass

@@ -4,7 +4,7 @@ theta is checked only at centerline edges, in one plane each (paper 3.3.1); wher
 wraps the cast (a crotch, a blind end, a short branch) the demolding move of
 `moldtools.core.steps.s11_checks` is the truth. Each part's pull is found from its cone LP and checked
 by moving the part; a failed move is learnt as one more row of the LP; a part that still
-fails is cut through where it fails (`_fix_planes`), the first candidate whose halves both
+fails is cut through where it fails (`fix_planes`), the first candidate whose halves both
 come off being kept (`refine_parts`).
 """
 
@@ -34,7 +34,7 @@ REPORT_VERSION = 1
 
 
 @dataclass
-class _Refined:
+class Refined:
     parts: dict[str, TriMesh]
     pulls: dict[str, PullResult]
     demolds: dict[str, DemoldCheck]  # of the final parts with a pull direction
@@ -55,7 +55,7 @@ def _nearest_centerline(tree: CenterlineTree, where: np.ndarray) -> tuple[float,
     return best
 
 
-def _fix_planes(tree: CenterlineTree, frame: MainFrame, side: str, where: np.ndarray,
+def fix_planes(tree: CenterlineTree, frame: MainFrame, side: str, where: np.ndarray,
                 pull: PullResult, others: list[np.ndarray]) -> list[CuttingPlane]:
     """Candidate extra cuts for a part failing at `where`. theta is only checked at centerline
     edges, in one plane each; where a part still wraps the cast (a crotch, a blind end, a
@@ -132,7 +132,7 @@ def approach_limit(direction: np.ndarray, demold: DemoldCheck) -> ApproachLimit:
 
 
 @dataclass
-class _Assessed:
+class Assessed:
     """A part's pull direction and, if it has one, its demolding check."""
 
     pull: PullResult
@@ -164,13 +164,13 @@ class _Assessed:
 
 
 class AssessmentCache:
-    """Assessments (`_assess`) by part name, part mesh and cavity mesh (their contents): a part
+    """Assessments (`assess_part`) by part name, part mesh and cavity mesh (their contents): a part
     that a plane edit left exactly as it was, beside the same cavity, is not pulled and moved
     again. Valid for one case and one set of parameters (the pipeline hands one run's cache
     to the next run of the same case and parameters only)."""
 
     def __init__(self) -> None:
-        self._done: dict[tuple[str, bytes, bytes], _Assessed] = {}
+        self._done: dict[tuple[str, bytes, bytes], Assessed] = {}
 
     @staticmethod
     def digest(mesh: TriMesh) -> bytes:
@@ -179,15 +179,15 @@ class AssessmentCache:
         h.update(mesh.faces.tobytes())
         return h.digest()
 
-    def get(self, name: str, mesh: TriMesh, cavity: bytes, compute: Callable[[], "_Assessed"]) -> "_Assessed":
+    def get(self, name: str, mesh: TriMesh, cavity: bytes, compute: Callable[[], "Assessed"]) -> "Assessed":
         k = (name, self.digest(mesh), cavity)
         if k not in self._done:
             self._done[k] = compute()
         return self._done[k]
 
 
-def _assess(name: str, part: TriMesh, cavity: CavitySurface, frame: MainFrame, tree: CenterlineTree,
-            lumen: LumenDistance, params: DesignParams) -> _Assessed:
+def assess_part(name: str, part: TriMesh, cavity: CavitySurface, frame: MainFrame, tree: CenterlineTree,
+            lumen: LumenDistance, params: DesignParams) -> Assessed:
     """Pull direction from the cone, checked by moving the part; a failed move adds its
     approach to the cone (`approach_limit`) and the cone is solved again, up to
     LEARN_ROUNDS times. The best direction found is kept (a failure is cut later)."""
@@ -197,9 +197,9 @@ def _assess(name: str, part: TriMesh, cavity: CavitySurface, frame: MainFrame, t
     for _ in range(LEARN_ROUNDS + 1):
         pull = cone.solve(limits)
         if pull.direction is None:
-            return best or _Assessed(pull, None, list(limits))
+            return best or Assessed(pull, None, list(limits))
         demold = check_demold(name, part, pull.direction, lumen, params.checks, params.wall)
-        found = _Assessed(pull, demold, list(limits))
+        found = Assessed(pull, demold, list(limits))
         if best is None or found.clearance > best.clearance:
             best = found
         if demold.passed:
@@ -213,7 +213,7 @@ def _next_name(side: str, names) -> str:
     return f"{side}{max(used, default=0) + 1}"
 
 
-def _cut_part(name: str, part: TriMesh, plane: PlaneRecord, names: set[str], params: DesignParams
+def cut_part(name: str, part: TriMesh, plane: PlaneRecord, names: set[str], params: DesignParams
               ) -> tuple[dict[str, TriMesh], dict[str, TriMesh], PlaneRecord, list[str]] | None:
     """`part` cut by `plane` into two cleaned solids, named as the record says or else `name`
     and the next free name of its side; pieces touching neither half apart
@@ -234,7 +234,7 @@ def _cut_part(name: str, part: TriMesh, plane: PlaneRecord, names: set[str], par
     return kept, {n: m for n, m in cleaned.items() if n not in halves}, rec, notes
 
 
-def _merge_into_neighbours(parts: dict[str, TriMesh], islands: dict[str, TriMesh],
+def merge_into_neighbours(parts: dict[str, TriMesh], islands: dict[str, TriMesh],
                            params: DesignParams) -> tuple[list[str], list[str]]:
     """Merge pieces a cut left touching neither half into the part they touch most (in place
     in `parts`; one touching none stays a part of its own). Returns the names of the parts that
@@ -279,7 +279,7 @@ def replay_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord], params: De
             continue
         key = (plane.key(), AssessmentCache.digest(parts[plane.splits]), tuple(sorted(parts)))
         if key not in memo:
-            memo[key] = _cut_part(plane.splits, parts[plane.splits], plane, set(parts), params)
+            memo[key] = cut_part(plane.splits, parts[plane.splits], plane, set(parts), params)
         cut = memo[key]
         if cut is None:
             applied.append(replace(plane, note=f"the plane misses part {plane.splits} or leaves a crumb", pieces=None))
@@ -288,15 +288,15 @@ def replay_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord], params: De
         applied.append(rec)
         del parts[plane.splits]
         parts.update(halves)
-        warnings += notes + _merge_into_neighbours(parts, islands, params)[1]
+        warnings += notes + merge_into_neighbours(parts, islands, params)[1]
     return parts, applied, warnings
 
 
 def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tree: CenterlineTree,
                  lumen: LumenDistance, params: DesignParams, search: bool = True,
-                 cache: AssessmentCache | None = None) -> _Refined:
+                 cache: AssessmentCache | None = None) -> Refined:
     """Pull directions of all parts; with `search`, a part that still fails is cut through its
-    failure point (`_fix_planes`): the first candidate whose halves both come off is taken,
+    failure point (`fix_planes`): the first candidate whose halves both come off is taken,
     else the one whose worse half comes off best if it improves on the uncut part; at most
     params.max_extra_cuts extra cuts in all."""
     parts = dict(parts)
@@ -305,8 +305,8 @@ def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tr
 
     cavity_digest = cache.digest(tbt.gross)
 
-    def assess(n: str, mesh: TriMesh) -> _Assessed:
-        return cache.get(n, mesh, cavity_digest, lambda: _assess(n, mesh, cavity, frame, tree, lumen, params))
+    def assess(n: str, mesh: TriMesh) -> Assessed:
+        return cache.get(n, mesh, cavity_digest, lambda: assess_part(n, mesh, cavity, frame, tree, lumen, params))
     state = {name: assess(name, mesh) for name, mesh in parts.items()}
     records: list[PlaneRecord] = []
     warnings: list[str] = []
@@ -322,9 +322,9 @@ def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tr
             where = state[name].failure
             best = None
             reason = f"part {name} failed demolding at {np.round(where, 2).tolist()}"
-            for candidate in _fix_planes(tree, frame, name[0], where, state[name].pull, state[name].others):
+            for candidate in fix_planes(tree, frame, name[0], where, state[name].pull, state[name].others):
                 plane = PlaneRecord.from_plane(candidate, "refinement", name, reason)
-                cut = _cut_part(name, parts[name], plane, set(parts), params)
+                cut = cut_part(name, parts[name], plane, set(parts), params)
                 if cut is None:
                     continue
                 halves, islands, rec, notes = cut
@@ -356,9 +356,9 @@ def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tr
             del parts[name], state[name]
             parts.update(halves)
             state.update(scored)
-            changed, notes = _merge_into_neighbours(parts, islands, params)
+            changed, notes = merge_into_neighbours(parts, islands, params)
             warnings += notes
             state.update({n: assess(n, parts[n]) for n in changed})
     pulls = {n: state[n].pull for n in parts}
     demolds = {n: state[n].demold for n in parts if state[n].demold is not None}
-    return _Refined(parts, pulls, demolds, records, warnings)
+    return Refined(parts, pulls, demolds, records, warnings)

@@ -6,9 +6,9 @@ The demolding check (s11) moves each part alone past the compliant silicone. Mol
 rigid against each other and against the core's plate (it sits in the body's recess while
 the cast is demolded; the rest of the core is inside the silicone, a wall away from every
 part): a part moved along its pull must not run into anything still in place.
-A part moved along its pull to where its box leaves every other box is checked against each
-obstacle at travels of 0.25 mm doubling up to there (and at the end): the obstacle blocks it
-if they share more than `overlap_mm3` at one of them (`first_block`). Where two parts touch,
+A part moved along its pull is checked against each obstacle at travels of 0.25 mm doubling
+up to where its box leaves the obstacle's (and there): the obstacle blocks it if they share
+more than `overlap_mm3` at one of them (`first_block`). Where two parts touch,
 the faces that press on a neighbour (`contact_normals`) are rows of the pull LP (s09).
 A thin obstacle wholly between two sampled travels is not seen (a limit of the sampling;
 travels 0.25, 0.5, 1, 2 ... mm catch anything at least as deep as the next gap).
@@ -55,22 +55,27 @@ class Blocking:
     by: str
     travel_mm: float
     overlap_mm3: float
+    at: np.ndarray  # the centre of the shared volume's box, where the part starts (mm)
 
     def to_dict(self) -> dict:
         return {"part": self.part, "by": self.by, "travel_mm": round(self.travel_mm, 3),
-                "overlap_mm3": float(f"{self.overlap_mm3:.3g}")}
+                "overlap_mm3": float(f"{self.overlap_mm3:.3g}"), "at_mm": np.round(self.at, 2).tolist()}
 
 
 @dataclass
 class AssemblyReport:
     """order: part names in removal order (as far as one exists); locked: the parts that never
-    come free; blocking: every (part, obstacle) pair found, at its first blocking travel."""
+    come free; blocking: every (part, obstacle) pair found, at its first blocking travel.
+    `held_at`/`tried`: where each locked part is held and the approaches it failed on, for
+    the cuts that free it (`s13_unlock`)."""
 
     order: list[str]
     locked: list[str]
     blocking: list[Blocking]
     time_s: float
     warnings: list[str] = field(default_factory=list)
+    held_at: dict[str, np.ndarray] = field(default_factory=dict)  # where each locked part is held
+    tried: dict[str, list[np.ndarray]] = field(default_factory=dict)  # its failed approaches (points)
 
     @property
     def passed(self) -> bool:
@@ -84,6 +89,7 @@ class AssemblyReport:
     def to_dict(self) -> dict:
         return {"passed": self.passed, "order": self.order, "locked": self.locked,
                 "why": {n: next((w for w in self.warnings if f"part {n} " in w), "") for n in self.locked},
+                "held_at_mm": {n: np.round(p, 2).tolist() for n, p in self.held_at.items()},
                 "blocking": [b.to_dict() for b in self.blocking], "time_s": round(self.time_s, 3)}
 
 
@@ -121,9 +127,9 @@ def sampled_travels(first: float, end: float) -> list[float]:
 
 
 def first_block(solid, d: np.ndarray, box: tuple, other, other_box: tuple, travels: list[float],
-                params: "AssemblyParams") -> tuple[float, float] | None:
-    """(travel, shared mm3) at the first sampled travel where `solid` moved along d runs into
-    `other`, or None. Running into means sharing more than `overlap_mm3`, in a layer thicker
+                params: "AssemblyParams") -> tuple[float, float, np.ndarray] | None:
+    """(travel, shared mm3, where: the shared volume's box centre moved back by the travel) at
+    the first sampled travel where `solid` moved along d runs into `other`, or None. Running into means sharing more than `overlap_mm3`, in a layer thicker
     than `interference_mm` (twice the shared volume over its surface area: the thickness of a
     thin layer): a face pressed into the other grows a layer as the travel grows, a texture of
     the surface (a fold of the parting surface a few 0.01 mm high) does not."""
@@ -131,9 +137,11 @@ def first_block(solid, d: np.ndarray, box: tuple, other, other_box: tuple, trave
     for t in travels:
         if np.any(hi + t * d < olo) or np.any(ohi < lo + t * d):
             continue
-        v = interference(solid.translate(tuple(float(c) for c in t * d)) ^ other, params)
+        shared = solid.translate(tuple(float(c) for c in t * d)) ^ other
+        v = interference(shared, params)
         if v:
-            return t, v
+            slo, shi = solid_box(shared)
+            return t, v, 0.5 * (slo + shi) - t * d
     return None
 
 

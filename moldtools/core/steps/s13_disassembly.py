@@ -18,7 +18,7 @@ touched or ran into has come off since (its LP and moves are otherwise the same)
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -52,15 +52,19 @@ class _Trial:
     blockers: set[str]  # what its move ran into (empty: it comes off)
     touching: set[str]  # the neighbours whose faces gave it rigid rows
     blocking: list[Blocking] = field(default_factory=list)
+    # where it is held (a part that does not come off): its first contact with what it runs
+    # into, or its closest approach to the lumen on its last pull tried, or the cast facet
+    # that binds its cone; None if none of these is known
+    held_at: np.ndarray | None = None
+    tried: list[np.ndarray] = field(default_factory=list)  # the failed approaches learnt from
 
 
-def _try(name: str, mesh: TriMesh, cone: PartCone, refined: PullResult, known: DemoldCheck | None,
-         rigid_rows: dict[str, np.ndarray], in_place: dict[str, object], boxes: dict, solid, lumen: LumenDistance,
-         params: DesignParams) -> _Trial:
-    """The part's pull with the rigid rows of the neighbours in place (the refinement's own,
-    with its lumen move `known`, where it slides along them all), its lumen move (learning
-    from a failed one, as s10 does) and its move past the obstacles in place."""
-    touching = {n for n in in_place if n in rigid_rows}
+def _pull_among(name: str, mesh: TriMesh, cone: PartCone, refined: PullResult, known: DemoldCheck | None,
+                rigid_rows: dict[str, np.ndarray], touching: set[str], lumen: LumenDistance,
+                params: DesignParams) -> _Trial:
+    """The part's pull with the rigid rows of the `touching` neighbours in place (the
+    refinement's own, with its lumen move `known`, where it slides along them all) and its lumen
+    move (learning from a failed one, as s10 does); not yet moved past the obstacles."""
     rigid = np.vstack([rigid_rows[n] for n in sorted(touching)]) if touching else np.zeros((0, 3))
     pull, demold = refined, known
     slides = refined.direction is not None and (not len(rigid) or float((rigid @ refined.direction).max()) <= RIGID_TOL)
@@ -72,22 +76,33 @@ def _try(name: str, mesh: TriMesh, cone: PartCone, refined: PullResult, known: D
             if pull.direction is None:
                 # held by its rigid neighbours if the cast alone lets it go (the refinement's pull)
                 held = set(touching) if refined.direction is not None and touching else {"cast"}
-                return _Trial(pull, None, held, touching)
+                where = pull.worst_point if demold is None or demold.passed else np.asarray(demold.location, float)
+                return _Trial(pull, None, held, touching, held_at=where, tried=[lim.point for lim in limits])
             demold = check_demold(name, mesh, pull.direction, lumen, params.checks, params.wall)
             if demold.passed:
                 break
             limits.append(approach_limit(pull.direction, demold))
         if not demold.passed:
-            return _Trial(pull, demold, {"cast"}, touching)
-    d = pull.direction
-    others = list(in_place)
-    travels = sampled_travels(params.assembly.first_travel_mm, apart_travel(*boxes[name], d, [boxes[n] for n in others]))
+            return _Trial(pull, demold, {"cast"}, touching, held_at=np.asarray(demold.location, float),
+                          tried=[lim.point for lim in limits])
+    return _Trial(pull, demold, set(), touching)
+
+
+def _moved_past(trial: _Trial, name: str, solid, in_place: dict[str, object], boxes: dict, params: DesignParams,
+                hit_of) -> _Trial:
+    """`trial` (a pull that clears the cast) with its move past each obstacle in place: sampled
+    at travels from `first_travel_mm` doubling until the part's box leaves that obstacle's
+    (`hit_of(other, travels)` runs or recalls `first_block` for the pair)."""
+    d = trial.pull.direction
     blocking = []
-    for other in others:
-        hit = first_block(solid, d, boxes[name], in_place[other], boxes[other], travels, params.assembly)
+    for other in in_place:
+        travels = sampled_travels(params.assembly.first_travel_mm, apart_travel(*boxes[name], d, [boxes[other]]))
+        hit = hit_of(other, lambda: first_block(solid, d, boxes[name], in_place[other], boxes[other], travels,
+                                                params.assembly))
         if hit is not None:
             blocking.append(Blocking(name, other, *hit))
-    return _Trial(pull, demold, {b.by for b in blocking}, touching, blocking)
+    return replace(trial, blockers={b.by for b in blocking}, blocking=blocking,
+                   held_at=min(blocking, key=lambda b: b.travel_mm).at if blocking else None)
 
 
 def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pulls: dict[str, PullResult],
@@ -101,7 +116,8 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
     edit) reuse each pair's contact faces and each part's answer for the same part among the
     same neighbours."""
     memo = {} if memo is None else memo
-    trials_memo, contacts = memo.setdefault("trials", {}), memo.setdefault("contacts", {})
+    pulls_memo, hits_memo = memo.setdefault("pulls", {}), memo.setdefault("hits", {})
+    contacts = memo.setdefault("contacts", {})
     t0 = time.perf_counter()
     solids = {n: m.to_manifold() for n, m in parts.items()} | {PLATE: plate.to_manifold()}
     boxes = {n: solid_box(s) for n, s in solids.items()}
@@ -138,13 +154,27 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
             old = trials.get(name)
             if old is None or gone_since[name] & (old.touching | old.blockers):
                 in_place = {n: solids[n] for n in (left - {name}) | {PLATE}}
-                key = None if keys is None else (keys[name], frozenset(keys[n] for n in in_place))
-                trial = trials_memo.get(key) if key is not None else None
+                touching = {n for n in in_place if n in rows[name]}
+                # a pull depends on the part and the neighbours whose faces hold it; a move past
+                # an obstacle on the pair and the pull: each is recalled by content
+                key = None if keys is None else (name, keys[name], frozenset(keys[n] for n in touching))
+                trial = pulls_memo.get(key) if key is not None else None
                 if trial is None:
-                    trial = _try(name, parts[name], cones[name], pulls[name], demolds.get(name), rows[name],
-                                 in_place, boxes, solids[name], lumen, params)
+                    trial = _pull_among(name, parts[name], cones[name], pulls[name], demolds.get(name), rows[name],
+                                        touching, lumen, params)
                     if key is not None:
-                        trials_memo[key] = trial
+                        pulls_memo[key] = trial
+                if not trial.blockers:
+                    d = trial.pull.direction
+
+                    def hit_of(other, compute, name=name, d=d):
+                        if keys is None:
+                            return compute()
+                        k = (keys[name], keys[other], d.tobytes())
+                        if k not in hits_memo:
+                            hits_memo[k] = compute()
+                        return hits_memo[k]
+                    trial = _moved_past(trial, name, solids[name], in_place, boxes, params, hit_of)
                 trials[name] = trial
                 gone_since[name] = set()
             if not trials[name].blockers:
@@ -172,5 +202,7 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
         else:
             why = "no pull clears the cast"
         warnings.append(f"assembly: part {name} cannot be taken off: {why}")
-    report = AssemblyReport(order, locked, blocking, time.perf_counter() - t0, warnings)
+    report = AssemblyReport(order, locked, blocking, time.perf_counter() - t0, warnings,
+                            {n: trials[n].held_at for n in locked if trials[n].held_at is not None},
+                            {n: trials[n].tried for n in locked})
     return report, removed

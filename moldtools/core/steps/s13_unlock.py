@@ -1,0 +1,140 @@
+"""Extra cuts where the parts have no removal order (issue 9: "where no order exists, cutting
+is redone, as the refinement does for the lumen").
+
+The refinement (s10) cuts a part until it comes off the cast alone. Among rigid neighbours a
+set of parts can still hold each other (a cycle: each one's pull, with the others in place,
+runs into the cast or into them; `s13_disassembly`). Such a cycle forms where two parts on
+either side of the cutting mesh both graze the cast near one place, each needing to move
+through the other there. A cut of a locked part through where it is held (`fix_planes`, the
+refinement's candidates, about the point `AssemblyReport.held_at`) can free the piece away
+from that place, and leave a smaller locked piece to cut again: the search keeps the first
+candidate whose halves each come off the cast alone and after which the parts left locked
+hold less (`_progress`), and repeats, at most `DesignParams.max_unlock_cuts` times.
+Each cut is a plane record (source "assembly"), so the design replays from its records.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from moldtools.core.design_params import DesignParams
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.tree import CenterlineTree
+from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.steps.s07_cutting_planes import PlaneRecord
+from moldtools.core.steps.s09_pull import CavitySurface, PartCone, PullResult, part_pull_cone
+from moldtools.core.steps.s10_refine import (Assessed, AssessmentCache, assess_part, cut_part, fix_planes,
+                                             merge_into_neighbours)
+from moldtools.core.steps.s11_checks import DemoldCheck, LumenDistance
+from moldtools.core.steps.s13_assembly import AssemblyReport
+from moldtools.core.steps.s13_disassembly import PLATE, plan_disassembly
+
+
+@dataclass
+class Unlocked:
+    """The parts after the cuts that free locked ones, each with its pull and lumen move (as
+    the refinement found them), the cuts made, the report lines, the last removal plan, and
+    the cones and plan answers by content (`plan_disassembly`'s memo) for the assembly step."""
+
+    parts: dict[str, TriMesh]
+    pulls: dict[str, PullResult]
+    demolds: dict[str, DemoldCheck]
+    records: list[PlaneRecord]
+    warnings: list[str]
+    report: AssemblyReport
+    cones: dict[tuple[str, bytes], PartCone]
+    memo: dict
+
+
+def _locked_volume(report: AssemblyReport, parts: dict[str, TriMesh]) -> float:
+    return sum(parts[n].volume() for n in report.locked)
+
+
+def _progress(new: AssemblyReport, new_parts: dict[str, TriMesh], old: AssemblyReport,
+              old_parts: dict[str, TriMesh], min_piece_mm3: float) -> bool:
+    """A cut is kept if no more parts are left locked and what they hold is smaller by at least
+    a piece the refinement would make (`min_extra_part_mm3`): the search then ends, within its
+    budget, instead of shaving slivers off a part that stays locked."""
+    return (len(new.locked) <= len(old.locked)
+            and _locked_volume(new, new_parts) <= _locked_volume(old, old_parts) - max(min_piece_mm3, 1e-9))
+
+
+def _candidates(report: AssemblyReport, pulls: dict[str, PullResult], tree: CenterlineTree, frame: MainFrame,
+                assess):
+    """(part, point, plane) to try, part by part: the refinement's candidates (`fix_planes`)
+    about where the part is held, then about each approach it failed on, then about the places
+    that limited its pull from the cast alone (`Assessed.others`), each farther than 2 mm from
+    the points before (a cycle of parts can be broken at either end of a contact)."""
+    for name in report.locked:
+        points: list[np.ndarray] = []
+        for p in [report.held_at.get(name)] + list(report.tried.get(name, [])) + assess(name).others:
+            if p is not None and all(np.linalg.norm(p - q) > 2.0 for q in points):
+                points.append(np.asarray(p, float))
+        for where in points:
+            others = [q for q in points if q is not where]
+            for candidate in fix_planes(tree, frame, name[0], where, pulls[name], others):
+                yield name, where, candidate
+
+
+def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds: dict[str, DemoldCheck],
+                 cavity: CavitySurface, plate: TriMesh, frame: MainFrame, tree: CenterlineTree,
+                 lumen: LumenDistance, params: DesignParams, cache: AssessmentCache) -> Unlocked:
+    """Cut locked parts until a removal order exists (or no cut helps, or the budget is spent).
+    `parts`, `pulls`, `demolds`: the refinement's; `plate`: the core's plate (rigid, in place
+    throughout); `cache`: the refinement's assessments (a piece cut before is not moved again)."""
+    cavity_digest = cache.digest(cavity.mesh)
+    cones: dict[tuple[str, bytes], PartCone] = {}
+    memo: dict = {}
+    plate_key = cache.digest(plate)
+
+    def assess(name: str, mesh: TriMesh) -> Assessed:
+        return cache.get(name, mesh, cavity_digest,
+                         lambda: assess_part(name, mesh, cavity, frame, tree, lumen, params))
+
+    def plan(ps: dict[str, TriMesh], pl: dict[str, PullResult], dm: dict[str, DemoldCheck]) -> AssemblyReport:
+        keys = {n: cache.digest(m) for n, m in ps.items()}
+        for n, m in ps.items():
+            if (n, keys[n]) not in cones:
+                cones[(n, keys[n])] = part_pull_cone(n, m, cavity, frame, tree, params.pull, params.wall)
+        return plan_disassembly(ps, {n: cones[(n, keys[n])] for n in ps}, pl, dm, plate, lumen, params,
+                                keys | {PLATE: plate_key}, memo)[0]
+
+    parts, pulls, demolds = dict(parts), dict(pulls), dict(demolds)
+    report = plan(parts, pulls, demolds)
+    records: list[PlaneRecord] = []
+    warnings: list[str] = []
+    while report.locked and len(records) < params.max_unlock_cuts:
+        found = None
+        for name, where, candidate in _candidates(report, pulls, tree, frame, lambda n: assess(n, parts[n])):
+            reason = f"part {name} is held in the assembly at {np.round(where, 2).tolist()}"
+            plane = PlaneRecord.from_plane(candidate, "assembly", name, reason)
+            cut = cut_part(name, parts[name], plane, set(parts), params)
+            if cut is None:
+                continue
+            halves, islands, rec, notes = cut
+            if any(assess(h, m).failure is not None for h, m in halves.items()):
+                continue  # a half that does not come off the cast alone frees nothing
+            new = {n: m for n, m in parts.items() if n != name} | halves
+            changed, merged = merge_into_neighbours(new, islands, params)
+            new_pulls, new_demolds = dict(pulls), {n: d for n, d in demolds.items() if n != name}
+            for n in set(halves) | set(changed):
+                a = assess(n, new[n])
+                new_pulls[n] = a.pull
+                if a.demold is not None:
+                    new_demolds[n] = a.demold
+            new_report = plan(new, new_pulls, new_demolds)
+            if _progress(new_report, new, report, parts, params.min_extra_part_mm3):
+                found = (new, new_pulls, new_demolds, new_report, rec, notes + merged)
+                break
+        if found is None:
+            break
+        parts, pulls, demolds, report, rec, notes = found
+        records.append(rec)
+        warnings += notes
+    if report.locked:
+        warnings.append(f"assembly: {len(records)} extra cut(s) made for the removal order; "
+                        f"{', '.join(report.locked)} still locked (no cut through where they are held frees them)")
+    return Unlocked(parts, {n: pulls[n] for n in parts}, {n: d for n, d in demolds.items() if n in parts},
+                    records, warnings, report, cones, memo)
