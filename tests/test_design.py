@@ -120,9 +120,26 @@ def test_exit_status_and_messages_follow_the_checks(designed):
     assert checks["walls"], "the wall check ran on every part"
     for wall in checks["walls"]:
         assert wall["min_distance_mm"] >= 2.0 - 0.05, wall
-    # at 60k triangles the sample's parts cannot all be taken off (a part locked by its
-    # neighbours): a mold that cannot come apart is written but never passes silently
+    # at 60k triangles parts of the sample hold each other until the extra cuts of the
+    # assembly (source "assembly") free them: every part comes off, every check passes
+    assert any(p["source"] == "assembly" for p in report["cutting_planes"])
+    assert a["passed"] and not a["locked"] and a["order"], a
+    assert checks["passed"] and proc.returncode == 0, checks["failures"]
+
+
+@pytest.mark.slow
+def test_a_mold_that_cannot_come_apart_is_written_and_exits_3(designed, tmp_path):
+    """Without the assembly's extra cuts (`--max-unlock-cuts 0`) parts of the 60k sample are
+    locked by their neighbours: the mold is written, each locked part is an error, exit 3."""
+    _, _, files = designed
+    out = tmp_path / "mold"
+    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--max-unlock-cuts", "0",
+                "--no-picture")
+    report = json.loads((out / "report.json").read_text())
+    a, checks = report["assembly"], report["checks"]
+    assert not any(p["source"] == "assembly" for p in report["cutting_planes"])
     assert a["locked"] and not a["passed"] and not checks["passed"]
+    assert set(a["held_at_mm"]) == set(a["locked"])  # where each is held, in mm
     assert checks["assembly"] == {"passed": False, "locked": a["locked"]}
     assert proc.returncode == 3
     assert f"locked (see the errors): {' '.join(a['locked'])}" in proc.stdout

@@ -28,12 +28,17 @@ def test_every_part_comes_off_and_the_parts_fill_the_body(name, tmp_path):
     result = run_design(_case(name, tmp_path))
     checks = result.checks
     assert set(checks.failures) <= set(checks.assembly.failures), checks.failures
+    if name == "sample seed 2":  # 3 parts held each other until the assembly's cuts (8 of them)
+        assert checks.passed and result.assembly.locked == [] and any(
+            r.source == "assembly" for r in result.cutting_planes), checks.failures
     assert checks.volumes.rel_error <= 1e-4
     assert min(w.min_distance_mm for w in checks.walls) >= 2.0 - 0.05
     assert {d.part for d in checks.demolding} == {p.name for p in result.parts}
     assert min(d.min_clearance_mm for d in checks.demolding) >= 0.8 - 0.05
     extra = [r for r in result.cutting_planes if r.source == "refinement"]
     assert len(extra) <= DesignParams().max_extra_cuts
+    assert len([r for r in result.cutting_planes if r.source == "assembly"]) <= DesignParams().max_unlock_cuts
+    extra += [r for r in result.cutting_planes if r.source == "assembly"]
     for part in result.parts:
         assert part.mesh.is_watertight() and len(part.mesh.to_manifold().decompose()) == 1, part.name
         assert part.pull.direction is not None, part.name

@@ -40,7 +40,7 @@ def _same(a, b) -> bool:
 @pytest.mark.slow
 def test_the_records_of_a_design_give_that_design_again(designed):
     case, first = designed
-    # every check passes but the assembly's (at 50k triangles a part is locked by its neighbours)
+    # every check passes but the assembly's (if a part stays locked by its neighbours)
     assert set(first.checks.failures) <= set(first.checks.assembly.failures), first.checks.failures
     sources = [p.source for p in first.cutting_planes]
     assert "theta" in sources and "refinement" in sources  # both kinds are replayed

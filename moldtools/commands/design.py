@@ -59,6 +59,9 @@ def add_design_options(parser: argparse.ArgumentParser) -> list[argparse.Action]
                        help="thinnest wall of a mold part the printer makes and a technician can pull (default 1: "
                             "two roads of the Fortus T16 tip); each part's thinnest place away from the cavity's "
                             "edge is reported, and thinner parts are warned"),
+        g.add_argument("--max-unlock-cuts", type=int, default=12,
+                       help="most extra cuts made where parts hold each other and no removal order exists "
+                            "(default 12; 0: none, such parts are reported as locked)"),
         g.add_argument("--allow-failed-checks", action="store_true",
                        help="exit 0 even if a self-check fails (the failures are still printed as errors and in "
                             "report.json); without it such a mold is written and the exit status is 3"),
@@ -79,7 +82,7 @@ def params_from_args(args: argparse.Namespace):
     from moldtools.core.params import WallParams
 
     p = DesignParams(wall=WallParams(wall_mm=args.wall_mm, squeezed_wall_mm=args.squeezed_wall_mm),
-                     simplify_tol_mm=args.simplify_mm)
+                     simplify_tol_mm=args.simplify_mm, max_unlock_cuts=args.max_unlock_cuts)
     tbt = replace(p.tbt, disk_thickness_mm=args.disk_thickness_mm, loft_mm=args.loft_mm)
     if args.disk_diameter_mm is not None:
         tbt = replace(tbt, disk_diameter_mm=args.disk_diameter_mm)

@@ -134,7 +134,12 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
         records.append(rec)
         warnings += notes
     if report.locked:
+        why = (f"the {params.max_unlock_cuts} cuts allowed are made (--max-unlock-cuts)"
+               if len(records) >= params.max_unlock_cuts else "no cut through where they are held frees more")
         warnings.append(f"assembly: {len(records)} extra cut(s) made for the removal order; "
-                        f"{', '.join(report.locked)} still locked (no cut through where they are held frees them)")
+                        f"{', '.join(report.locked)} still locked: {why}")
+    elif records:
+        warnings.append(f"assembly: {len(records)} extra cut(s) (source \"assembly\") made where parts held "
+                        "each other: " + ", ".join(f"{r.splits} at {np.round(r.origin, 1).tolist()}" for r in records))
     return Unlocked(parts, {n: pulls[n] for n in parts}, {n: d for n, d in demolds.items() if n in parts},
                     records, warnings, report, cones, memo)
