@@ -120,28 +120,13 @@ def test_exit_status_and_messages_follow_the_checks(designed):
     assert checks["walls"], "the wall check ran on every part"
     for wall in checks["walls"]:
         assert wall["min_distance_mm"] >= 2.0 - 0.05, wall
-    # at 60k triangles parts of the sample hold each other until the extra cuts of the
-    # assembly (source "assembly") free them: every part comes off, every check passes
-    assert any(p["source"] == "assembly" for p in report["cutting_planes"])
-    assert a["passed"] and not a["locked"] and a["order"], a
-    assert checks["passed"] and proc.returncode == 0, checks["failures"]
-
-
-@pytest.mark.slow
-def test_a_mold_that_cannot_come_apart_is_written_and_exits_3(designed, tmp_path):
-    """Without the assembly's extra cuts (`--max-unlock-cuts 0`) parts of the 60k sample are
-    locked by their neighbours: the mold is written, each locked part is an error, exit 3."""
-    _, _, files = designed
-    out = tmp_path / "mold"
-    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--max-unlock-cuts", "0",
-                "--no-picture")
-    report = json.loads((out / "report.json").read_text())
-    a, checks = report["assembly"], report["checks"]
-    assert not any(p["source"] == "assembly" for p in report["cutting_planes"])
+    # at 60k triangles the sample's parts cannot all be taken off (parts locked by their
+    # neighbours): a mold that cannot come apart is written but never passes silently
     assert a["locked"] and not a["passed"] and not checks["passed"]
     assert set(a["held_at_mm"]) == set(a["locked"])  # where each is held, in mm
     assert checks["assembly"] == {"passed": False, "locked": a["locked"]}
     assert proc.returncode == 3
+    assert "--max-unlock-cuts 12" in proc.stdout  # the option that cuts them apart is named
     assert f"locked (see the errors): {' '.join(a['locked'])}" in proc.stdout
     for name in a["locked"]:
         line = f"error: check failed: assembly: part {name} cannot be taken off: {a['why'][name].split(': ', 2)[2]}"
@@ -289,3 +274,21 @@ def test_nonsense_parameters_are_refused(tmp_path, option):
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.startswith("error: ") and len(proc.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_the_assembly_cuts_free_the_parts_that_hold_each_other(designed, tmp_path):
+    """The same 60k sample with `--max-unlock-cuts 12`: locked parts are cut where they are
+    held (plane records of source "assembly") until every part comes off; every check passes."""
+    _, first, files = designed
+    locked = json.loads((first / "report.json").read_text())["assembly"]["locked"]
+    out = tmp_path / "mold"
+    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--max-unlock-cuts", "12",
+                "--no-picture")
+    report = json.loads((out / "report.json").read_text())
+    a, checks = report["assembly"], report["checks"]
+    cuts = [p for p in report["cutting_planes"] if p["source"] == "assembly"]
+    assert locked and 1 <= len(cuts) <= 12 and {c["splits"]["from"] for c in cuts} & set(locked)
+    assert a["passed"] and a["locked"] == [] and sorted(a["order"]) == sorted(p["name"] for p in report["parts"])
+    assert checks["passed"] and proc.returncode == 0, checks["failures"]
+    assert "--max-unlock-cuts 12" not in proc.stdout

@@ -66,3 +66,19 @@ def test_booleans_far_from_the_origin_are_printable(tmp_path):
         assert back.volume() == pytest.approx(mesh.volume(), rel=1e-5), trial
         assert cKDTree(mesh.vertices).query(out.vertices)[0].max() < 0.01, trial
     assert fixed >= 2  # the case this test is for did occur (3 of the 120 with the locked manifold3d)
+
+
+def test_a_knife_thin_part_far_from_the_origin_is_given_as_the_file_holds_it(tmp_path):
+    """A wedge 2e-4 mm thick at its thin end (a plane grazing the cavity), where a scanner puts
+    the patient (float32 step 1.2e-4 mm): its STL is watertight but holds another volume;
+    `printable` gives the float32 form, so what is checked and written reads back equal."""
+    wedge = m3d.Manifold.cube((10.0, 0.02, 5.0)) - m3d.Manifold.cube((12.0, 1.0, 6.0)).rotate(
+        (0.0, 0.0, 0.1135)).translate((-1.0, 0.0002, -0.5))
+    mesh = TriMesh.from_manifold(wedge.translate((1400.123456, -518.98765, 1134.5555)))
+    assert as_written(mesh).is_watertight()
+    assert abs(as_written(mesh).volume() - mesh.volume()) > 1e-5 * mesh.volume()  # the case is real
+    out = printable("wedge", mesh)
+    write_stl(tmp_path / "w.stl", out)
+    back = read_mesh(tmp_path / "w.stl")
+    assert back.is_watertight() and back.volume() == pytest.approx(out.volume(), rel=1e-9)
+    assert out.volume() == pytest.approx(mesh.volume(), rel=0.05)  # the same wedge, to float32

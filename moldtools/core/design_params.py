@@ -46,9 +46,12 @@ class DesignParams:
     # parts can still hold each other among rigid neighbours (no removal order): a locked part
     # is cut through where it is held (`s13_unlock`), at most this many cuts in all. Each kept
     # cut frees at least a min_extra_part_mm3 piece, so the budget bounds the time (a removal
-    # plan a candidate, ~3 s at 200k); 12 is about the parts a child airway's mold has (13-16
-    # on the sample), i.e. room to cut each once
-    max_unlock_cuts: int = 12
+    # plan a candidate, ~3 s at 200k). Off (0) by default, asked for by the lock message: the
+    # search is a chain of near-threshold choices, and the same airway placed where a scanner
+    # puts it got other cuts than at the origin (Debian 13), so it is not yet a default that
+    # keeps the design independent of the coordinates; 12 (about one cut per part of a child
+    # airway's mold) freed the sample's seed 2 and malacia at 200k
+    max_unlock_cuts: int = 0
     # an extra cut must not leave a crumb: both halves at least this big (a piece of a few mm3
     # is hard to print, to find and to place)
     min_extra_part_mm3: float = 100.0
@@ -56,7 +59,7 @@ class DesignParams:
     def validate(self) -> None:
         """InputError naming the first parameter, of any step, that makes no sense."""
         check_numbers(self, "design", non_negative=("simplify_tol_mm", "min_extra_part_mm3"))
-        for name, default in (("max_extra_cuts", 10), ("max_unlock_cuts", 12)):
+        for name, default in (("max_extra_cuts", 10), ("max_unlock_cuts", 0)):
             value = getattr(self, name)
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
                 raise InputError(f"design parameter {name} = {value!r} must be a whole number >= 0",

@@ -199,7 +199,8 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
     final, tbt, notes = fill_enclosed_islands(refined.parts, parts.tbt, body, frame)
     found_pulls, found_demolds, records, warnings = refined.pulls, refined.demolds, refined.records, refined.warnings
     plans: dict = {}
-    if planes is None:  # the cuts that free parts holding each other, searched like the refinement's
+    # the cuts that free parts holding each other, searched like the refinement's, when asked for
+    if planes is None and params.max_unlock_cuts > 0:
         cavity = CavitySurface(tbt.gross)
         unlocked = unlock_parts(final, refined.pulls, refined.demolds, cavity, body.plate_gross, frame, tree.tree,
                                 lumen, params, cache)

@@ -23,6 +23,8 @@ from moldtools.core.errors import GeometryError
 from moldtools.core.io.mesh_io import equal_point_groups, weld_vertices
 from moldtools.core.geometry.mesh import TriMesh
 
+# float32 corners move a solid's volume by ~1e-7 of itself; more means the file is not the solid
+READ_BACK_REL = 1e-5
 # rounds of pulling fused corners apart; each doubles the step, from _STEPS_ULP float32 steps
 # (a few ulp clear the rounding at the corner's own magnitude, whatever the scanner's
 # coordinates): 4 + 8 + 16 + 32 = 60 ulp in all, 0.007 mm at 2000 mm from the origin, far
@@ -93,8 +95,15 @@ def printable(name: str, mesh: TriMesh) -> TriMesh:
     """`mesh` if its STL reads back watertight, else its float32-snapped form (see the module
     docstring; moves no corner by more than 60 float32 steps at its coordinates); GeometryError if no such form
     is found or the mesh was not a closed solid to begin with."""
-    if as_written(mesh).is_watertight():
-        return mesh
+    written = as_written(mesh)
+    if written.is_watertight():
+        if abs(written.volume() - mesh.volume()) <= READ_BACK_REL * abs(mesh.volume()):
+            return mesh
+        # watertight, but float32 moves its volume: a part thinner than a few float32 steps
+        # somewhere (a knife edge far from the origin); what the file holds is the part
+        snapped = _snapped(mesh)
+        if snapped.n_faces and snapped.is_watertight():
+            return snapped
     if not mesh.is_watertight():
         raise GeometryError(f"{name} is not a closed solid (open or non-manifold edges); nothing written")
     current = mesh

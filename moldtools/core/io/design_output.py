@@ -15,11 +15,9 @@ from moldtools.core.io.report_html import write_report_html
 from moldtools.core.io.step_write import export_step
 from moldtools.core.io.threemf import read_3mf, write_3mf
 from moldtools.core.io.staging import staged_output
-from moldtools.core.geometry.printable import as_written
+from moldtools.core.geometry.printable import READ_BACK_REL, as_written
 from moldtools.core.geometry.render import write_png
 
-# float32 corners move a solid's volume by ~1e-7 of itself; more means the file is not the solid
-_READ_BACK_REL = 1e-5
 
 
 def write_design(outdir: str | Path, result: DesignResult, picture: bool = True,
@@ -46,14 +44,14 @@ def write_design(outdir: str | Path, result: DesignResult, picture: bool = True,
             fname = f"{name}.stl" if name in ("core", "tbt_part") else f"part_{name}.stl"
             write_stl(tmp / fname, mesh, name=f"MoldTools {name} (mm)")
             back = read_mesh(tmp / fname)
-            if not back.is_watertight() or abs(back.volume() - mesh.volume()) > _READ_BACK_REL * abs(mesh.volume()):
+            if not back.is_watertight() or abs(back.volume() - mesh.volume()) > READ_BACK_REL * abs(mesh.volume()):
                 raise GeometryError(f"{fname} does not read back as the solid written; nothing written")
             files[name] = fname
         printed = {n: m for n, m in solids.items() if n != "tbt_part"}
         write_3mf(tmp / "mold.3mf", printed, title="MoldTools mold parts and core")
         back3 = read_3mf(tmp / "mold.3mf")
         if list(back3) != list(printed) or any(
-                not m.is_watertight() or abs(m.volume() - printed[n].volume()) > _READ_BACK_REL * abs(printed[n].volume())
+                not m.is_watertight() or abs(m.volume() - printed[n].volume()) > READ_BACK_REL * abs(printed[n].volume())
                 for n, m in back3.items()):
             raise GeometryError("mold.3mf does not read back as the solids written; nothing written")
         files["3mf"] = "mold.3mf"

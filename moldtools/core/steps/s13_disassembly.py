@@ -76,7 +76,11 @@ def _pull_among(name: str, mesh: TriMesh, cone: PartCone, refined: PullResult, k
             if pull.direction is None:
                 # held by its rigid neighbours if the cast alone lets it go (the refinement's pull)
                 held = set(touching) if refined.direction is not None and touching else {"cast"}
-                where = pull.worst_point if demold is None or demold.passed else np.asarray(demold.location, float)
+                # the rigid rows alone leave no direction: the cast facet that binds its own cone
+                where = (pull.worst_point if pull.worst_point is not None else refined.worst_point) \
+                    if demold is None or demold.passed else np.asarray(demold.location, float)
+                if where is None:  # no cavity facet binds it either: the part itself
+                    where = mesh.vertices.mean(axis=0)
                 return _Trial(pull, None, held, touching, held_at=where, tried=[lim.point for lim in limits])
             demold = check_demold(name, mesh, pull.direction, lumen, params.checks, params.wall)
             if demold.passed:
