@@ -7,8 +7,8 @@ rigid against each other and against the core's plate (it sits in the body's rec
 the cast is demolded; the rest of the core is inside the silicone, a wall away from every
 part): a part moved along its pull must not run into anything still in place.
 A part moved along its pull is checked against each obstacle at travels of 0.25 mm doubling
-up to where its box leaves the obstacle's (and there): the obstacle blocks it if they share
-more than `overlap_mm3` at one of them (`first_block`). Where two parts touch,
+while its box meets the obstacle's: the obstacle blocks it if they share more than
+`overlap_mm3` at one of them (`first_block`). Where two parts touch,
 the faces that press on a neighbour (`contact_normals`) are rows of the pull LP (s09).
 A thin obstacle wholly between two sampled travels is not seen (a limit of the sampling;
 travels 0.25, 0.5, 1, 2 ... mm catch anything at least as deep as the next gap).

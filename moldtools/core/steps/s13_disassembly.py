@@ -95,12 +95,14 @@ def _pull_among(name: str, mesh: TriMesh, cone: PartCone, refined: PullResult, k
 def _moved_past(trial: _Trial, name: str, solid, in_place: dict[str, object], boxes: dict, params: DesignParams,
                 hit_of) -> _Trial:
     """`trial` (a pull that clears the cast) with its move past each obstacle in place: sampled
-    at travels from `first_travel_mm` doubling until the part's box leaves that obstacle's
-    (`hit_of(other, travels)` runs or recalls `first_block` for the pair)."""
+    at travels from `first_travel_mm` doubling while the part's box meets that obstacle's
+    (`hit_of(other, compute)` runs or recalls `first_block` for the pair)."""
     d = trial.pull.direction
     blocking = []
     for other in in_place:
-        travels = sampled_travels(params.assembly.first_travel_mm, apart_travel(*boxes[name], d, [boxes[other]]))
+        # at the travel where the boxes part they only touch: nothing to share there
+        apart = apart_travel(*boxes[name], d, [boxes[other]])
+        travels = [t for t in sampled_travels(params.assembly.first_travel_mm, apart) if t < apart]
         hit = hit_of(other, lambda: first_block(solid, d, boxes[name], in_place[other], boxes[other], travels,
                                                 params.assembly))
         if hit is not None:
