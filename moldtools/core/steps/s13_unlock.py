@@ -35,15 +35,14 @@ from moldtools.core.steps.s13_disassembly import PLATE, plan_disassembly
 @dataclass
 class Unlocked:
     """The parts after the cuts that free locked ones, each with its pull and lumen move (as
-    the refinement found them), the cuts made, the report lines, the last removal plan, and
-    the cones and plan answers by content (`plan_disassembly`'s memo) for the assembly step."""
+    the refinement found them), the cuts made, the report lines, and the cones and plan
+    answers by content (`plan_disassembly`'s memo) for the assembly step."""
 
     parts: dict[str, TriMesh]
     pulls: dict[str, PullResult]
     demolds: dict[str, DemoldCheck]
     records: list[PlaneRecord]
     warnings: list[str]
-    report: AssemblyReport
     cones: dict[tuple[str, bytes], PartCone]
     memo: dict
 
@@ -142,4 +141,4 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
         warnings.append(f"assembly: {len(records)} extra cut(s) (source \"assembly\") made where parts held "
                         "each other: " + ", ".join(f"{r.splits} at {np.round(r.origin, 1).tolist()}" for r in records))
     return Unlocked(parts, {n: pulls[n] for n in parts}, {n: d for n, d in demolds.items() if n in parts},
-                    records, warnings, report, cones, memo)
+                    records, warnings, cones, memo)
