@@ -5,6 +5,7 @@ ends is trimmed and kept; `--centerline-lps` (design, inspect, batch) undoes the
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -65,9 +66,11 @@ def test_centerline_lps_gives_back_the_sample_tree(sample, tmp_path):
     proc = _cli("inspect", sample["lumen.stl"], lps, "--centerline-lps")
     assert proc.returncode == 0, proc.stderr
     fixed = json.loads(proc.stdout)["centerline"]
-    as_made = load_case(sample["lumen.stl"], sample["centerline.csv"]).tree
+    case = load_case(sample["lumen.stl"], sample["centerline.csv"])
+    as_made = case.tree
     assert fixed["branches"] == len(as_made.branches) == 20
-    assert fixed["root"] == pytest.approx(as_made.root_point, abs=1e-3)
+    # inspect gives the root in the file's coordinates; the case holds it in the design's place
+    assert fixed["root"] == pytest.approx((as_made.root_point + case.origin_mm).tolist(), abs=1e-3)
     assert not fixed["warnings"] and not as_made.warnings
 
 
@@ -179,6 +182,33 @@ def moved_and_not(sample, tmp_path_factory):
     return runs
 
 
+_TIMED = re.compile(r"(^|_)(s|seconds|timings_s)$")  # run times: not the design
+_POINT = re.compile(r"\((-?[\d.]+), (-?[\d.]+), (-?[\d.]+)\)")
+
+
+def _differences(a, b, offset: np.ndarray, path: str = "", point: bool = False) -> list[str]:
+    """Where report `b` is not report `a` with its points (POINT_KEYS) moved by `offset`."""
+    from moldtools.core.design import POINT_KEYS
+
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            return [f"{path}: keys {sorted(set(a) ^ set(b))}"]
+        return [d for k in a if not _TIMED.search(k) for d in _differences(a[k], b[k], offset, f"{path}.{k}",
+                                                                        point or k in POINT_KEYS)]
+    if point and isinstance(a, list) and len(a) == 3 and all(isinstance(x, float) for x in a):
+        return [] if np.allclose(np.array(b) - offset, a, rtol=0, atol=2e-6) else [f"{path}: {a} vs {b}"]
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{path}: {len(a)} vs {len(b)} items"]
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in _differences(x, y, offset, f"{path}[{i}]", point)]
+    # a message naming points (rounded to 0.1 mm: two roundings apart)
+    if isinstance(a, str) and isinstance(b, str) and _POINT.search(a):
+        pa, pb = (np.array(_POINT.findall(t), dtype=float).reshape(-1, 3) for t in (a, b))
+        same = _POINT.sub("()", a) == _POINT.sub("()", b) and pa.shape == pb.shape
+        return [] if same and np.allclose(pb - offset, pa, rtol=0, atol=0.11) else [f"{path}: {a!r} vs {b!r}"]
+    return [] if a == b else [f"{path}: {a!r} vs {b!r}"]
+
+
 @pytest.mark.slow
 def test_the_design_does_not_depend_on_where_the_scanner_put_the_patient(moved_and_not):
     from moldtools.core.io.mesh_io import read_mesh
@@ -188,43 +218,19 @@ def test_the_design_does_not_depend_on_where_the_scanner_put_the_patient(moved_a
     for proc in (p0, p1):  # no numpy noise to the user
         assert "RuntimeWarning" not in proc.stderr and "Traceback" not in proc.stderr
     r0, r1 = (json.loads((out / "report.json").read_text()) for out in (out0, out1))
-    assert [p["name"] for p in r0["parts"]] == [p["name"] for p in r1["parts"]]
-    # the parts are float32 in their files: at the scanner's coordinates a corner is kept to
-    # half a float32 step (6e-5 mm at 1432 mm, 8x the step near the origin), so a part's volume
-    # may move by at most its area times that (measured: 1.8e-7 relative at 60k triangles, 2.9e-6
-    # for B4 at 40k); every other number is the same
-    half_step = 0.5 * float(np.spacing(np.float32(np.abs(SCANNER_OFFSET).max() + 100.0)))
-    # Known defect (not fixed): the registration pins' sites follow the parts' triangulation,
-    # which the booleans make a little differently at the scanner's coordinates, so a pin may
-    # stand elsewhere on its face, or a face with little room get one pin fewer (measured at
-    # 40k: 3 of 12 pins 0.2-3.7 mm apart, one pair 1 pin instead of 2, parts 0.06-10.5 mm3
-    # apart). A part with no pin or hole in either design is held to the float32 bound; one
-    # with pins or holes to that plus one pin's volume per pin or hole it has in either.
-    features = {}
-    for r in (r0, r1):
-        for p in r["pins"]:
-            for n in p["parts"]:
-                features[n] = features.get(n, 0) + len(p["points"])
-    pin_mm3 = max((np.pi * (0.5 * p["diameter"]) ** 2 * (q["pin_mm"][1] - q["pin_mm"][0])
-                   for r in (r0, r1) for p in r["pins"] for q in p["pins"]), default=0.0)
-    assert pin_mm3 > 0.0 and len(features) < len(r0["parts"])  # some parts have pins, some none
-    for a, b in zip(r0["parts"], r1["parts"]):
-        area = read_mesh(out0 / a["file"]).area()
-        bound = area * half_step + features.get(a["name"], 0) * pin_mm3
-        assert abs(b["volume_mm3"] - a["volume_mm3"]) <= bound, a["name"]
-    assert r1["core"]["volume_mm3"] == pytest.approx(r0["core"]["volume_mm3"], rel=1e-5)
-    assert r1["tbt_part"]["volume_mm3"] == pytest.approx(r0["tbt_part"]["volume_mm3"], rel=1e-5)
-    assert len(r0["critical_edges"]) == len(r1["critical_edges"])
-    assert len(r0["cutting_planes"]) == len(r1["cutting_planes"])
-    assert r0["checks"]["passed"] == r1["checks"]["passed"]
-    assert len(r0["checks"]["failures"]) == len(r1["checks"]["failures"])
-    assert r0["assembly"]["order"] == r1["assembly"]["order"]
+    # the design is made in its own place (the box's middle at the origin), the same to the bit
+    # for both: every number of the report is the same but for the points, which are moved
+    # by the offset, and the timings; messages name points where the input has them
+    assert r0["assembly"]["order"] == r1["assembly"]["order"] and r0["checks"]["passed"] == r1["checks"]["passed"]
+    assert _differences(r0, r1, SCANNER_OFFSET) == []
+    assert r0["pins"] and r0["cutting_planes"]  # the comparison covered pins and planes
     # written back where the scanner put the patient, each part watertight as its float32 STL reads
     assert np.allclose(np.array(r1["main_plane"]["origin"]) - SCANNER_OFFSET, r0["main_plane"]["origin"], atol=1e-4)
+    half_step = 0.5 * float(np.spacing(np.float32(np.abs(SCANNER_OFFSET).max() + 100.0)))
     for a in r0["parts"]:
         m0, m1 = read_mesh(out0 / a["file"]), read_mesh(out1 / a["file"])
         assert m1.is_watertight(), a["name"]
-        if a["name"] in features:  # a pin standing elsewhere may reach past the part's box
-            continue
+        # the file's float32 corners may move by the float32 steps printable takes there
+        assert abs(m1.volume() - m0.volume()) <= m0.area() * 60 * 2 * half_step, a["name"]
         assert np.allclose(m1.bbox()[0] - SCANNER_OFFSET, m0.bbox()[0], atol=1e-3), a["name"]
         assert np.allclose(m1.bbox()[1] - SCANNER_OFFSET, m0.bbox()[1], atol=1e-3), a["name"]

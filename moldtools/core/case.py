@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +12,7 @@ from moldtools.core.errors import InputError
 from moldtools.core.io.centerline_io import RawCenterline, read_centerline
 from moldtools.core.geometry.lumen import LumenReport, load_lumen
 from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.placement import design_origin, input_origin
 from moldtools.core.geometry.tree import CenterlineTree
 
 # formats whose coordinates carry no unit of their own: they follow the lumen's --units
@@ -20,11 +21,14 @@ _UNITLESS = (".csv", ".txt", ".vtk", ".vtp")
 
 @dataclass
 class AirwayCase:
-    """Lumen (mm, validated), its load report, and the centerline tree built against it."""
+    """Lumen (mm, validated), its load report, and the centerline tree built against it.
+    Lumen and tree are in the design's place: moved by `-origin_mm` from the input's
+    coordinates (see `moldtools.core.geometry.placement`); the report is the file's."""
 
     lumen: TriMesh
     lumen_report: LumenReport
     tree: CenterlineTree
+    origin_mm: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
 def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | None = None,
@@ -35,7 +39,8 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
     file's unit; a CSV/VTK centerline (no unit of its own) is scaled with it, IGES and Slicer
     files carry their units. `centerline_lps`: the centerline is in LPS and the lumen in RAS
     (or the reverse, a common mix-up with 3D Slicer): its x and y are negated. `scale` then
-    sizes both about the origin (an adult CT made child-sized: about 0.6 for a child of ~110 cm)."""
+    sizes both about the origin (an adult CT made child-sized: about 0.6 for a child of ~110 cm).
+    `root_mm` is in the input's coordinates, as the files are."""
     if not (np.isfinite(scale) and 0.1 <= scale <= 10.0):
         raise InputError(f"scale factor {scale} is outside 0.1-10", path=lumen_path,
                          fix="give --scale 0.6 to make an adult airway child-sized, or leave it out (1)")
@@ -50,11 +55,28 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
         report = replace(report, volume_mm3=report.volume_mm3 * scale**3,
                          bbox_mm=tuple(np.asarray(b) * scale for b in report.bbox_mm))
         raw = _scaled(raw, scale)
+    origin = design_origin(lumen.vertices)
+    lumen = TriMesh(lumen.vertices - origin, lumen.faces)
+    raw = _moved(raw, -origin)
     base = params if params is not None else TreeParams()
-    tree_params = TreeParams(base.gap_mm, root_mm if root_mm is not None else base.root_mm,
+    root = root_mm if root_mm is not None else base.root_mm
+    tree_params = TreeParams(base.gap_mm, None if root is None else tuple(np.asarray(root, float) - origin),
                              base.overlap_factor, base.piece_fraction)
-    tree = build_tree(raw, lumen, tree_params)
-    return AirwayCase(lumen, report, tree)
+    with input_origin(origin):
+        tree = build_tree(raw, lumen, tree_params)
+    return AirwayCase(lumen, report, tree, origin)
+
+
+# a CSV's decimal digits parse to float64 with ~1e-13 mm of rounding that depends on where the
+# airway lies; on this grid (2^-30 mm, 1 nm) the same centerline moved by an offset almost
+# always lands on the same design coordinates, as its lumen does exactly (see design_origin)
+_CENTERLINE_GRID_MM = 2.0**-30
+
+
+def _moved(raw: RawCenterline, offset: np.ndarray) -> RawCenterline:
+    """The centerline moved by `offset`, its points on the design's grid."""
+    return RawCenterline([np.round((np.asarray(p, float) + offset) / _CENTERLINE_GRID_MM) * _CENTERLINE_GRID_MM
+                          for p in raw.polylines], raw.branch_ids, raw.parent_ids, raw.radii, raw.source)
 
 
 def _scaled(raw: RawCenterline, factor: float | np.ndarray) -> RawCenterline:
@@ -80,7 +102,7 @@ def case_summary(case: AirwayCase) -> dict:
             "branches": len(t.branches),
             "bifurcations": int(sum(1 for b in t.branches if len(b.children) >= 2)),
             "endpoints": int(len(t.endpoints)),
-            "root": [round(float(v), 3) for v in np.asarray(t.root_point)],
+            "root": [round(float(v), 3) for v in np.asarray(t.root_point) + case.origin_mm],
             "max_generation": int(t.max_generation),
             "points": int(t.n_points),
             "warnings": list(t.warnings),

@@ -61,12 +61,16 @@ class DesignResult:
     steps: dict = field(default_factory=dict, repr=False, compare=False)
     vents: VentReport | None = None  # casting_up, the trapped air before and after, the vents
     pins: PinReport | None = None  # the registration pins of each pair sharing a parting face
+    # where the design's origin lies in the input's coordinates (geometry.placement): every
+    # geometry above is in the design's place, the files and the report are moved back by it
+    origin_mm: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def report(self, files: dict[str, str] | None = None) -> dict:
-        """The `report.json` content (version 1 keys; later versions only add keys)."""
+        """The `report.json` content (version 1 keys; later versions only add keys), its
+        points in the input's coordinates."""
         files = files or {}
         thinnest = {t.part: t for t in self.checks.thinnest}
-        return {
+        return _in_input_coordinates({
             "version": REPORT_VERSION,
             "params": self.params.to_dict(),
             "centerline": {"branches": len(self.tree.branches), **self.simplify_report},
@@ -100,7 +104,7 @@ class DesignResult:
             "checks": self.checks.to_dict(),
             "warnings": list(self.warnings),
             "timings_s": {k: round(v, 4) for k, v in self.timings_s.items()},
-        }
+        }, self.origin_mm)
 
     def materials(self) -> dict:
         """`report.json["materials"]` (see `moldtools.core.materials`)."""
@@ -110,6 +114,32 @@ class DesignResult:
 
 def _r(v: np.ndarray, nd: int = 6) -> list[float]:
     return [round(float(x), nd) for x in np.asarray(v).reshape(-1)]
+
+
+# the report's keys whose values are points (x, y, z in mm), or lists or maps of points; every
+# other number is a size, a direction or a count and does not move with the airway
+POINT_KEYS = frozenset({"origin", "at_mm", "held_at_mm", "location_mm", "lumen_point_mm", "worst_point_mm",
+                        "point_mm", "points", "start", "end", "top", "bbox_min_mm", "bbox_max_mm"})
+
+
+def _in_input_coordinates(node, origin: np.ndarray):
+    """`node` (the report's JSON form) with the points under POINT_KEYS moved by `origin`."""
+    if isinstance(node, dict):
+        return {k: _moved_points(v, origin) if k in POINT_KEYS else _in_input_coordinates(v, origin)
+                for k, v in node.items()}
+    if isinstance(node, list):
+        return [_in_input_coordinates(v, origin) for v in node]
+    return node
+
+
+def _moved_points(value, origin: np.ndarray):
+    if isinstance(value, dict):
+        return {k: _moved_points(v, origin) for k, v in value.items()}
+    if isinstance(value, list) and len(value) == 3 and all(isinstance(x, (int, float)) for x in value):
+        return [round(float(x) + float(o), 6) for x, o in zip(value, origin)]
+    if isinstance(value, list):
+        return [_moved_points(v, origin) for v in value]
+    return value
 
 
 def run_design(case: AirwayCase, params: DesignParams | None = None, planes: list[PlaneRecord] | None = None,
@@ -140,4 +170,4 @@ def design_result(steps: dict, timings: dict[str, float]) -> DesignResult:
     return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, pins.body, cut.mesh,
                         theta.critical, parts.planes + pulls.extra_planes, pins.parts, bolts.core,
                         assembly, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report,
-                        pins.report)
+                        pins.report, steps["case"].origin_mm)

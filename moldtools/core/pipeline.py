@@ -37,6 +37,7 @@ from moldtools.core.steps.s06_criticality import ThetaReport, evaluate_theta
 from moldtools.core.steps.s05_cutting_mesh import CuttingMesh, build_cutting_mesh, split_body
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord, apply_cuts, plan_cuts
 from moldtools.core.design_params import DesignParams
+from moldtools.core.geometry.placement import input_origin
 from moldtools.core.steps.s02_main_plane import fit_main_frame
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islands, split_rims
@@ -415,22 +416,23 @@ def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] 
     if not same_case:
         changed |= {"case", "params"}
     timings: dict[str, float] = {}
-    for step in STEPS:
-        if cancelled is not None and cancelled():
-            raise KeyboardInterrupt(f"cancelled before the {step.name} step")
-        t0 = time.perf_counter()
-        deps = [i for i in step.inputs if i != "previous"]
-        if same_case and step.name in previous and not any(d in changed for d in deps):
-            results[step.name] = previous[step.name]
-        else:
-            try:
-                results[step.name] = step.run(*(results[i] if i in results else given[i] for i in step.inputs))
-            except GeometryError as exc:  # the user gets what the steps before it found, too
-                exc.step, exc.warnings = exc.step or step.name, step_warnings(results)
-                raise
-            changed.add(step.name)
-        timings[step.name] = time.perf_counter() - t0
-        if step.name == until:
-            break
+    with input_origin(case.origin_mm):  # messages name points where the input files have them
+        for step in STEPS:
+            if cancelled is not None and cancelled():
+                raise KeyboardInterrupt(f"cancelled before the {step.name} step")
+            t0 = time.perf_counter()
+            deps = [i for i in step.inputs if i != "previous"]
+            if same_case and step.name in previous and not any(d in changed for d in deps):
+                results[step.name] = previous[step.name]
+            else:
+                try:
+                    results[step.name] = step.run(*(results[i] if i in results else given[i] for i in step.inputs))
+                except GeometryError as exc:  # the user gets what the steps before it found, too
+                    exc.step, exc.warnings = exc.step or step.name, step_warnings(results)
+                    raise
+                changed.add(step.name)
+            timings[step.name] = time.perf_counter() - t0
+            if step.name == until:
+                break
     results.update(case=case, params=params, planes=planes)
     return results, timings

@@ -13,6 +13,6 @@ def make_airway(doc, lumen_path: str, centerline_path: str, units: str | None = 
     then add a Lumen and a Centerline object to `doc`. Returns (lumen, centerline).
     `centerline_lps`: negate the centerline's x and y (an LPS centerline with an RAS lumen)."""
     case = load_case(lumen_path, centerline_path, units=units, root_mm=root_mm, centerline_lps=centerline_lps)
-    lumen = make_lumen(doc, case.lumen, case.lumen_report, lumen_path)
+    lumen = make_lumen(doc, case.lumen, case.lumen_report, lumen_path, case.origin_mm)
     centerline = make_centerline(doc, case.tree, centerline_path, lumen=lumen)
     return lumen, centerline

@@ -1,5 +1,9 @@
 """The Lumen document object: the airway lumen mesh as imported, with its import report.
 
+The mesh is in the design's place (`moldtools.core.geometry.placement`): the file's
+coordinates less `InputOrigin`, as are all MoldTools objects of the project; exports are
+written back at the file's coordinates.
+
 A `Mesh::FeaturePython`: the mesh itself is saved in the .FCStd; the properties describe
 it (from `moldtools.core.geometry.lumen.LumenReport`). Module path saved in files: keep it.
 """
@@ -25,11 +29,18 @@ class LumenProxy(StatelessProxy):
         Prop("App::PropertyVolume", "Volume", "Lumen", "Enclosed volume", read_only=True),
         Prop("App::PropertyBool", "Watertight", "Lumen", "Closed, every edge shared by two faces", read_only=True),
         Prop("App::PropertyString", "Report", "Lumen", "Import report (JSON)", read_only=True, hidden=True),
+        Prop("App::PropertyVector", "InputOrigin", "Lumen",
+             "Where the design's origin lies in the file's coordinates: the objects are shown moved by minus "
+             "this (the design does not depend on where the scanner put the patient); exports are written "
+             "back at the file's coordinates", read_only=True),
     )
 
 
-def make_lumen(doc, mesh: TriMesh, report, source_file: str, name: str = "Lumen"):
-    """Add a Lumen object holding `mesh` (mm) and `report` (a `LumenReport`) to `doc`."""
+def make_lumen(doc, mesh: TriMesh, report, source_file: str, origin_mm=(0.0, 0.0, 0.0), name: str = "Lumen"):
+    """Add a Lumen object holding `mesh` (mm, in the design's place: the file's coordinates
+    less `origin_mm`) and `report` (a `LumenReport`) to `doc`."""
+    import FreeCAD
+
     obj = doc.addObject("Mesh::FeaturePython", name)
     LumenProxy(obj)
     obj.ObjectType = LumenProxy.TYPE
@@ -40,5 +51,6 @@ def make_lumen(doc, mesh: TriMesh, report, source_file: str, name: str = "Lumen"
     obj.Volume = float(report.volume_mm3)
     obj.Watertight = bool(report.watertight)
     obj.Report = json.dumps(report.to_dict())
+    obj.InputOrigin = FreeCAD.Vector(*(float(c) for c in origin_mm))
     obj.purgeTouched()
     return obj

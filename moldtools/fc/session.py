@@ -18,6 +18,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from moldtools.core.case import AirwayCase
 from moldtools.core.geometry.lumen import LumenReport
 from moldtools.core.geometry.tree import CenterlineTree
@@ -112,12 +114,14 @@ def airway_case(project) -> AirwayCase:
     """The AirwayCase of the project's Lumen and Centerline objects (made once per content)."""
     session = session_for(project)
     lumen, centerline = project.Lumen, project.Centerline
-    key = (lumen.Name, lumen.Mesh.CountFacets, round(lumen.Mesh.Volume, 6), centerline.TreeJson)
+    # a document from before InputOrigin holds the file's coordinates: its origin is 0
+    origin = tuple(lumen.InputOrigin) if "InputOrigin" in lumen.PropertiesList else (0.0, 0.0, 0.0)
+    key = (lumen.Name, lumen.Mesh.CountFacets, round(lumen.Mesh.Volume, 6), centerline.TreeJson, origin)
     if session.case_key != key:
         report = json.loads(lumen.Report)
         report["bbox_mm"] = tuple(report["bbox_mm"])
         session.case = AirwayCase(from_fc_mesh(lumen.Mesh), LumenReport(**report),
-                                  CenterlineTree.from_json(centerline.TreeJson))
+                                  CenterlineTree.from_json(centerline.TreeJson), np.array(origin))
         session.case_key = key
     return session.case
 

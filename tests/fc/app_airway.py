@@ -50,7 +50,7 @@ def main(args: dict) -> dict:
             case = load_case(args["sample"]["lumen"], path)
             t_case = time.perf_counter() - t
             t = time.perf_counter()
-            lumen = make_lumen(sample_doc, case.lumen, case.lumen_report, args["sample"]["lumen"])
+            lumen = make_lumen(sample_doc, case.lumen, case.lumen_report, args["sample"]["lumen"], case.origin_mm)
             centerline = make_centerline(sample_doc, case.tree, path, lumen=lumen)
             out["sample"][fmt] = {"load_case_s": t_case, "objects_s": time.perf_counter() - t,
                                   "triangles": lumen.Triangles,

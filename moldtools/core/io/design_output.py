@@ -15,7 +15,8 @@ from moldtools.core.io.report_html import write_report_html
 from moldtools.core.io.step_write import export_step
 from moldtools.core.io.threemf import read_3mf, write_3mf
 from moldtools.core.io.staging import staged_output
-from moldtools.core.geometry.printable import READ_BACK_REL, as_written
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.printable import READ_BACK_REL, as_written, printable
 from moldtools.core.geometry.render import write_png
 
 
@@ -33,7 +34,11 @@ def write_design(outdir: str | Path, result: DesignResult, picture: bool = True,
     that failed its checks is written too (for inspection), with the failures in report.json:
     callers must look at `result.checks.passed`.
     """
-    solids = {p.name: p.mesh for p in result.parts} | {"core": result.core.core, "tbt_part": result.tbt.part}
+    made = {p.name: p.mesh for p in result.parts} | {"core": result.core.core, "tbt_part": result.tbt.part}
+    # back where the input has the airway, and float32-exact there (a float32 step at the
+    # scanner's coordinates may be coarser than at the design's, where the steps made them so)
+    solids = {name: printable(name, TriMesh(mesh.vertices + result.origin_mm, mesh.faces))
+              for name, mesh in made.items()}
     for name, mesh in solids.items():
         if not as_written(mesh).is_watertight():
             raise GeometryError(f"{name} is not watertight once written as STL; nothing written")

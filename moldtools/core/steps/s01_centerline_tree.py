@@ -37,6 +37,7 @@ from moldtools.core.errors import InputError
 from moldtools.core.io.centerline_io import RawCenterline
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.tree import Branch, CenterlineTree
+from moldtools.core.geometry.placement import point_text
 
 _MERGE_EPS_MM = 1e-4  # points closer than this are the same point
 _INSIDE_MM = 0.5  # how far inside the wall a centerline point found outside it is put
@@ -388,7 +389,7 @@ def _keep_main_component(g: _Graph, params: TreeParams, warnings: list[str], pat
     total = sum(lengths)
     for k in order[1:]:
         comp = comps[k]
-        where = np.round(g.points(comp).mean(axis=0), 1).tolist()
+        where = point_text(g.points(comp).mean(axis=0), 1)
         if lengths[k] >= params.piece_fraction * total:
             raise InputError(
                 f"the centerline falls apart into {len(comps)} pieces; a piece of "
@@ -486,7 +487,7 @@ def _check_loops(g: _Graph, path: str) -> None:
                 parent[k] = i
                 queue.append(k)
             elif parent[i] != k:
-                where = np.round(0.5 * (g.pos[i] + g.pos[k]), 1).tolist()
+                where = point_text(0.5 * (g.pos[i] + g.pos[k]), 1)
                 break
     raise InputError(
         f"the centerline has {loops} loop(s) (e.g. near {where}); a tree is needed",
@@ -540,7 +541,7 @@ def _choose_root(g: _Graph, inner_r: np.ndarray, params: TreeParams, path: str) 
         d = np.linalg.norm(g.points(ends) - target, axis=1)
         k = int(np.argmin(d))
         if d[k] > 10.0:
-            raise InputError(f"the given root {target.round(1).tolist()} is {d[k]:.1f} mm from the "
+            raise InputError(f"the given root {point_text(target)} is {d[k]:.1f} mm from the "
                              f"nearest centerline end", path=path,
                              fix="give the upper end of the trachea's centerline as the root")
         return ends[k]
@@ -586,7 +587,7 @@ def _trim_outside(g: _Graph, root: int, sd: np.ndarray, warnings: list[str]) -> 
         ends_after = sum(1 for i in g.nodes() if len(g.adj[i]) == 1)
         warnings.append(f"trimmed {len(gone)} centerline points beyond the lumen "
                         f"(end points {ends_before} -> {ends_after}; max distance outside "
-                        f"{sd[gone].max():.1f} mm, e.g. near {np.round(pts[0], 1).tolist()})")
+                        f"{sd[gone].max():.1f} mm, e.g. near {point_text(pts[0], 1)})")
     # the root end: outside points above the lumen's top (before the first junction)
     dropped = 0
     while sd[root] > 0 and len(g.adj[root]) == 1:
@@ -763,7 +764,7 @@ def _check_reach(g: _Graph, dist, given: np.ndarray, path: str | None, warnings:
     index = np.full(len(g.pos), -1, dtype=np.int64)
     index[nodes] = np.arange(len(nodes))
     reached, far = _lumen_reach(g.points(nodes), index[g.edges()], dist)
-    where = np.round(far, 1).tolist()
+    where = point_text(far, 1)
     if reached < _MIN_REACHED:
         raise _misfit(path, f"the centerline left inside the lumen ({len(nodes)} of {len(given)} points) reaches "
                             f"only {100 * reached:.0f} % of the lumen's surface (at least {100 * _MIN_REACHED:.0f} % "

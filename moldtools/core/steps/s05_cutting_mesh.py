@@ -31,6 +31,7 @@ from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.geometry.tree import CenterlineTree
+from moldtools.core.geometry.placement import point_text
 
 
 @dataclass
@@ -410,7 +411,7 @@ def _solid_pieces(solid, name: str, warnings: list[str], sliver_mm3: float = 1e-
         raise GeometryError(f"part {name} of the body split is empty: the cutting mesh misses the body")
     if len(kept) > 1:
         where = ", ".join(
-            f"{m.volume():.1f} mm3 at {np.round(TriMesh.from_manifold(m).vertices.mean(axis=0), 1).tolist()}" for m in kept[1:]
+            f"{m.volume():.1f} mm3 at {point_text(TriMesh.from_manifold(m).vertices.mean(axis=0), 1)}" for m in kept[1:]
         )
         warnings.append(f"part {name} has {len(kept) - 1} island(s) besides its main piece ({kept[0].volume():.1f} mm3): {where}")
     return TriMesh.from_manifold(solid if len(kept) == len(pieces) else m3d.Manifold.batch_boolean(kept, m3d.OpType.Add))

@@ -28,6 +28,7 @@ from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.steps.s04_main_body import RIM
 from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.placement import point_text
 
 
 @dataclass
@@ -299,7 +300,7 @@ def split_solid(solid, plane: PlaneRecord, name: str = "the part"):
     # the pieces of a side are disjoint: their union is their concatenation
     halves = [m3d.Manifold.batch_boolean(pos, m3d.OpType.Add), m3d.Manifold.batch_boolean(neg, m3d.OpType.Add)]
     if any(h.status() != m3d.Error.NoError or h.is_empty() for h in halves):
-        raise GeometryError(f"cutting {name} by the plane at {np.round(plane.origin, 2).tolist()} left an invalid solid")
+        raise GeometryError(f"cutting {name} by the plane at {point_text(plane.origin, 2)} left an invalid solid")
     return halves, (len(pos), len(neg)), given
 
 
@@ -371,13 +372,13 @@ def user_plane(point: np.ndarray, tangent: np.ndarray, parts: dict[str, TriMesh]
     m = np.asarray(main_normal, float) * (1.0 if side == "A" else -1.0)
     into = m - (m @ n) * n
     if np.linalg.norm(into) < 1e-6:
-        raise InputError(f"the centerline at {np.round(point, 2).tolist()} runs along the main plane's normal",
+        raise InputError(f"the centerline at {point_text(point, 2)} runs along the main plane's normal",
                          fix="pick a point where the centerline runs across it")
     into /= np.linalg.norm(into)
     names = sorted(k for k in parts if k.startswith(side) and RIM not in k)
     hit = _first_hit([parts[k].to_manifold() for k in names], np.asarray(point, float), into)
     if hit is None:
-        raise InputError(f"no part {side}* lies on the {side} side of {np.round(point, 2).tolist()}",
+        raise InputError(f"no part {side}* lies on the {side} side of {point_text(point, 2)}",
                          fix="pick a point on the centerline inside the mold")
     return PlaneRecord(np.asarray(point, float), n, side, "user", names[hit], into_part=into,
-                       reason=f"added by the user at {np.round(point, 2).tolist()}")
+                       reason=f"added by the user at {point_text(point, 2)}")

@@ -49,6 +49,7 @@ from moldtools.core.errors import InputError
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.geometry.tree import CenterlineTree
+from moldtools.core.geometry.placement import point_text
 
 
 @dataclass
@@ -368,7 +369,7 @@ def cone_direction(points: np.ndarray, normals: np.ndarray, slack: np.ndarray, n
     if feasible:
         msg = f"{name}: pull along {np.round(best, 4).tolist()}, margin {margin:.3f}"
     else:
-        msg = (f"{name}: no pull direction: the cavity facet at {np.round(worst, 1).tolist()} faces the best "
+        msg = (f"{name}: no pull direction: the cavity facet at {point_text(worst, 1)} faces the best "
                f"motion by {worst_deg:.1f} deg, {allowed_deg:.1f} deg allowed; the part needs another cut")
     return PullResult(best if feasible else None, margin, feasible, n_facets, n_rows, best,
                       worst, worst_deg, allowed_deg, solves, time.perf_counter() - t0, msg,

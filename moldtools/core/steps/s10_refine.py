@@ -27,6 +27,7 @@ from moldtools.core.steps.s08_mold_parts import boxes_touch, clean_parts, merge_
 from moldtools.core.steps.s09_pull import ApproachLimit, CavitySurface, PullResult, part_pull_cone
 from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.geometry.tree import CenterlineTree
+from moldtools.core.geometry.placement import point_text
 
 REPORT_VERSION = 1
 
@@ -321,7 +322,7 @@ def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tr
                 break
             where = state[name].failure
             best = None
-            reason = f"part {name} failed demolding at {np.round(where, 2).tolist()}"
+            reason = f"part {name} failed demolding at {point_text(where, 2)}"
             for candidate in fix_planes(tree, frame, name[0], where, state[name].pull, state[name].others):
                 plane = PlaneRecord.from_plane(candidate, "refinement", name, reason)
                 cut = cut_part(name, parts[name], plane, set(parts), params)
@@ -345,7 +346,7 @@ def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tr
                 if ok:
                     break
             if best is None or (not best[0] and best[1] <= state[name].clearance):
-                warnings.append(f"part {name} fails at {np.round(where, 1).tolist()} and no cut through "
+                warnings.append(f"part {name} fails at {point_text(where, 1)} and no cut through "
                                 "that point lets both halves come off better")
                 stuck.add(name)
                 continue

@@ -56,6 +56,7 @@ from moldtools.core.geometry.thickness import Thinnest
 from moldtools.core.steps.s09_pull import CavitySurface
 from moldtools.core.steps.s11_thickness import part_thinnest
 from moldtools.core.steps.s13_assembly import AssemblyReport
+from moldtools.core.geometry.placement import point_text
 
 
 @dataclass
@@ -430,7 +431,7 @@ def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDi
                                                                  limit, params.min_step_mm)
         queries += n
         msg = (f"part {name} does not come off along {np.round(d, 3).tolist()}: after {step:.2f} mm "
-               f"its point at {_r3(x[k])} is {clearance:.3f} mm from the lumen at {_r3(foot)} "
+               f"its point at {point_text(x[k], 3)} is {clearance:.3f} mm from the lumen at {point_text(foot, 3)} "
                f"(limit {wall.squeezed_wall_mm} mm)")
     return DemoldCheck(name, clearance >= limit, _r3(d), clearance, step, _r3(x[k]), _r3(foot), length,
                        n_samples, len(x), iterations, queries, time.perf_counter() - t0, msg)

@@ -33,6 +33,7 @@ from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.solids import circle_segments
 from moldtools.core.steps.s02_main_plane import MainFrame, brep_to_world
 from moldtools.core.steps.s03_tbt_part import TBTResult
+from moldtools.core.geometry.placement import point_text
 
 # cutters stand this far beyond the faces they open, so no face of a cutter coincides with one
 # of the solid it is cut from (coplanar faces leave films)
@@ -113,7 +114,7 @@ def plate_features(tbt: TBTResult, plate: TriMesh, frame: MainFrame, params) -> 
             # a corner within reach of the disk (a plate barely wider than the disk, as on a
             # trachea alone) takes no bolt: its hole would open into the basin or the cavity
             if math.hypot(x - top[0], y - top[1]) < r_out + rc + params.basin_wall_mm:
-                warnings.append(f"core plate: no bolt at the corner {np.round(frame.to_world(np.array([x, y, top[2]])), 1).tolist()}: "
+                warnings.append(f"core plate: no bolt at the corner {point_text(frame.to_world(np.array([x, y, top[2]])), 1)}: "
                                 "it is within reach of the connection disk (give a larger margin_mm for a bolt there)")
                 continue
             holes.append(m3d.Manifold.cylinder(height, rc, rc, circle_segments(rc)).translate(
@@ -132,7 +133,7 @@ def plate_features(tbt: TBTResult, plate: TriMesh, frame: MainFrame, params) -> 
                 break
             depth -= 1.0
         if depth <= 0:
-            warnings.append(f"core plate: no bolt at {np.round(bolt.at, 1).tolist()}: under it the cavity comes "
+            warnings.append(f"core plate: no bolt at {point_text(bolt.at, 1)}: under it the cavity comes "
                             "within a wall of the plate (give a larger margin_mm for a bolt there)")
             continue
         kept.append(bolt)
@@ -164,11 +165,11 @@ def drill_parts(parts: dict[str, TriMesh], features: PlateFeatures) -> tuple[dic
             if (solid ^ tap).volume() > 0.0:
                 drilled = solid - tap
                 if len(drilled.decompose()) != 1:
-                    raise GeometryError(f"the bolt hole at {np.round(bolt.at, 1).tolist()} splits part {name}")
+                    raise GeometryError(f"the bolt hole at {point_text(bolt.at, 1)} splits part {name}")
                 out[name] = TriMesh.from_manifold(drilled)
                 bolt.parts.append(name)
         if not bolt.parts:
-            raise GeometryError(f"the bolt at {np.round(bolt.at, 1).tolist()} enters no mold part")
+            raise GeometryError(f"the bolt at {point_text(bolt.at, 1)} enters no mold part")
     return out, bolts
 
 

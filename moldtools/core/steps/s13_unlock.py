@@ -30,6 +30,7 @@ from moldtools.core.steps.s10_refine import (Assessed, AssessmentCache, assess_p
 from moldtools.core.steps.s11_checks import DemoldCheck, LumenDistance
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s13_disassembly import PLATE, plan_disassembly
+from moldtools.core.geometry.placement import point_text
 
 
 @dataclass
@@ -107,7 +108,7 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
     while report.locked and len(records) < params.max_unlock_cuts:
         found = None
         for name, where, candidate in _candidates(report, pulls, tree, frame, lambda n: assess(n, parts[n])):
-            reason = f"part {name} is held in the assembly at {np.round(where, 2).tolist()}"
+            reason = f"part {name} is held in the assembly at {point_text(where, 2)}"
             plane = PlaneRecord.from_plane(candidate, "assembly", name, reason)
             cut = cut_part(name, parts[name], plane, set(parts), params)
             if cut is None:
@@ -139,6 +140,6 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
                         f"{', '.join(report.locked)} still locked: {why}")
     elif records:
         warnings.append(f"assembly: {len(records)} extra cut(s) (source \"assembly\") made where parts held "
-                        "each other: " + ", ".join(f"{r.splits} at {np.round(r.origin, 1).tolist()}" for r in records))
+                        "each other: " + ", ".join(f"{r.splits} at {point_text(r.origin, 1)}" for r in records))
     return Unlocked(parts, {n: pulls[n] for n in parts}, {n: d for n, d in demolds.items() if n in parts},
                     records, warnings, cones, memo)

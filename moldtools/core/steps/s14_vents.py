@@ -36,6 +36,7 @@ from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.steps.s04_main_body import BodyResult, body_without
+from moldtools.core.geometry.placement import point_text
 
 # the vent stands this far out of the mold's bounding box, so that its cut opens the outer
 # face cleanly (no face of the cut coincides with the box's)
@@ -257,7 +258,7 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
             vent = _vent(pocket, up, grid, obstacles, solids, lumen, body, frame, params, wall, rnd)
             if vent is None:
                 warnings.append(f"vents: no straight vent within {params.max_tilt_deg:g} deg of casting_up leaves the "
-                                f"{pocket.volume_mm3:.1f} mm3 of air trapped at {_fmt(pocket.top)} without crossing "
+                                f"{pocket.volume_mm3:.1f} mm3 of air trapped at {point_text(pocket.top)} without crossing "
                                 "other cast space or the lumen; vent it by hand")
                 continue
             vent.pull_angle_deg = {n: _angle_deg(vent.direction, (pulls or {}).get(n)) for n in vent.parts
@@ -273,7 +274,7 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
             break
     if result.pockets:
         warnings.append(f"vents: {result.trapped_mm3:.1f} mm3 of air stays trapped in {len(result.pockets)} pocket(s), "
-                        f"the largest at {_fmt(result.pockets[0].top)}")
+                        f"the largest at {point_text(result.pockets[0].top)}")
     crossed = {name for v in vents for name in v.parts}
     out = {name: printable(name, TriMesh.from_manifold(solids[name])) if name in crossed else mesh
            for name, mesh in parts.items()}
@@ -335,6 +336,3 @@ def _angle_deg(d: np.ndarray, pull: np.ndarray | None) -> float | None:
         return None
     return math.degrees(math.acos(float(np.clip(d @ pull / np.linalg.norm(pull), -1.0, 1.0))))
 
-
-def _fmt(p: np.ndarray) -> str:
-    return "(" + ", ".join(f"{x:.1f}" for x in p) + ")"
