@@ -76,7 +76,8 @@ def test_import_through_panel(gui):
     assert (r["objects_after_import"], r["objects_after_undo"]) == (2, 0)  # one undo step; redone after
     v = r["view"]
     assert v["facets"] == 44_316 and v["units"] == "mm"
-    assert np.linalg.norm(np.subtract(v["root"], ROOT_MM)) < 2.0  # the root given in the panel
+    # the root given in the panel (in the file's coordinates; the document holds the design's place)
+    assert np.linalg.norm(np.subtract(v["root"], ROOT_MM)) < 2.0
     assert v["lumen_vp"] == "ViewProviderLumen" and v["centerline_vp"] == "ViewProviderCenterline"
     assert len(v["line_colours"]) == v["edges"]
     expected = {tuple(round(c * 255) for c in GENERATION_COLOURS[g % len(GENERATION_COLOURS)])

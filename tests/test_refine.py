@@ -31,7 +31,7 @@ def test_a_part_wrapping_beyond_eq1_is_cut_through_its_failure_and_both_halves_c
     assert sorted(refined.parts) == ["A1", "A2", "B"]
     # the cut passes through A's failure: the lip where the wrap ends (y = y0, |x| = 4.24)
     rec = refined.records[0]
-    failed = np.array([float(v) for v in rec.reason.split("[")[1].rstrip("]").split(",")])
+    failed = np.array([float(v) for v in rec.reason.split("(")[1].rstrip(")").split(",")])
     assert abs(failed[1] - wrap_split(45.0)) < 0.3
     assert abs((failed - rec.origin) @ rec.normal) < 0.01  # reason rounds to 0.01 mm
     for name, mesh in refined.parts.items():

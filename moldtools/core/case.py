@@ -56,7 +56,8 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
                          bbox_mm=tuple(np.asarray(b) * scale for b in report.bbox_mm))
         raw = _scaled(raw, scale)
     origin = design_origin(lumen.vertices)
-    lumen = TriMesh(lumen.vertices - origin, lumen.faces)
+    # float32, as FreeCAD holds a mesh (and an STL): the Lumen object gives back this lumen
+    lumen = TriMesh((lumen.vertices - origin).astype(np.float32).astype(np.float64), lumen.faces)
     raw = _moved(raw, -origin)
     base = params if params is not None else TreeParams()
     root = root_mm if root_mm is not None else base.root_mm
@@ -64,19 +65,22 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
                              base.overlap_factor, base.piece_fraction)
     with input_origin(origin):
         tree = build_tree(raw, lumen, tree_params)
-    return AirwayCase(lumen, report, tree, origin)
+    # the tree as its JSON form holds it (points to 1e-6 mm), as FreeCAD's Centerline object
+    # gives it back: the CLI and the document make the same design
+    return AirwayCase(lumen, report, CenterlineTree.from_dict(tree.to_dict()), origin)
 
 
 # a CSV's decimal digits parse to float64 with ~1e-13 mm of rounding that depends on where the
-# airway lies; on this grid (2^-30 mm, 1 nm) the same centerline moved by an offset almost
-# always lands on the same design coordinates, as its lumen does exactly (see design_origin)
-_CENTERLINE_GRID_MM = 2.0**-30
+# airway lies; rounded to 1e-6 mm (the digits a tree keeps in JSON: the FreeCAD Centerline's),
+# the same centerline moved by an offset almost always gets the same design coordinates, as
+# its lumen does exactly (see design_origin)
+_CENTERLINE_DIGITS = 6
 
 
 def _moved(raw: RawCenterline, offset: np.ndarray) -> RawCenterline:
-    """The centerline moved by `offset`, its points on the design's grid."""
-    return RawCenterline([np.round((np.asarray(p, float) + offset) / _CENTERLINE_GRID_MM) * _CENTERLINE_GRID_MM
-                          for p in raw.polylines], raw.branch_ids, raw.parent_ids, raw.radii, raw.source)
+    """The centerline moved by `offset`, its points rounded to _CENTERLINE_DIGITS."""
+    return RawCenterline([np.round(np.asarray(p, float) + offset, _CENTERLINE_DIGITS) for p in raw.polylines],
+                         raw.branch_ids, raw.parent_ids, raw.radii, raw.source)
 
 
 def _scaled(raw: RawCenterline, factor: float | np.ndarray) -> RawCenterline:

@@ -99,7 +99,7 @@ def main(args: dict) -> dict:
                 "edges": len(centerline.Shape.Edges),
                 "generations": sorted({b["generation"] for b in json.loads(centerline.TreeJson)["branches"]}),
                 "branch_count": centerline.BranchCount, "tree_json": centerline.TreeJson,
-                "root": list(centerline.Root), "units": lumen.Units,
+                "root": list(centerline.Root + lumen.InputOrigin), "units": lumen.Units,
                 "facets": lumen.Mesh.CountFacets}
 
     out["view"] = view_state(lumen, centerline)
