@@ -32,9 +32,11 @@ def test_a_batch_designs_every_case_and_a_broken_one_fails_alone(tmp_path):
                                         "child_a,good/lumen.stl,good/centerline.csv\n"
                                         "child_b,open/lumen.stl,good/centerline.csv\n")
     out = tmp_path / "out"
-    # --allow-failed-checks is handed on to each case: child_a's mold (50k triangles: a part
-    # locked by its neighbours, a failed assembly check) counts as done
-    proc = _batch(tmp_path / "cases.csv", "-o", out, "--workers", "2", "--no-picture", "--allow-failed-checks")
+    # the design options are handed on to each case: without the assembly's cuts, child_a's mold
+    # (50k triangles: a part locked by its neighbours, a failed assembly check) counts as done
+    # with --allow-failed-checks
+    proc = _batch(tmp_path / "cases.csv", "-o", out, "--workers", "2", "--no-picture", "--allow-failed-checks",
+                  "--max-unlock-cuts", "0")
     assert proc.returncode == 3, proc.stderr  # one case failed
     summary = json.loads((out / "batch.json").read_text())
     status = {c["name"]: c for c in summary["cases"]}

@@ -37,11 +37,12 @@ def _cli(*args: str | Path, timeout: int = 1500) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def designed(tmp_path_factory):
-    """The sample (seed 0, 60k-triangle lumen) designed through the CLI, with STEP files."""
+    """The sample (seed 0, 60k-triangle lumen) designed through the CLI, with STEP files, without
+    the assembly's cuts (`--max-unlock-cuts 0`): at 60k some parts then hold each other."""
     root = tmp_path_factory.mktemp("design")
     files = write_sample(root / "sample", SampleParams(seed=0, target_triangles=60_000))
     out = root / "mold"
-    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--step")
+    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--step", "--max-unlock-cuts", "0")
     return proc, out, files
 
 
@@ -134,7 +135,7 @@ def test_exit_status_and_messages_follow_the_checks(designed):
         assert f"warning: assembly: part {name} " not in proc.stderr  # said once, as the error
     for failure in checks["failures"]:
         assert failure in proc.stderr
-        assert "[" in failure or failure.startswith("assembly: part ")  # where: a location in mm, or the part
+        assert "(" in failure or failure.startswith("assembly: part ")  # where: a location in mm, or the part
     for part in report["parts"]:
         d = part["pull_direction"]
         if d is not None:
@@ -278,13 +279,13 @@ def test_nonsense_parameters_are_refused(tmp_path, option):
 
 @pytest.mark.slow
 def test_the_assembly_cuts_free_the_parts_that_hold_each_other(designed, tmp_path):
-    """The same 60k sample with `--max-unlock-cuts 12`: locked parts are cut where they are
-    held (plane records of source "assembly") until every part comes off; every check passes."""
+    """The same 60k sample as the CLI designs it by default (`--max-unlock-cuts 12`): locked parts
+    are cut where they are held (plane records of source "assembly") until every part comes off;
+    every check passes."""
     _, first, files = designed
     locked = json.loads((first / "report.json").read_text())["assembly"]["locked"]
     out = tmp_path / "mold"
-    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--max-unlock-cuts", "12",
-                "--no-picture")
+    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--no-picture")
     report = json.loads((out / "report.json").read_text())
     a, checks = report["assembly"], report["checks"]
     cuts = [p for p in report["cutting_planes"] if p["source"] == "assembly"]

@@ -25,8 +25,9 @@ def _case(name: str, tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["sample seed 2", pytest.param("LIDC0066 x0.6", marks=pytest.mark.shared_data)])
 def test_every_part_comes_off_and_the_parts_fill_the_body(name, tmp_path):
-    # seed 2: 3 parts hold each other (no removal order) until the assembly's cuts free them
-    params = DesignParams(max_unlock_cuts=12) if name == "sample seed 2" else DesignParams()
+    # seed 2: 3 parts hold each other (no removal order) until the assembly's cuts (on by
+    # default) free them
+    params = DesignParams()
     result = run_design(_case(name, tmp_path), params)
     checks = result.checks
     assert set(checks.failures) <= set(checks.assembly.failures), checks.failures

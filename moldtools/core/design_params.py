@@ -46,12 +46,11 @@ class DesignParams:
     # parts can still hold each other among rigid neighbours (no removal order): a locked part
     # is cut through where it is held (`s13_unlock`), at most this many cuts in all. Each kept
     # cut frees at least a min_extra_part_mm3 piece, so the budget bounds the time (a removal
-    # plan a candidate, ~3 s at 200k). Off (0) by default, asked for by the lock message: the
-    # search is a chain of near-threshold choices, and the same airway placed where a scanner
-    # puts it got other cuts than at the origin (Debian 13), so it is not yet a default that
-    # keeps the design independent of the coordinates; 12 (about one cut per part of a child
-    # airway's mold) freed the sample's seed 2 and malacia at 200k
-    max_unlock_cuts: int = 0
+    # plan per candidate, ~3 s at 200k). 12: about one cut per part of a child airway's mold
+    # (the sample gives 9-16 parts before these cuts); it freed the sample's seeds 1 and 2 and
+    # malacia at 200k (seed 1 needed all 12). The search is made in the design's own place
+    # (geometry.placement), so it does not depend on where the scanner put the patient.
+    max_unlock_cuts: int = 12
     # an extra cut must not leave a crumb: both halves at least this big (a piece of a few mm3
     # is hard to print, to find and to place)
     min_extra_part_mm3: float = 100.0
@@ -59,7 +58,7 @@ class DesignParams:
     def validate(self) -> None:
         """InputError naming the first parameter, of any step, that makes no sense."""
         check_numbers(self, "design", non_negative=("simplify_tol_mm", "min_extra_part_mm3"))
-        for name, default in (("max_extra_cuts", 10), ("max_unlock_cuts", 0)):
+        for name, default in (("max_extra_cuts", 10), ("max_unlock_cuts", 12)):
             value = getattr(self, name)
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
                 raise InputError(f"design parameter {name} = {value!r} must be a whole number >= 0",

@@ -76,6 +76,7 @@ class AssemblyReport:
     warnings: list[str] = field(default_factory=list)
     held_at: dict[str, np.ndarray] = field(default_factory=dict)  # where each locked part is held
     tried: dict[str, list[np.ndarray]] = field(default_factory=dict)  # its failed approaches (points)
+    held_pulls: dict = field(default_factory=dict, repr=False)  # the pull it tried last (a PullResult)
 
     @property
     def passed(self) -> bool:

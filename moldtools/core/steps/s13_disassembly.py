@@ -210,5 +210,5 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
         warnings.append(f"assembly: part {name} cannot be taken off: {why}")
     report = AssemblyReport(order, locked, blocking, time.perf_counter() - t0, warnings,
                             {n: trials[n].held_at for n in locked if trials[n].held_at is not None},
-                            {n: trials[n].tried for n in locked})
+                            {n: trials[n].tried for n in locked}, {n: trials[n].pull for n in locked})
     return report, removed

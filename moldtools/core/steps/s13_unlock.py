@@ -61,21 +61,21 @@ def _progress(new: AssemblyReport, new_parts: dict[str, TriMesh], old: AssemblyR
             and _locked_volume(new, new_parts) <= _locked_volume(old, old_parts) - max(min_piece_mm3, 1e-9))
 
 
-def _candidates(report: AssemblyReport, pulls: dict[str, PullResult], tree: CenterlineTree, frame: MainFrame,
-                assess):
-    """(part, point, plane) to try, part by part: the refinement's candidates (`fix_planes`)
-    about where the part is held, then about each approach it failed on, then about the places
-    that limited its pull from the cast alone (`Assessed.others`), each farther than 2 mm from
-    the points before (a cycle of parts can be broken at either end of a contact)."""
-    for name in report.locked:
-        points: list[np.ndarray] = []
-        for p in [report.held_at.get(name)] + list(report.tried.get(name, [])) + assess(name).others:
-            if p is not None and all(np.linalg.norm(p - q) > 2.0 for q in points):
-                points.append(np.asarray(p, float))
-        for where in points:
-            others = [q for q in points if q is not where]
-            for candidate in fix_planes(tree, frame, name[0], where, pulls[name], others):
-                yield name, where, candidate
+def _candidates(report: AssemblyReport, name: str, pull: PullResult, tree: CenterlineTree, frame: MainFrame,
+                assessed: Assessed):
+    """(point, plane) to try for locked part `name`: the refinement's candidates (`fix_planes`)
+    about where it is held, then about each approach it failed on, then about the places that
+    limited its pull from the cast alone (`assessed.others`), each farther than 2 mm from the
+    points before (a cycle of parts can be broken at either end of a contact); turned about
+    the pull it tried among the parts holding it (where its cone is bound) or else `pull`."""
+    points: list[np.ndarray] = []
+    for p in [report.held_at.get(name)] + list(report.tried.get(name, [])) + assessed.others:
+        if p is not None and all(np.linalg.norm(p - q) > 2.0 for q in points):
+            points.append(np.asarray(p, float))
+    for where in points:
+        others = [q for q in points if q is not where]
+        for candidate in fix_planes(tree, frame, name[0], where, report.held_pulls.get(name, pull), others):
+            yield where, candidate
 
 
 def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds: dict[str, DemoldCheck],
@@ -105,12 +105,12 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
     report = plan(parts, pulls, demolds)
     records: list[PlaneRecord] = []
     warnings: list[str] = []
-    while report.locked and len(records) < params.max_unlock_cuts:
-        found = None
-        for name, where, candidate in _candidates(report, pulls, tree, frame, lambda n: assess(n, parts[n])):
+    def first_freeing(name: str):
+        """The first candidate cut of `name` that `_progress` keeps, as the state after it."""
+        for where, candidate in _candidates(report, name, pulls[name], tree, frame, assess(name, parts[name])):
             reason = f"part {name} is held in the assembly at {point_text(where, 2)}"
-            plane = PlaneRecord.from_plane(candidate, "assembly", name, reason)
-            cut = cut_part(name, parts[name], plane, set(parts), params)
+            cut = cut_part(name, parts[name], PlaneRecord.from_plane(candidate, "assembly", name, reason), set(parts),
+                           params)
             if cut is None:
                 continue
             halves, islands, rec, notes = cut
@@ -126,11 +126,17 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
                     new_demolds[n] = a.demold
             new_report = plan(new, new_pulls, new_demolds)
             if _progress(new_report, new, report, parts, params.min_extra_part_mm3):
-                found = (new, new_pulls, new_demolds, new_report, rec, notes + merged)
-                break
-        if found is None:
+                return new, new_pulls, new_demolds, new_report, rec, notes + merged
+        return None
+
+    while report.locked and len(records) < params.max_unlock_cuts:
+        # each locked part's first freeing cut; the one leaving fewest locked, then least
+        # locked volume, is kept (the first of all would shave one side of a cycle for ever)
+        found = [f for f in map(first_freeing, report.locked) if f is not None]
+        if not found:
             break
-        parts, pulls, demolds, report, rec, notes = found
+        parts, pulls, demolds, report, rec, notes = min(
+            found, key=lambda f: (len(f[3].locked), _locked_volume(f[3], f[0])))
         records.append(rec)
         warnings += notes
     if report.locked:
