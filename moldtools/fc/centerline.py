@@ -50,7 +50,9 @@ class CenterlineProxy(StatelessProxy):
         Prop("App::PropertyInteger", "Endpoints", "Centerline", "Distal ends of terminal branches", read_only=True),
         Prop("App::PropertyInteger", "Points", "Centerline", "Distinct centerline points", read_only=True),
         Prop("App::PropertyInteger", "MaxGeneration", "Centerline", "Deepest generation (trachea = 0)", read_only=True),
-        Prop("App::PropertyVector", "Root", "Centerline", "Upper end of the trachea (mm)", read_only=True),
+        Prop("App::PropertyVector", "Root", "Centerline",
+             "Upper end of the trachea (mm, in the design's place: the file's coordinates less Lumen.InputOrigin)",
+             read_only=True),
         Prop("App::PropertyStringList", "Warnings", "Centerline", "Repairs made while building the tree", read_only=True),
     )
 

@@ -7,9 +7,13 @@ runs into the cast or into them; `s13_disassembly`). Such a cycle forms where tw
 either side of the cutting mesh both graze the cast near one place, each needing to move
 through the other there. A cut of a locked part through where it is held (`fix_planes`, the
 refinement's candidates, about the point `AssemblyReport.held_at`) can free the piece away
-from that place, and leave a smaller locked piece to cut again: the search keeps the first
-candidate whose halves each come off the cast alone and after which the parts left locked
-hold less (`_progress`), and repeats, at most `DesignParams.max_unlock_cuts` times.
+from that place, and leave a smaller locked piece to cut again. Each round the search finds,
+for every locked part, its first candidate whose halves each come off the cast alone and
+after which the parts left locked hold less (`_progress`), keeps the one of them that leaves
+the fewest parts locked (then the least volume), and repeats, at most
+`DesignParams.max_unlock_cuts` times. Taking the first freeing cut of all instead shaved one
+side of a cycle again and again (seed 1 of the sample kept 2 parts locked; cut on the other
+side first, it came apart).
 Each cut is a plane record (source "assembly"), so the design replays from its records.
 """
 
@@ -105,6 +109,7 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
     report = plan(parts, pulls, demolds)
     records: list[PlaneRecord] = []
     warnings: list[str] = []
+
     def first_freeing(name: str):
         """The first candidate cut of `name` that `_progress` keeps, as the state after it."""
         for where, candidate in _candidates(report, name, pulls[name], tree, frame, assess(name, parts[name])):
@@ -132,7 +137,13 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
     while report.locked and len(records) < params.max_unlock_cuts:
         # each locked part's first freeing cut; the one leaving fewest locked, then least
         # locked volume, is kept (the first of all would shave one side of a cycle for ever)
-        found = [f for f in map(first_freeing, report.locked) if f is not None]
+        found = []
+        for name in report.locked:
+            f = first_freeing(name)
+            if f is not None:
+                found.append(f)
+                if not f[3].locked:
+                    break  # none left locked: no later cut can do better (ties keep the first)
         if not found:
             break
         parts, pulls, demolds, report, rec, notes = min(
