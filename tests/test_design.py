@@ -127,7 +127,7 @@ def test_exit_status_and_messages_follow_the_checks(designed):
     assert set(a["held_at_mm"]) == set(a["locked"])  # where each is held, in mm
     assert checks["assembly"] == {"passed": False, "locked": a["locked"]}
     assert proc.returncode == 3
-    assert "--max-unlock-cuts 12" in proc.stdout  # the option that cuts them apart is named
+    assert "--max-unlock-cuts 24" in proc.stdout  # the option that cuts them apart is named
     assert f"locked (see the errors): {' '.join(a['locked'])}" in proc.stdout
     for name in a["locked"]:
         line = f"error: check failed: assembly: part {name} cannot be taken off: {a['why'][name].split(': ', 2)[2]}"
@@ -279,7 +279,7 @@ def test_nonsense_parameters_are_refused(tmp_path, option):
 
 @pytest.mark.slow
 def test_the_assembly_cuts_free_the_parts_that_hold_each_other(designed, tmp_path):
-    """The same 60k sample as the CLI designs it by default (`--max-unlock-cuts 12`): locked parts
+    """The same 60k sample as the CLI designs it by default (`--max-unlock-cuts 24`): locked parts
     are cut where they are held (plane records of source "assembly") until every part comes off;
     every check passes."""
     _, first, files = designed
@@ -289,7 +289,7 @@ def test_the_assembly_cuts_free_the_parts_that_hold_each_other(designed, tmp_pat
     report = json.loads((out / "report.json").read_text())
     a, checks = report["assembly"], report["checks"]
     cuts = [p for p in report["cutting_planes"] if p["source"] == "assembly"]
-    assert locked and 1 <= len(cuts) <= 12 and {c["splits"]["from"] for c in cuts} & set(locked)
+    assert locked and 1 <= len(cuts) <= 24 and {c["splits"]["from"] for c in cuts} & set(locked)
     assert a["passed"] and a["locked"] == [] and sorted(a["order"]) == sorted(p["name"] for p in report["parts"])
     assert checks["passed"] and proc.returncode == 0, checks["failures"]
-    assert "--max-unlock-cuts 12" not in proc.stdout
+    assert "--max-unlock-cuts 24" not in proc.stdout

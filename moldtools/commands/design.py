@@ -59,9 +59,9 @@ def add_design_options(parser: argparse.ArgumentParser) -> list[argparse.Action]
                        help="thinnest wall of a mold part the printer makes and a technician can pull (default 1: "
                             "two roads of the Fortus T16 tip); each part's thinnest place away from the cavity's "
                             "edge is reported, and thinner parts are warned"),
-        g.add_argument("--max-unlock-cuts", type=int, default=12,
+        g.add_argument("--max-unlock-cuts", type=int, default=24,
                        help="where parts hold each other and no removal order exists, cut locked parts through "
-                            "where they are held, at most this many cuts (default 12; each cut tried costs "
+                            "where they are held, at most this many cuts (default 24; each cut tried costs "
                             "3-8 s at 200k triangles; 0: none, such parts are reported as locked)"),
         g.add_argument("--allow-failed-checks", action="store_true",
                        help="exit 0 even if a self-check fails (the failures are still printed as errors and in "
@@ -140,7 +140,7 @@ def design_and_write(case, params, outdir: Path, picture: bool, step: str | None
     print(f"  assembly: {len(a.order)} of {len(result.parts)} parts come off, in this order: {' '.join(a.order) or '-'}"
           + (f"; locked (see the errors): {' '.join(a.locked)}" if a.locked else ""))
     if a.locked and params.max_unlock_cuts == 0:
-        print("  (--max-unlock-cuts 12, the default, cuts locked parts where they are held until they come apart)")
+        print("  (--max-unlock-cuts 24, the default, cuts locked parts where they are held until they come apart)")
     if result.pins is not None:
         print(f"  {result.pins.summary()}")
     for part in result.parts:

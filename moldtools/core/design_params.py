@@ -46,11 +46,12 @@ class DesignParams:
     # parts can still hold each other among rigid neighbours (no removal order): a locked part
     # is cut through where it is held (`s13_unlock`), at most this many cuts in all. Each kept
     # cut frees at least a min_extra_part_mm3 piece, so the budget bounds the time (a removal
-    # plan per candidate, ~3 s at 200k). 12: about one cut per part of a child airway's mold
-    # (the sample gives 9-16 parts before these cuts); it freed the sample's seeds 1 and 2 and
-    # malacia at 200k (seed 1 needed all 12). The search is made in the design's own place
-    # (geometry.placement), so it does not depend on where the scanner put the patient.
-    max_unlock_cuts: int = 12
+    # plan per candidate, ~3 s at 200k; the search also stops when no cut frees more). 24:
+    # about two cuts per part of a child airway's mold (the sample gives 9-16 parts before
+    # these cuts; a cycle is often cut on both sides): at 200k seed 2 took 4, malacia 1 and
+    # seed 1 15. The search is made in the design's own place (geometry.placement), so it does
+    # not depend on where the scanner put the patient.
+    max_unlock_cuts: int = 24
     # an extra cut must not leave a crumb: both halves at least this big (a piece of a few mm3
     # is hard to print, to find and to place)
     min_extra_part_mm3: float = 100.0
@@ -58,7 +59,7 @@ class DesignParams:
     def validate(self) -> None:
         """InputError naming the first parameter, of any step, that makes no sense."""
         check_numbers(self, "design", non_negative=("simplify_tol_mm", "min_extra_part_mm3"))
-        for name, default in (("max_extra_cuts", 10), ("max_unlock_cuts", 12)):
+        for name, default in (("max_extra_cuts", 10), ("max_unlock_cuts", 24)):
             value = getattr(self, name)
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
                 raise InputError(f"design parameter {name} = {value!r} must be a whole number >= 0",
