@@ -81,7 +81,8 @@ def test_units_cm_scale_lumen_and_centerline(tmp_path):
 def test_scale_makes_the_adult_airway_child_sized():
     ref = load_case(MESH, CSV)
     child = load_case(MESH, CSV, scale=0.6)
-    assert child.lumen.volume() == pytest.approx(0.6**3 * ref.lumen.volume(), rel=1e-9)
+    # rel 1e-6: the design's lumen is float32 (as FreeCAD holds it), the scaled corners rounded
+    assert child.lumen.volume() == pytest.approx(0.6**3 * ref.lumen.volume(), rel=1e-6)
     assert child.lumen_report.volume_mm3 == pytest.approx(0.6**3 * ref.lumen_report.volume_mm3, rel=1e-9)
     assert np.allclose(child.tree.root_point, 0.6 * ref.tree.root_point, atol=1e-6)
     # the tree is built against the scaled lumen: same branches, radii measured at 0.6x

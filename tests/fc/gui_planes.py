@@ -37,7 +37,9 @@ def drag_plane(doc, project, view, shot, lumen) -> dict:
     Gui.updateGui()
     digests = {p.PartName: p.Digest for p in parts}
     normal_before = list(plane.Normal)
-    nodes_before_edit = view.getSceneGraph().getNumChildren()
+    # the scene's nodes besides one per object shown (the edit may make a part more or fewer)
+    viewed = lambda: sum(1 for o in doc.Objects if o.ViewObject is not None)  # noqa: E731
+    nodes_before_edit = view.getSceneGraph().getNumChildren() - viewed()
     Gui.ActiveDocument.setEdit(plane, 0)
     Gui.updateGui()
     editor = plane.ViewObject.Proxy.editor
@@ -77,7 +79,7 @@ def drag_plane(doc, project, view, shot, lumen) -> dict:
             "sides": [[float(d.min()), float(d.max())] for d in (rec.signed_distance(h.vertices)
                                                                  for h in preview.halves)]}
     out["preview_timings"] = editor.timings
-    out["scene_nodes"] = [nodes_before_edit, view.getSceneGraph().getNumChildren()]  # preview and draggers gone
+    out["scene_nodes"] = [nodes_before_edit, view.getSceneGraph().getNumChildren() - viewed()]  # preview, draggers gone
 
     return out
 
