@@ -156,7 +156,8 @@ def test_drag_preview_is_the_split_of_the_part_it_splits(gui):
         assert p["sides"][0][1] > 0 and p["sides"][1][0] < 0
     assert set(r["preview_timings"]) == {"preview_s", "parts_s"}
     assert r["preview_timings"]["preview_s"] <= r["preview_timings"]["parts_s"]  # shown before the parts
-    assert r["scene_nodes"][0] == r["scene_nodes"][1]  # preview and draggers gone with the edit
+    before, during, after = r["scene_nodes"]  # the edit's own scene nodes (by name)
+    assert before == after == [] and during == ["MoldTools_PlaneDragger"]  # preview and draggers gone with the edit
 
 
 def test_add_plane_at_a_centerline_point(gui):

@@ -206,8 +206,6 @@ def _differences(a, b, offset: np.ndarray, path: str = "", point: bool = False) 
         pa, pb = (np.array(_POINT.findall(t), dtype=float).reshape(-1, 3) for t in (a, b))
         same = _POINT.sub("()", a) == _POINT.sub("()", b) and pa.shape == pb.shape
         return [] if same and np.allclose(pb - offset, pa, rtol=0, atol=0.11) else [f"{path}: {a!r} vs {b!r}"]
-    if isinstance(a, float) and isinstance(b, float):  # float64 noise (an LP's last digits: 3e-15 measured)
-        return [] if a == b or abs(a - b) <= 1e-12 * max(1.0, abs(a)) else [f"{path}: {a!r} vs {b!r}"]
     return [] if a == b else [f"{path}: {a!r} vs {b!r}"]
 
 
@@ -220,8 +218,8 @@ def test_the_design_does_not_depend_on_where_the_scanner_put_the_patient(moved_a
     for proc in (p0, p1):  # no numpy noise to the user
         assert "RuntimeWarning" not in proc.stderr and "Traceback" not in proc.stderr
     r0, r1 = (json.loads((out / "report.json").read_text()) for out in (out0, out1))
-    # the design is made in its own place (the box's middle at the origin), the same for both:
-    # every number of the report is the same (to 1e-12) but for the points, which are moved by
+    # the design is made in its own place (the box's middle at the origin), the same to the bit
+    # for both: every number of the report is the same but for the points, which are moved by
     # the offset, and the timings; messages name points where the input has them
     assert r0["assembly"]["order"] == r1["assembly"]["order"] and r0["checks"]["passed"] == r1["checks"]["passed"]
     assert _differences(r0, r1, SCANNER_OFFSET) == []

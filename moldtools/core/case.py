@@ -56,8 +56,7 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
                          bbox_mm=tuple(np.asarray(b) * scale for b in report.bbox_mm))
         raw = _scaled(raw, scale)
     origin = design_origin(lumen.vertices)
-    # float32, as FreeCAD holds a mesh (and an STL): the Lumen object gives back this lumen
-    lumen = TriMesh((lumen.vertices - origin).astype(np.float32).astype(np.float64), lumen.faces)
+    lumen = _in_design_place(lumen, origin)
     raw = _moved(raw, -origin)
     base = params if params is not None else TreeParams()
     root = root_mm if root_mm is not None else base.root_mm
@@ -68,6 +67,19 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
     # the tree as its JSON form holds it (points to 1e-6 mm), as FreeCAD's Centerline object
     # gives it back: the CLI and the document make the same design
     return AirwayCase(lumen, report, CenterlineTree.from_dict(tree.to_dict()), origin)
+
+
+def _in_design_place(lumen: TriMesh, origin: np.ndarray) -> TriMesh:
+    """The lumen moved by `-origin`, float32 (as FreeCAD holds a mesh, and an STL: the Lumen
+    object gives back this lumen), its vertices in the order of their coordinates there. The
+    reader welds corners in an order that hashes their bits, so the same airway moved gets
+    its vertices in another order, and the booleans and samples that follow differ in their
+    last digits (a demolding check counted a ray more on Debian 13)."""
+    v = (lumen.vertices - origin).astype(np.float32).astype(np.float64)
+    order = np.lexsort((v[:, 2], v[:, 1], v[:, 0]))
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = np.arange(len(order))
+    return TriMesh(v[order], rank[lumen.faces])
 
 
 # a CSV's decimal digits parse to float64 with ~1e-13 mm of rounding that depends on where the

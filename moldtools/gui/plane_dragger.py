@@ -44,6 +44,7 @@ class PlaneDragger:
         self.open = False
         self.preview, self.timings = None, {}
         self.root = coin.SoSeparator()
+        self.root.setName(NODE_NAME)  # findable in the scene (a test checks it is gone after)
         self.move = coin.SoTranslate1Dragger()  # along its local x
         self.turn = coin.SoRotateDiscDragger()  # about its local z
         for dragger, at, frm, to in ((self.move, rec.origin, (1, 0, 0), rec.normal), (self.turn, point, (0, 0, 1), axis)):
@@ -117,6 +118,9 @@ class PlaneDragger:
             self.view.removeDraggerCallback(dragger, kind, handle)
         self.handles = []
         self.view.getSceneGraph().removeChild(self.root)
+
+
+NODE_NAME = "MoldTools_PlaneDragger"
 
 
 def screen_point(view, point) -> tuple[int, int]:

@@ -12,6 +12,9 @@ from pivy import coin
 COLOURS = ((0.1, 0.75, 0.3), (0.85, 0.2, 0.75))
 
 
+NODE_NAME = "MoldTools_SplitPreview"
+
+
 def _mesh_node(mesh, colour) -> coin.SoSeparator:
     sep = coin.SoSeparator()
     material = coin.SoMaterial()
@@ -38,6 +41,7 @@ class SplitPreviewView:
 
         self.view, self.preview = view, preview
         self.root = coin.SoSeparator()
+        self.root.setName(NODE_NAME)  # findable in the scene (a test checks it is gone after)
         for half, colour in zip(preview.halves, COLOURS):
             self.root.addChild(_mesh_node(half, colour))
         # the final parts that stand for the split part (the preview replaces them)

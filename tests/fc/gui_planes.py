@@ -37,11 +37,18 @@ def drag_plane(doc, project, view, shot, lumen) -> dict:
     Gui.updateGui()
     digests = {p.PartName: p.Digest for p in parts}
     normal_before = list(plane.Normal)
-    # the scene's nodes besides one per object shown (the edit may make a part more or fewer)
-    viewed = lambda: sum(1 for o in doc.Objects if o.ViewObject is not None)  # noqa: E731
-    nodes_before_edit = view.getSceneGraph().getNumChildren() - viewed()
+    from moldtools.gui import plane_dragger, split_preview
+
+    # the edit's own nodes in the scene: the draggers, then the split's preview
+    def edit_nodes() -> list[str]:
+        scene = view.getSceneGraph()
+        names = (scene.getChild(i).getName().getString() for i in range(scene.getNumChildren()))
+        return sorted(n for n in names if n in (plane_dragger.NODE_NAME, split_preview.NODE_NAME))
+
+    nodes_before_edit = edit_nodes()
     Gui.ActiveDocument.setEdit(plane, 0)
     Gui.updateGui()
+    nodes_in_edit = edit_nodes()
     editor = plane.ViewObject.Proxy.editor
     out["drag_editor"] = type(editor).__name__
     o, n = np.array(list(plane.Origin)), np.array(list(plane.Normal))
@@ -79,7 +86,7 @@ def drag_plane(doc, project, view, shot, lumen) -> dict:
             "sides": [[float(d.min()), float(d.max())] for d in (rec.signed_distance(h.vertices)
                                                                  for h in preview.halves)]}
     out["preview_timings"] = editor.timings
-    out["scene_nodes"] = [nodes_before_edit, view.getSceneGraph().getNumChildren() - viewed()]  # preview, draggers gone
+    out["scene_nodes"] = [nodes_before_edit, nodes_in_edit, edit_nodes()]  # preview and draggers gone after
 
     return out
 
