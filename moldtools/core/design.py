@@ -31,6 +31,7 @@ from moldtools.core.steps.s12_plate_features import Bolt
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s14_vents import VentReport
 from moldtools.core.steps.s15_pins import PinReport
+from moldtools.core.geometry.placement import input_origin
 from moldtools.core.geometry.tree import CenterlineTree
 from moldtools.core.materials import materials_report
 
@@ -166,7 +167,8 @@ def design_result(steps: dict, timings: dict[str, float]) -> DesignResult:
                                                                  "bolts"))
     pulls, pins = bolts.pulls, steps["pins"]  # the parts vented, drilled and pinned (their pulls: the assembly's)
     assembly = steps["assembly"].report
-    warnings = step_warnings(steps)
+    with input_origin(steps["case"].origin_mm):  # the warnings name points where the input has them
+        warnings = step_warnings(steps)
     return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, pins.body, cut.mesh,
                         theta.critical, parts.planes + pulls.extra_planes, pins.parts, bolts.core,
                         assembly, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report,

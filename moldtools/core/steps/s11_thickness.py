@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.placement import point_text
 from moldtools.core.geometry.thickness import Thinnest, thinnest_place
 from moldtools.core.steps.s09_pull import CavitySurface, cavity_facets
 
@@ -38,7 +39,7 @@ def thin_warning(thinnest: list[Thinnest]) -> list[str]:
     if not thin:
         return []
     feature = thin[0].feature_mm
-    places = "; ".join((f"{t.part} {t.thickness_mm:.2f} mm at {t.location_mm} ({t.thinner_area_mm2:.1f} mm2 under "
+    places = "; ".join((f"{t.part} {t.thickness_mm:.2f} mm at {point_text(t.location_mm, 2)} ({t.thinner_area_mm2:.1f} mm2 under "
                         f"{feature:g} mm)") for t in thin)
     return [f"{len(thin)} of {len(thinnest)} parts are thinner than {feature:g} mm (--min-mold-feature-mm) away "
             f"from the cavity's edge, fragile to print and to pull: {places}"]
