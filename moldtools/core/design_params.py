@@ -49,7 +49,8 @@ class DesignParams:
     # plan per candidate, ~3 s at 200k; the search also stops when no cut frees more). 24:
     # about two cuts per part of a child airway's mold (the sample gives 9-16 parts before
     # these cuts; a cycle is often cut on both sides): at 200k seed 2 took 4, malacia 1 and
-    # seed 1 15. The search is made in the design's own place (geometry.placement), so it does
+    # seed 1 12 (15 before its vertices were ordered: the count moves with the last digits), so
+    # 12 left it locked once. The search is made in the design's own place (geometry.placement), so it does
     # not depend on where the scanner put the patient.
     max_unlock_cuts: int = 24
     # an extra cut must not leave a crumb: both halves at least this big (a piece of a few mm3
