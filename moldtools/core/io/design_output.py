@@ -16,7 +16,7 @@ from moldtools.core.io.step_write import export_step
 from moldtools.core.io.threemf import read_3mf, write_3mf
 from moldtools.core.io.staging import staged_output
 from moldtools.core.geometry.mesh import TriMesh
-from moldtools.core.geometry.printable import READ_BACK_REL, as_written, printable
+from moldtools.core.geometry.printable import READ_BACK_REL, printable
 from moldtools.core.geometry.render import write_png
 
 
@@ -36,12 +36,10 @@ def write_design(outdir: str | Path, result: DesignResult, picture: bool = True,
     """
     made = {p.name: p.mesh for p in result.parts} | {"core": result.core.core, "tbt_part": result.tbt.part}
     # back where the input has the airway, and float32-exact there (a float32 step at the
-    # scanner's coordinates may be coarser than at the design's, where the steps made them so)
+    # scanner's coordinates may be coarser than at the design's, where the steps made them so);
+    # printable checks each is watertight as its STL reads (GeometryError, nothing written)
     solids = {name: printable(name, TriMesh(mesh.vertices + result.origin_mm, mesh.faces))
               for name, mesh in made.items()}
-    for name, mesh in solids.items():
-        if not as_written(mesh).is_watertight():
-            raise GeometryError(f"{name} is not watertight once written as STL; nothing written")
     written: dict[str, Path] = {}
     with staged_output(outdir) as tmp:
         files = {}
