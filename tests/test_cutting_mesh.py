@@ -227,3 +227,25 @@ def test_lidc_child_size(lidc_case):
         assert "island" in w or "sliver" in w
     pieces = sorted((m.volume() for m in [*a.to_manifold().decompose(), *b.to_manifold().decompose()]), reverse=True)
     assert pieces[1] > 0.2 * total and sum(pieces[2:]) < 1e-5 * total
+
+
+def test_a_body_shattered_into_many_islands_is_reported_in_one_readable_line():
+    # a tangled cutting mesh can leave a side in dozens of crumbs (84 on one child airway, where
+    # meshing each crumb to locate it never ended): the side keeps them all, the warning names
+    # the largest few by where their box lies and counts the rest
+    import manifold3d as m3d
+
+    from moldtools.core.steps.s05_cutting_mesh import _solid_pieces
+
+    main = m3d.Manifold.cube([20.0, 20.0, 20.0])
+    crumbs = [m3d.Manifold.cube([0.5, 0.5, 0.5]).translate([30.0 + 2.0 * (k % 10), 2.0 * (k // 10), 0.0])
+              for k in range(84)]
+    crumbs[0] = m3d.Manifold.cube([2.0, 1.0, 1.0]).translate([-10.0, 0.0, 0.0])  # the largest island
+    warnings: list[str] = []
+    side = _solid_pieces(m3d.Manifold.batch_boolean([main, *crumbs], m3d.OpType.Add), "A", warnings)
+    assert side.volume() == pytest.approx(8000.0 + 2.0 + 83 * 0.125, rel=1e-9)
+    assert len(side.to_manifold().decompose()) == 85
+    assert len(warnings) == 1
+    line = warnings[0]
+    assert line.startswith("part A has 84 island(s) besides its main piece (8000.0 mm3): 2.0 mm3 at (-9.0, 0.5, 0.5)")
+    assert line.count(" mm3 at ") == 5 and line.endswith(" and 79 more")

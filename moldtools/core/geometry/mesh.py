@@ -115,3 +115,10 @@ class TriMesh:
 
     def __getstate__(self) -> dict:
         return {"vertices": self.vertices, "faces": self.faces}  # the solid is a cache, not state
+
+
+def box_centre(solid) -> np.ndarray:
+    """The middle of a manifold3d solid's bounding box (where a report names a piece: no mesh
+    is extracted, so it costs nothing however many pieces there are)."""
+    box = np.asarray(solid.bounding_box(), float)
+    return 0.5 * (box[:3] + box[3:])

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from moldtools.core.errors import GeometryError, InputError
-from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh, box_centre
 from moldtools.core.params import WallParams, check_numbers
 from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.geometry.tree import CenterlineTree
@@ -396,24 +396,34 @@ class BodySplit(tuple):
         return obj
 
 
+# islands named in the warning, largest first: a body a tangled cutting mesh shatters into
+# dozens of crumbs (84 on one child airway) gets a line a person can read
+_ISLANDS_NAMED = 5
+
+
 def _solid_pieces(solid, name: str, warnings: list[str], sliver_mm3: float = 1e-6) -> TriMesh:
     """The solid without zero-volume boolean slivers; islands left are named in `warnings`.
-    manifold3d's results are manifold by construction; their status is checked."""
+    manifold3d's results are manifold by construction; their status is checked. Each island
+    is located by its bounding box, not its mesh: the work stays one pass over the pieces
+    however many a tangled cut leaves."""
     import manifold3d as m3d
 
     if solid.status() != m3d.Error.NoError:
         raise GeometryError(f"part {name} of the body split is not a valid solid: {solid.status()}")
     pieces = sorted(solid.decompose(), key=lambda m: -m.volume())
+    # a piece of no volume, or of negative volume (an inverted shell), is a boolean artefact
     kept = [m for m in pieces if m.volume() > sliver_mm3]
     if len(kept) < len(pieces):
-        warnings.append(f"part {name}: dropped {len(pieces) - len(kept)} zero-volume sliver(s) of the boolean")
+        warnings.append(f"part {name}: dropped {len(pieces) - len(kept)} sliver(s) of the boolean "
+                        f"(no volume, or an inverted shell)")
     if not kept:
         raise GeometryError(f"part {name} of the body split is empty: the cutting mesh misses the body")
     if len(kept) > 1:
-        where = ", ".join(
-            f"{m.volume():.1f} mm3 at {point_text(TriMesh.from_manifold(m).vertices.mean(axis=0), 1)}" for m in kept[1:]
-        )
-        warnings.append(f"part {name} has {len(kept) - 1} island(s) besides its main piece ({kept[0].volume():.1f} mm3): {where}")
+        named = kept[1:1 + _ISLANDS_NAMED]
+        where = ", ".join(f"{m.volume():.1f} mm3 at {point_text(box_centre(m), 1)}" for m in named)
+        more = f" and {len(kept) - 1 - len(named)} more" if len(kept) - 1 > len(named) else ""
+        warnings.append(f"part {name} has {len(kept) - 1} island(s) besides its main piece ({kept[0].volume():.1f} mm3): "
+                        f"{where}{more}")
     return TriMesh.from_manifold(solid if len(kept) == len(pieces) else m3d.Manifold.batch_boolean(kept, m3d.OpType.Add))
 
 

@@ -27,7 +27,7 @@ import numpy as np
 from moldtools.core.errors import GeometryError
 from moldtools.core.steps.s04_main_body import RIM, BodyResult
 from moldtools.core.steps.s02_main_plane import MainFrame
-from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.geometry.mesh import TriMesh, box_centre
 from moldtools.core.params import check_numbers
 from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.geometry.placement import point_text
@@ -45,11 +45,6 @@ class CleanParams:
     def validate(self) -> None:
         check_numbers(self, "part cleaning", positive=("sliver_mm3", "min_contact_mm2"))
 
-
-
-def _centre(solid) -> np.ndarray:
-    lo, hi = (np.asarray(v, dtype=float) for v in _bounds(solid))
-    return 0.5 * (lo + hi)
 
 
 def _bounds(solid) -> tuple[np.ndarray, np.ndarray]:
@@ -103,13 +98,13 @@ def merge_islands(mains: dict[str, object], islands: list[tuple[str, object, flo
                 deferred.append((origin, comp, vol))
                 continue
             mains[best_name] = best_union
-            report.append(f"part {origin}: island of {vol:.3f} mm3 at {point_text(_centre(comp))} "
+            report.append(f"part {origin}: island of {vol:.3f} mm3 at {point_text(box_centre(comp))} "
                           f"merged into part {best_name} (contact {best_contact:.2f} mm2)")
         if len(deferred) == len(pending):
             for k, (origin, comp, vol) in enumerate(deferred, start=1):
                 name = f"{origin}_island{k}"
                 mains[name] = comp
-                report.append(f"part {origin}: island of {vol:.3f} mm3 at {point_text(_centre(comp))} "
+                report.append(f"part {origin}: island of {vol:.3f} mm3 at {point_text(box_centre(comp))} "
                               f"touches no other part; kept as part {name}")
             break
         pending = deferred
@@ -136,7 +131,7 @@ def clean_parts(parts: dict[str, TriMesh], params: CleanParams = CleanParams()
             vol = comp.volume()
             if vol < params.sliver_mm3:
                 report.append(f"part {name}: dropped a sliver of {vol:.3g} mm3 "
-                              f"at {point_text(_centre(comp))}")
+                              f"at {point_text(box_centre(comp))}")
             else:
                 kept.append((comp, vol))
         if not kept:
