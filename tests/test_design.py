@@ -140,8 +140,10 @@ def test_exit_status_and_messages_follow_the_checks(designed):
         d = part["pull_direction"]
         if d is not None:
             assert np.isclose(np.linalg.norm(d), 1.0, atol=1e-5)
-    # every part comes from the A/B split, the pocket's rim or a recorded cut (or is an island of one)
-    assert {"A_rim", "B_rim"} <= {p["name"] for p in report["parts"]}
+    # every part comes from the A/B split, the pocket's rim or a recorded cut (or is an island of
+    # one); a rim is a part unless it was merged into its neighbour
+    merged = {m["taken"] for m in report["merge"]["merges"]}
+    assert {"A_rim", "B_rim"} <= {p["name"] for p in report["parts"]} | merged
     made = {"A", "B", "A_rim", "B_rim"} | {n for p in report["cutting_planes"] if p["splits"] for n in p["splits"]["into"]}
     for part in report["parts"]:
         assert part["name"].split("_island")[0] in made, part["name"]
@@ -293,3 +295,10 @@ def test_the_assembly_cuts_free_the_parts_that_hold_each_other(designed, tmp_pat
     assert a["passed"] and a["locked"] == [] and sorted(a["order"]) == sorted(p["name"] for p in report["parts"])
     assert checks["passed"] and proc.returncode == 0, checks["failures"]
     assert "--max-unlock-cuts 24" not in proc.stdout
+    # fewer, sturdier parts: neighbours whose union comes off were merged, each union a part
+    # that comes off in the order (checked above with every other part)
+    m = report["merge"]
+    assert m["parts_after"] == len(report["parts"]) < m["parts_before"] == m["parts_after"] + len(m["merges"])
+    names = {p["name"] for p in report["parts"]}
+    assert {x["into"] for x in m["merges"]} & names and not {x["taken"] for x in m["merges"]} & names
+    assert f"merged: {m['parts_before']} parts to {m['parts_after']} (" in proc.stdout

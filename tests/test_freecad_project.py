@@ -74,6 +74,17 @@ def test_build_makes_watertight_parts(run):
     assert b["critical_edges"] == b["criticality_edges"] >= 1
 
 
+def test_the_mold_parts_object_says_what_was_merged(run):
+    m = run["built"]["merge"]
+    # fewer parts than the cuts made: one MoldPart per part left, each merge named
+    assert m["before"] == m["headless"]["parts_before"] == len(run["built"]["parts"]) + len(m["merges"])
+    assert m["merges"] and len(m["merges"]) == len(m["headless"]["merges"])
+    for line, merge in zip(m["merges"], m["headless"]["merges"]):
+        assert line.startswith(f"{merge['taken']} into {merge['into']} (")
+        assert merge["taken"] not in run["built"]["parts"]  # gone into its neighbour
+    assert m["headless"]["merges"][-1]["into"] in run["built"]["parts"]
+
+
 def test_planes_are_objects_with_faces(run):
     planes = run["built"]["planes"]
     theta = [p for p in planes if p["source"] == "theta"]

@@ -117,3 +117,43 @@ def test_a_record_that_is_no_plane_is_refused(kwargs):
     args = {"origin": [0.0, 0.0, 0.0], "normal": [1.0, 0.0, 0.0], "side": "A"} | kwargs
     with pytest.raises(InputError):
         PlaneRecord(**args)
+
+
+def _owners(halves, merges) -> dict:
+    """The part each of `halves` ends in, through the merges made."""
+    owner = {h: h for h in halves}
+    for m in merges:
+        owner = {h: m.into if o == m.taken else o for h, o in owner.items()}
+    return owner
+
+
+@pytest.mark.slow
+def test_merging_never_undoes_a_users_plane(designed):
+    # the automatic design's parts, merged as far as they go, with its largest part cut in two
+    # across its length: the halves' union is that part, which comes off, so they merge back,
+    # unless the cut is a user's plane, whose face stays a parting face
+    from moldtools.core.steps.s10_refine import cut_part
+    from moldtools.core.steps.s13_disassembly import RemovalPlanner
+    from moldtools.core.steps.s13_merge import merge_parts
+
+    case, first = designed
+    assert first.merge.merges and first.merge.parts_after == len(first.parts) < first.merge.parts_before
+    pulls = first.steps["pulls"]
+    parts = {p.name: p.mesh for p in pulls.parts}
+    name = max((n for n in parts if "_rim" not in n), key=lambda n: parts[n].volume())
+    mesh = parts[name]
+    long_axis = np.linalg.svd(mesh.vertices - mesh.vertices.mean(axis=0), full_matrices=False)[2][0]
+    user = PlaneRecord(mesh.vertices.mean(axis=0), long_axis, name[0], "user", name)
+    halves, _, applied, _ = cut_part(name, mesh, user, set(parts), first.params)
+    planner = RemovalPlanner(pulls.plans["cavity"], first.steps["body"].plate_gross, first.frame, first.tree,
+                             pulls.lumen_distance, first.params, pulls.assessments, pulls.plans)
+    cut = {n: m for n, m in parts.items() if n != name} | halves
+    found = {n: planner.assess(n, m) for n, m in cut.items()}
+    args = (cut, {n: a.pull for n, a in found.items()}, {n: a.demold for n, a in found.items() if a.demold})
+    anyone = merge_parts(*args, planner, [], first.params)
+    owner = _owners(applied.into, anyone.report.merges)
+    assert owner[applied.into[0]] == owner[applied.into[1]], anyone.report.merges  # merged back
+    kept = merge_parts(*args, planner, [applied], first.params)
+    owner = _owners(applied.into, kept.report.merges)
+    assert owner[applied.into[0]] != owner[applied.into[1]], kept.report.merges
+    assert set(owner.values()) <= set(kept.parts)

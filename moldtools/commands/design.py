@@ -63,6 +63,9 @@ def add_design_options(parser: argparse.ArgumentParser) -> list[argparse.Action]
                        help="where parts hold each other and no removal order exists, cut locked parts through "
                             "where they are held, at most this many cuts (default 24; each cut tried costs "
                             "3-8 s at 200k triangles; 0: none, such parts are reported as locked)"),
+        g.add_argument("--no-merge", action="store_true",
+                       help="keep every part the cuts make; by default neighbouring parts on one side whose union "
+                            "still comes off, with the removal order kept, are merged (fewer, sturdier parts)"),
         g.add_argument("--allow-failed-checks", action="store_true",
                        help="exit 0 even if a self-check fails (the failures are still printed as errors and in "
                             "report.json); without it such a mold is written and the exit status is 3"),
@@ -83,7 +86,8 @@ def params_from_args(args: argparse.Namespace):
     from moldtools.core.params import WallParams
 
     p = DesignParams(wall=WallParams(wall_mm=args.wall_mm, squeezed_wall_mm=args.squeezed_wall_mm),
-                     simplify_tol_mm=args.simplify_mm, max_unlock_cuts=args.max_unlock_cuts)
+                     simplify_tol_mm=args.simplify_mm, max_unlock_cuts=args.max_unlock_cuts,
+                     merge_parts=not args.no_merge)
     tbt = replace(p.tbt, disk_thickness_mm=args.disk_thickness_mm, loft_mm=args.loft_mm)
     if args.disk_diameter_mm is not None:
         tbt = replace(tbt, disk_diameter_mm=args.disk_diameter_mm)
@@ -129,6 +133,9 @@ def design_and_write(case, params, outdir: Path, picture: bool, step: str | None
     t = result.timings_s
     print(f"mold: {len(result.parts)} parts, {len(result.critical_edges)} critical edges, "
           f"{len(result.cutting_planes)} cutting planes, design {t['total']:.2f} s")
+    if result.merge is not None and result.merge.merges:
+        print(f"  merged: {result.merge.parts_before} parts to {result.merge.parts_after} "
+              f"({', '.join(f'{m.taken} into {m.into}' for m in result.merge.merges)})")
     print(f"  core: {result.core.volume_mm3 / 1000:.2f} cm3, narrowest branch {result.core.narrowest_diameter_mm:.2f} mm")
     air = result.vents.to_dict()["trapped_air_mm3"]
     print(f"  trapped air while casting: {air['before']:.1f} mm3 before the vents, {air['after']:.1f} mm3 after "

@@ -29,6 +29,7 @@ from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.steps.s12_core import CoreResult
 from moldtools.core.steps.s12_plate_features import Bolt
 from moldtools.core.steps.s13_assembly import AssemblyReport
+from moldtools.core.steps.s13_merge import MergeReport
 from moldtools.core.steps.s14_vents import VentReport
 from moldtools.core.steps.s15_pins import PinReport
 from moldtools.core.geometry.placement import input_origin
@@ -65,6 +66,7 @@ class DesignResult:
     # where the design's origin lies in the input's coordinates (geometry.placement): every
     # geometry above is in the design's place, the files and the report are moved back by it
     origin_mm: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    merge: MergeReport | None = None  # the part counts before and after merging neighbours
 
     def report(self, files: dict[str, str] | None = None) -> dict:
         """The `report.json` content (version 1 keys; later versions only add keys), its
@@ -97,6 +99,7 @@ class DesignResult:
             "basin": self.core.features.basin_dict() if self.core.features is not None else None,
             "bolts": [b.to_dict() for b in self.bolts],
             "assembly": self.assembly.to_dict(),
+            "merge": self.merge.to_dict() if self.merge is not None else None,
             **({"pins": self.pins.pins_list(), "registration": self.pins.to_dict()} if self.pins is not None else {}),
             **(self.vents.to_dict() if self.vents is not None else {}),
             "materials": self.materials(),
@@ -172,4 +175,4 @@ def design_result(steps: dict, timings: dict[str, float]) -> DesignResult:
     return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, pins.body, cut.mesh,
                         theta.critical, parts.planes + pulls.extra_planes, pins.parts, bolts.core,
                         assembly, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report,
-                        pins.report, steps["case"].origin_mm)
+                        pins.report, steps["case"].origin_mm, pulls.merge)

@@ -53,6 +53,9 @@ class DesignParams:
     # 12 left it locked once. The search is made in the design's own place (geometry.placement), so it does
     # not depend on where the scanner put the patient.
     max_unlock_cuts: int = 24
+    # fewer, sturdier parts: neighbouring parts whose union still comes off, with the removal
+    # order kept, are merged (`s13_merge`); off, the parts are those the cuts made
+    merge_parts: bool = True
     # an extra cut must not leave a crumb: both halves at least this big (a piece of a few mm3
     # is hard to print, to find and to place)
     min_extra_part_mm3: float = 100.0
@@ -65,6 +68,9 @@ class DesignParams:
             if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
                 raise InputError(f"design parameter {name} = {value!r} must be a whole number >= 0",
                                  fix=f"give {name} as 0 or more (its default: {default})")
+        if not isinstance(self.merge_parts, bool):
+            raise InputError(f"design parameter merge_parts = {self.merge_parts!r} must be true or false",
+                             fix="give merge_parts as True or False (its default: True)")
         for step in (self.wall, self.tbt, self.body, self.cutting, self.criticality, self.clean, self.pull,
                      self.core, self.assembly, self.checks, self.vents, self.pins, self.materials):
             step.validate()

@@ -47,7 +47,8 @@ from moldtools.core.steps.s09_pull import CavitySurface, PullResult, part_pull_c
 from moldtools.core.steps.s12_core import CoreResult, build_core
 from moldtools.core.steps.s12_plate_features import Bolt, drill_parts
 from moldtools.core.steps.s13_assembly import AssemblyReport
-from moldtools.core.steps.s13_disassembly import PLATE, plan_disassembly
+from moldtools.core.steps.s13_disassembly import PLATE, RemovalPlanner, plan_disassembly
+from moldtools.core.steps.s13_merge import MergeReport, merge_parts
 from moldtools.core.steps.s13_unlock import unlock_parts
 from moldtools.core.steps.s14_vents import VentReport, vent_mold
 from moldtools.core.steps.s15_pins import PinReport, pin_mold
@@ -110,8 +111,9 @@ class PullsStep:
     warnings: list[str]
     lumen_distance: LumenDistance = field(repr=False)
     assessments: AssessmentCache = field(repr=False)
-    # the cavity surface, cones and removal plans by content the unlocking search made: the
-    # assembly step's memo to start from (empty when no search ran)
+    merge: MergeReport
+    # the cavity surface, cones and removal plans by content the searches made (unlocking,
+    # merging): the assembly step's memo to start from, and the next run's after a plane edit
     plans: dict = field(default_factory=dict, repr=False)
 
 
@@ -199,26 +201,38 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
     # an extra cut can leave an enclosed island too (it touches no part: no pull is affected)
     final, tbt, notes = fill_enclosed_islands(refined.parts, parts.tbt, body, frame)
     found_pulls, found_demolds, records, warnings = refined.pulls, refined.demolds, refined.records, refined.warnings
-    plans: dict = {}
+    planner = _planner(tbt, body, frame, tree, lumen, params, cache, before)
     # the cuts that free parts holding each other, searched like the refinement's, when asked for
     if planes is None and params.max_unlock_cuts > 0:
-        cavity = CavitySurface(tbt.gross)
-        unlocked = unlock_parts(final, refined.pulls, refined.demolds, cavity, body.plate_gross, frame, tree.tree,
-                                lumen, params, cache)
+        unlocked = unlock_parts(final, refined.pulls, refined.demolds, frame, tree.tree, params, planner)
         if unlocked.records:
             final, tbt, more = fill_enclosed_islands(unlocked.parts, tbt, body, frame)
             notes += more
+            planner = _planner(tbt, body, frame, tree, lumen, params, cache, before, planner)
         found_pulls, found_demolds = unlocked.pulls, unlocked.demolds
         records, warnings = records + unlocked.records, warnings + unlocked.warnings
-        if cavity.mesh is tbt.gross:  # what the assembly step can start from
-            plans = {"cavity": cavity, "cones": unlocked.cones, "disassembly": unlocked.memo}
+    # merged with the design's planes (given or found): a user's plane is never merged across
+    users = [p for p in (planes or []) if p.source == "user" and p.enabled]
+    merged = merge_parts(final, found_pulls, found_demolds, planner, users, params)
+    final, found_pulls, found_demolds = merged.parts, merged.pulls, merged.demolds
     # checked as they will be written (see moldtools.core.geometry.printable)
     mold = [MoldPart(name, printable(name, mesh), found_pulls[name]) for name, mesh in final.items()]
     tbt = replace(tbt, part=printable("tbt_part", tbt.part))
     # the refinement already moved every final part along its pull: reuse that unless
     # printable changed the mesh
     demolds = {p.name: found_demolds[p.name] for p in mold if p.mesh is final[p.name] and p.name in found_demolds}
-    return PullsStep(mold, tbt, records, demolds, warnings + notes, lumen, cache, plans)
+    return PullsStep(mold, tbt, records, demolds, warnings + notes, lumen, cache, merged.report, planner.memo)
+
+
+def _planner(tbt: TBTResult, body, frame, tree: TreeStep, lumen: LumenDistance, params: DesignParams,
+             cache: AssessmentCache, before: PullsStep | None, current: RemovalPlanner | None = None) -> RemovalPlanner:
+    """The removal planner on the cavity of `tbt`: `current`'s, or the previous run's (its plans
+    by content), while that cavity is the same."""
+    for known in (current.memo if current is not None else None, before.plans if before is not None else None):
+        if known is not None and known.get("cavity") is not None and known["cavity"].mesh is tbt.gross:
+            return RemovalPlanner(known["cavity"], body.plate_gross, frame, tree.tree, lumen, params, cache, known)
+    cavity = CavitySurface(tbt.gross)
+    return RemovalPlanner(cavity, body.plate_gross, frame, tree.tree, lumen, params, cache, {"cavity": cavity})
 
 
 def _core(tbt: TBTResult, body, tree: TreeStep, frame, params: DesignParams) -> CoreResult:

@@ -154,6 +154,8 @@ def _pulls(obj, r, project) -> None:
     else:
         set_notes(holder.Planes, applied)
     obj.PartNames = [p.name for p in r.parts]
+    obj.PartsBeforeMerge = r.merge.parts_before
+    obj.Merges = [f"{m.taken} into {m.into} ({m.contact_mm2:.0f} mm2 shared)" for m in r.merge.merges]
 
 
 def _shape_object(project, kind: str, label: str, shape):
@@ -256,7 +258,9 @@ VIEWS: dict[str, StepView] = {
         _out("App::PropertyFloatList", "PartVolumes", "Their volumes (mm3)")), _parts,
         "Split the body by the cutting mesh (A, B) and the cutting planes (sub-parts)"),
     "pulls": StepView("MoldParts", "App::FeaturePython", (
-        _out("App::PropertyStringList", "PartNames", "The final mold parts"),), _pulls,
+        _out("App::PropertyStringList", "PartNames", "The final mold parts"),
+        _out("App::PropertyInteger", "PartsBeforeMerge", "Parts the cuts made, before neighbours were merged"),
+        _out("App::PropertyStringList", "Merges", "Neighbouring parts merged where their union comes off")), _pulls,
         "Each part's pull direction, extra cuts where one does not come off; one MoldPart per part"),
     "core": StepView("Core", "Mesh::FeaturePython", MESH_PROPS + (
         _out("App::PropertyLength", "NarrowestDiameter", "Narrowest branch of the core"),), _core,

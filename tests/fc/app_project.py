@@ -55,6 +55,8 @@ def state(doc, project) -> dict:
         "critical_edges": steps["criticality"].CriticalEdges,
         "criticality_edges": len(steps["criticality"].Shape.Edges),
         "assembly_order": list(steps["assembly"].Order),
+        "merge": {"before": steps["pulls"].PartsBeforeMerge, "merges": list(steps["pulls"].Merges),
+                  "headless": session.result(project, "pulls").merge.to_dict()},
         "core": {"volume": steps["core"].Volume.Value, "watertight": from_fc_mesh(steps["core"].Mesh).is_watertight()},
         "tbt": {"volume": steps["tbt"].Volume.Value, "watertight": steps["tbt"].Watertight},
         "body_volume": steps["body"].Volume.Value,

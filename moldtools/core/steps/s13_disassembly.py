@@ -25,8 +25,10 @@ import numpy as np
 from moldtools.core.design_params import DesignParams
 from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.geometry.mesh import TriMesh
-from moldtools.core.steps.s09_pull import RIGID_TOL, PartCone, PullResult
-from moldtools.core.steps.s10_refine import LEARN_ROUNDS, approach_limit
+from moldtools.core.geometry.tree import CenterlineTree
+from moldtools.core.steps.s02_main_plane import MainFrame
+from moldtools.core.steps.s09_pull import RIGID_TOL, CavitySurface, PartCone, PullResult, part_pull_cone
+from moldtools.core.steps.s10_refine import LEARN_ROUNDS, Assessed, AssessmentCache, approach_limit, assess_part
 from moldtools.core.steps.s11_checks import DemoldCheck, LumenDistance, check_demold
 from moldtools.core.steps.s13_assembly import (AssemblyReport, Blocking, apart_travel, boxes_near, solid_box,
                                                first_block, sampled_travels, contact_normals)
@@ -212,3 +214,38 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
                             {n: trials[n].held_at for n in locked if trials[n].held_at is not None},
                             {n: trials[n].tried for n in locked}, {n: trials[n].pull for n in locked})
     return report, removed
+
+
+class RemovalPlanner:
+    """Removal plans of changing sets of parts of one design (the cast, the plate and the lumen
+    fixed), for the searches that try many sets differing in a part or two (`s13_unlock`'s
+    cuts, `s13_merge`'s merges): each part's cast-alone assessment (the refinement's `cache`),
+    its cone and each plan's answers are kept by content, so a set is solved only where it
+    differs. `memo` (a previous planner's, for the same cavity and plate) carries them over."""
+
+    def __init__(self, cavity: CavitySurface, plate: TriMesh, frame: MainFrame, tree: CenterlineTree,
+                 lumen: LumenDistance, params: DesignParams, cache: AssessmentCache, memo: dict | None = None) -> None:
+        self.cavity, self.plate, self.frame, self.tree, self.lumen = cavity, plate, frame, tree, lumen
+        self.params, self.cache = params, cache
+        self.memo = {} if memo is None else memo
+        self.cones: dict[tuple[str, bytes], PartCone] = self.memo.setdefault("cones", {})
+        self._cavity_key, self._plate_key = cache.digest(cavity.mesh), cache.digest(plate)
+
+    def assess(self, name: str, mesh: TriMesh) -> Assessed:
+        """The part's pull and lumen move with the cast alone (s10's, recalled by content)."""
+        return self.cache.get(name, mesh, self._cavity_key,
+                              lambda: assess_part(name, mesh, self.cavity, self.frame, self.tree, self.lumen,
+                                                  self.params))
+
+    def plan(self, parts: dict[str, TriMesh], pulls: dict[str, PullResult],
+             demolds: dict[str, DemoldCheck]) -> AssemblyReport:
+        """`plan_disassembly` of `parts` with the plate in place (their pulls and lumen moves as
+        the refinement found them: the start directions)."""
+        keys = {n: self.cache.digest(m) for n, m in parts.items()}
+        for n, m in parts.items():
+            if (n, keys[n]) not in self.cones:
+                self.cones[(n, keys[n])] = part_pull_cone(n, m, self.cavity, self.frame, self.tree, self.params.pull,
+                                                          self.params.wall)
+        return plan_disassembly(parts, {n: self.cones[(n, keys[n])] for n in parts}, pulls, demolds, self.plate,
+                                self.lumen, self.params, keys | {PLATE: self._plate_key},
+                                self.memo.setdefault("disassembly", {}))[0]

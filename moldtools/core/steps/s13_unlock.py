@@ -28,28 +28,25 @@ from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.tree import CenterlineTree
 from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord
-from moldtools.core.steps.s09_pull import CavitySurface, PartCone, PullResult, part_pull_cone
-from moldtools.core.steps.s10_refine import (Assessed, AssessmentCache, assess_part, cut_part, fix_planes,
-                                             merge_into_neighbours)
-from moldtools.core.steps.s11_checks import DemoldCheck, LumenDistance
+from moldtools.core.steps.s09_pull import PullResult
+from moldtools.core.steps.s10_refine import Assessed, cut_part, fix_planes, merge_into_neighbours
+from moldtools.core.steps.s11_checks import DemoldCheck
 from moldtools.core.steps.s13_assembly import AssemblyReport
-from moldtools.core.steps.s13_disassembly import PLATE, plan_disassembly
+from moldtools.core.steps.s13_disassembly import RemovalPlanner
 from moldtools.core.geometry.placement import point_text
 
 
 @dataclass
 class Unlocked:
     """The parts after the cuts that free locked ones, each with its pull and lumen move (as
-    the refinement found them), the cuts made, the report lines, and the cones and plan
-    answers by content (`plan_disassembly`'s memo) for the assembly step."""
+    the refinement found them), the cuts made, the report lines and the last removal plan."""
 
     parts: dict[str, TriMesh]
     pulls: dict[str, PullResult]
     demolds: dict[str, DemoldCheck]
     records: list[PlaneRecord]
     warnings: list[str]
-    cones: dict[tuple[str, bytes], PartCone]
-    memo: dict
+    report: AssemblyReport
 
 
 def _locked_volume(report: AssemblyReport, parts: dict[str, TriMesh]) -> float:
@@ -83,28 +80,12 @@ def _candidates(report: AssemblyReport, name: str, pull: PullResult, tree: Cente
 
 
 def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds: dict[str, DemoldCheck],
-                 cavity: CavitySurface, plate: TriMesh, frame: MainFrame, tree: CenterlineTree,
-                 lumen: LumenDistance, params: DesignParams, cache: AssessmentCache) -> Unlocked:
+                 frame: MainFrame, tree: CenterlineTree, params: DesignParams, planner: RemovalPlanner) -> Unlocked:
     """Cut locked parts until a removal order exists (or no cut helps, or the budget is spent).
-    `parts`, `pulls`, `demolds`: the refinement's; `plate`: the core's plate (rigid, in place
-    throughout); `cache`: the refinement's assessments (a piece cut before is not moved again)."""
-    cavity_digest = cache.digest(cavity.mesh)
-    cones: dict[tuple[str, bytes], PartCone] = {}
-    memo: dict = {}
-    plate_key = cache.digest(plate)
-
-    def assess(name: str, mesh: TriMesh) -> Assessed:
-        return cache.get(name, mesh, cavity_digest,
-                         lambda: assess_part(name, mesh, cavity, frame, tree, lumen, params))
-
-    def plan(ps: dict[str, TriMesh], pl: dict[str, PullResult], dm: dict[str, DemoldCheck]) -> AssemblyReport:
-        keys = {n: cache.digest(m) for n, m in ps.items()}
-        for n, m in ps.items():
-            if (n, keys[n]) not in cones:
-                cones[(n, keys[n])] = part_pull_cone(n, m, cavity, frame, tree, params.pull, params.wall)
-        return plan_disassembly(ps, {n: cones[(n, keys[n])] for n in ps}, pl, dm, plate, lumen, params,
-                                keys | {PLATE: plate_key}, memo)[0]
-
+    `parts`, `pulls`, `demolds`: the refinement's; `planner`: the removal plans among the cast
+    and the core's plate, with the refinement's assessments (a piece cut before is not moved
+    again)."""
+    assess, plan = planner.assess, planner.plan
     parts, pulls, demolds = dict(parts), dict(pulls), dict(demolds)
     report = plan(parts, pulls, demolds)
     records: list[PlaneRecord] = []
@@ -159,4 +140,4 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
         warnings.append(f"assembly: {len(records)} extra cut(s) (source \"assembly\") made where parts held "
                         "each other: " + ", ".join(f"{r.splits} at {point_text(r.origin, 1)}" for r in records))
     return Unlocked(parts, {n: pulls[n] for n in parts}, {n: d for n, d in demolds.items() if n in parts},
-                    records, warnings, cones, memo)
+                    records, warnings, report)

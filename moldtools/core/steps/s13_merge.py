@@ -1,0 +1,147 @@
+"""Fewer, sturdier parts (issue 9): neighbouring parts merged where their union still comes off.
+
+theta is checked at each centerline edge alone, and the refinement and the assembly's search
+cut wherever a part fails, so a mold comes out with more parts than it needs: pieces of a few
+cm3 that come off the way their neighbour does (the sample: 16 parts, 6 of them under
+5,000 mm3). Each one is another part to print, deburr, pin and place. Two parts on the same side
+of the cutting mesh that share a parting face are merged when their union comes off the cast
+along one pull (the demolding move is the truth, as in the refinement) and the removal order
+still holds: the plan of the parts with the union in their place leaves no part locked that was
+free (`RemovalPlanner.plan`). The smallest part is merged first (a crumb is the least sturdy),
+into the neighbour it shares most face with; the union keeps the larger part's name.
+
+A face that a user's plane made is the user's decision and is never merged across. The merges
+are a function of the parts alone (and the user's planes), so a design replayed from its plane
+records merges the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from moldtools.core.design_params import DesignParams
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.steps.s07_cutting_planes import PlaneRecord
+from moldtools.core.steps.s08_mold_parts import face_contact_mm2
+from moldtools.core.steps.s09_pull import PullResult
+from moldtools.core.steps.s11_checks import DemoldCheck
+from moldtools.core.steps.s13_disassembly import RemovalPlanner
+
+# a vertex within this of a user's plane lies on it (the plane's cut is exact to float64; the
+# part was snapped to float32 at most, 1e-5 mm at these sizes)
+_ON_PLANE_MM = 1e-3
+
+
+@dataclass
+class Merge:
+    """`into` absorbed `taken` across a shared face of `contact_mm2`."""
+
+    into: str
+    taken: str
+    contact_mm2: float
+    volume_mm3: float  # of the union
+
+    def to_dict(self) -> dict:
+        return {"into": self.into, "taken": self.taken, "contact_mm2": round(self.contact_mm2, 3),
+                "volume_mm3": round(self.volume_mm3, 3)}
+
+
+@dataclass
+class MergeReport:
+    """The part counts before and after, the merges in the order made, the pairs tried."""
+
+    parts_before: int
+    parts_after: int
+    merges: list[Merge] = field(default_factory=list)
+    tried: int = 0
+
+    def to_dict(self) -> dict:
+        return {"parts_before": self.parts_before, "parts_after": self.parts_after, "tried": self.tried,
+                "merges": [m.to_dict() for m in self.merges]}
+
+
+@dataclass
+class Merged:
+    parts: dict[str, TriMesh]
+    pulls: dict[str, PullResult]
+    demolds: dict[str, DemoldCheck]
+    report: MergeReport
+
+
+def _user_face(a: TriMesh, b_box: tuple[np.ndarray, np.ndarray], planes: list[PlaneRecord]) -> bool:
+    """Whether `a` has a face on one of the user's `planes` inside `b`'s box (their shared face,
+    if they share one there)."""
+    lo, hi = b_box
+    for plane in planes:
+        n = np.asarray(plane.normal, float) / np.linalg.norm(plane.normal)
+        on = np.abs((a.vertices - np.asarray(plane.origin, float)) @ n) < _ON_PLANE_MM
+        flat = on[a.faces].all(axis=1)
+        if flat.any():
+            mid = a.vertices[a.faces[flat]].mean(axis=1)
+            if np.any(np.all((mid >= lo - _ON_PLANE_MM) & (mid <= hi + _ON_PLANE_MM), axis=1)):
+                return True
+    return False
+
+
+def merge_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds: dict[str, DemoldCheck],
+                planner: RemovalPlanner, user_planes: list[PlaneRecord], params: DesignParams) -> Merged:
+    """Merge neighbouring parts (see the module docstring) until no pair can be. `pulls`,
+    `demolds`: each part's with the cast alone (the refinement's); a pair once refused is not
+    tried again while both parts are as they were (the work is bounded: every pair at most once
+    per merge made)."""
+    parts, pulls, demolds = dict(parts), dict(pulls), dict(demolds)
+    report = MergeReport(len(parts), len(parts))
+    if not params.merge_parts:
+        return Merged(parts, pulls, demolds, report)
+    plan = planner.plan(parts, pulls, demolds)
+    digest = planner.cache.digest
+    contacts: dict[tuple[bytes, bytes], tuple[float, object]] = {}  # by content: a pair is unioned once
+    refused: set[tuple[bytes, bytes]] = set()
+    solids = {n: m.to_manifold() for n, m in parts.items()}
+    while True:
+        keys = {n: digest(m) for n, m in parts.items()}
+        volumes = {n: solids[n].volume() for n in parts}
+        pairs = []
+        for a in sorted(parts):
+            for b in sorted(parts):
+                # a and b on the same side (the pull's nominal sense and the names follow it)
+                if a >= b or a[0] != b[0] or (keys[a], keys[b]) in refused:
+                    continue
+                if (keys[a], keys[b]) not in contacts:
+                    contacts[(keys[a], keys[b])] = face_contact_mm2(solids[a], solids[b])
+                contact, union = contacts[(keys[a], keys[b])]
+                if union is not None and contact > params.clean.min_contact_mm2:
+                    pairs.append((min(volumes[a], volumes[b]), -contact, a, b))
+        made = None
+        for _, neg_contact, a, b in sorted(pairs):
+            report.tried += 1
+            refused.add((keys[a], keys[b]))  # a merged pair is gone; a refused one stays refused
+            small, big = sorted((a, b), key=lambda n: (volumes[n], n))
+            box = tuple(np.asarray(v, float) for v in np.split(np.asarray(solids[big].bounding_box()), 2))
+            if _user_face(parts[small], box, user_planes):
+                continue
+            union = contacts[(keys[a], keys[b])][1]
+            mesh = TriMesh.from_manifold(union)
+            assessed = planner.assess(big, mesh)
+            if assessed.failure is not None:
+                continue
+            new = {n: m for n, m in parts.items() if n not in (a, b)} | {big: mesh}
+            new_pulls = {n: p for n, p in pulls.items() if n in new} | {big: assessed.pull}
+            new_demolds = {n: d for n, d in demolds.items() if n in new and n != big}
+            if assessed.demold is not None:
+                new_demolds[big] = assessed.demold
+            new_plan = planner.plan(new, new_pulls, new_demolds)
+            # no part locked that was free: a locked one merged is the union's to answer for
+            allowed = set(plan.locked) - {a, b} | ({big} if {a, b} & set(plan.locked) else set())
+            if set(new_plan.locked) <= allowed:
+                made = (small, big, union, mesh, -neg_contact, new, new_pulls, new_demolds, new_plan)
+                break
+        if made is None:
+            break
+        small, big, union, mesh, contact, parts, pulls, demolds, plan = made
+        solids = {n: s for n, s in solids.items() if n not in (small, big)} | {big: union}
+        report.merges.append(Merge(big, small, contact, mesh.volume()))
+    report.parts_after = len(parts)
+    return Merged(parts, pulls, demolds, report)
