@@ -1,8 +1,9 @@
 """Ctrl-C that cannot be lost. Python raises KeyboardInterrupt wherever the signal lands, and
 where that is a finalizer (numba's llvmlite objects are freed during a design) it is printed
 as "Exception ignored" and dropped: the design would run on and write its files. The handler
-here also records the request, and the design checks it between its steps
-(`run_design(..., cancelled=requested)`), so an interrupted run stops and writes nothing."""
+here also records the request, and the design checks it before each step and at the running
+step's checkpoints (`run_design(..., cancelled=requested)`, `moldtools.core.cancel`), so an
+interrupted run stops within the step and writes nothing."""
 
 from __future__ import annotations
 

@@ -149,7 +149,8 @@ def run_design(case: AirwayCase, params: DesignParams | None = None, planes: lis
     found from theta and the refinement (an edited `result.cutting_planes`; the design is the
     one they give, with no extra cut searched). `previous`: an earlier result of the same case
     and parameters, whose unchanged steps are reused. A part that fails its checks is
-    reported in `.checks`, not raised. `cancelled()` is asked before each step (see run_steps)."""
+    reported in `.checks`, not raised. `cancelled()` is asked before each step and at the
+    long steps' checkpoints (see run_steps)."""
     params = params or (previous.params if previous is not None else DesignParams())
     params.validate()
     t0 = time.perf_counter()

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
 from moldtools.core.steps.s04_main_body import BodyResult, body_without, build_main_body
+from moldtools.core.cancel import watching
 from moldtools.core.case import AirwayCase
 from moldtools.core.steps.s01_centerline_tree import simplify_tree
 from moldtools.core.steps.s11_checks import LumenDistance, run_checks
@@ -403,8 +404,9 @@ def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] 
     seconds by step name). `previous`: the results of an earlier run of the same case and
     parameters; each step whose inputs are all unchanged is taken from it instead of run
     (the case and params must be the same objects; the planes change only the steps that
-    depend on them). `cancelled`: asked before each step; KeyboardInterrupt when it says so
-    (a user's Ctrl-C or the workbench's Cancel)."""
+    depend on them). `cancelled`: asked before each step and at the running step's
+    checkpoints (`moldtools.core.cancel`); KeyboardInterrupt when it says so (a user's Ctrl-C
+    or the workbench's Cancel)."""
     if until is not None and until not in STEP_NAMES:
         raise ValueError(f"no step {until!r}; the steps are {', '.join(STEP_NAMES)}")
     same_case = previous is not None and previous.get("case") is case and previous.get("params") is params
@@ -426,7 +428,8 @@ def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] 
                 results[step.name] = previous[step.name]
             else:
                 try:
-                    results[step.name] = step.run(*(results[i] if i in results else given[i] for i in step.inputs))
+                    with watching(cancelled, step.name):  # its checkpoints ask `cancelled` too
+                        results[step.name] = step.run(*(results[i] if i in results else given[i] for i in step.inputs))
                 except GeometryError as exc:  # the user gets what the steps before it found, too
                     exc.step, exc.warnings = exc.step or step.name, step_warnings(results)
                     raise

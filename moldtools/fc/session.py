@@ -63,8 +63,9 @@ def _direct(label: str, work: Callable[[], Any]) -> Any:
 
 
 # how a step's function is run: called directly (freecadcmd, scripts); the GUI sets a runner
-# (`set_runner`) that keeps the window responsive while it runs and raises KeyboardInterrupt
-# when the user cancels (the step object then records "cancelled", as run_steps' `cancelled`)
+# (`set_runner`) that keeps the window responsive while it runs and, when the user cancels,
+# stops it at its next checkpoint (it installs its check with `moldtools.core.cancel.watching`,
+# as run_steps does with its `cancelled`): KeyboardInterrupt, the step object records "cancelled"
 _runner: Callable[[str, Callable[[], Any]], Any] = _direct
 
 

@@ -3,13 +3,15 @@
 `cancellable(title)` is a context manager around a recompute: each step's function runs in a
 worker thread (`moldtools.fc.session.set_runner`; a step is a pure function of data and
 touches no FreeCAD object), while the main thread keeps Qt's events flowing and shows a
-progress dialog naming the step, with Cancel. Cancel lets the running step finish (its
-function cannot be stopped half-way; the dialog says so), then every step still to run
-records "cancelled"; `cancelled` is then True and the caller aborts its transaction, so the
-document is as it was. An edit that may be cancelled opens its transaction with `open_edit`:
-the objects it found touched are the only ones left touched after the abort (the abort
-restores every other object's properties, its ResultStamp included, and FreeCAD marks them
-touched for that; their results are the ones they had, see `session.result`).
+progress dialog naming the step, with Cancel. Cancel stops the running step at its next
+checkpoint (`moldtools.core.cancel`: the long steps have one per part or candidate cut; the
+worker sees the click through a threading.Event set in the main thread, it never calls Qt),
+and every step still to run records "cancelled"; `cancelled` is then True and the caller
+aborts its transaction, so the document is exactly as it was. An edit that may be cancelled
+opens its transaction with `open_edit`: the objects it found touched are the only ones left
+touched after the abort (the abort restores every other object's properties, its ResultStamp
+included, and FreeCAD marks them touched for that; their results are the ones they had, see
+`session.result`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from typing import Any
 import FreeCADGui as Gui
 from PySide import QtCore, QtGui
 
+from moldtools.core.cancel import watching
 from moldtools.fc import session
 
 # per document: the names of the objects touched (or invalid) when its open edit began
@@ -44,6 +47,8 @@ class CancellableRun:
     def __init__(self, title: str) -> None:
         self.title = title
         self.cancelled = False
+        # set in the main thread on Cancel; the worker's checkpoints read it (Qt is not thread-safe)
+        self.stop = threading.Event()
         self.steps: list[str] = []
         self.dialog = QtGui.QProgressDialog(f"{title} ...", "Cancel", 0, 0, Gui.getMainWindow())
         self.dialog.setObjectName("MoldTools_Progress")
@@ -68,14 +73,16 @@ class CancellableRun:
                 out["error"] = exc
 
         worker = threading.Thread(target=run, name=f"MoldTools {label}", daemon=True)
-        worker.start()
-        while worker.is_alive():
-            QtGui.QApplication.processEvents(QtCore.QEventLoop.AllEvents, 50)
-            if self.dialog.wasCanceled() and not self.cancelled:
-                self.cancelled = True
-                self.dialog.setLabelText(f"Cancelling: the {label.replace('_', ' ')} step finishes first ...")
-                self.dialog.show()
-            worker.join(0.02)
+        with watching(self.stop.is_set, label):
+            worker.start()
+            while worker.is_alive():
+                QtGui.QApplication.processEvents(QtCore.QEventLoop.AllEvents, 50)
+                if self.dialog.wasCanceled() and not self.cancelled:
+                    self.cancelled = True
+                    self.stop.set()
+                    self.dialog.setLabelText(f"Cancelling: stopping the {label.replace('_', ' ')} step ...")
+                    self.dialog.show()
+                worker.join(0.02)
         if "error" in out:
             raise out["error"]
         if self.cancelled:

@@ -16,6 +16,7 @@ from typing import Callable
 
 import numpy as np
 
+from moldtools.core.cancel import checkpoint
 from moldtools.core.steps.s11_checks import DemoldCheck, LumenDistance, check_demold
 from moldtools.core.steps.s06_criticality import CriticalEdge
 from moldtools.core.design_params import DesignParams
@@ -324,6 +325,7 @@ def refine_parts(parts: dict[str, TriMesh], tbt: TBTResult, frame: MainFrame, tr
             best = None
             reason = f"part {name} failed demolding at {point_text(where, 2)}"
             for candidate in fix_planes(tree, frame, name[0], where, state[name].pull, state[name].others):
+                checkpoint()
                 plane = PlaneRecord.from_plane(candidate, "refinement", name, reason)
                 cut = cut_part(name, parts[name], plane, set(parts), params)
                 if cut is None:

@@ -47,6 +47,7 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from moldtools.core.cancel import checkpoint
 from moldtools.core.geometry.distance import MeshDistance, across_frame
 from moldtools.core.errors import GeometryError
 from moldtools.core.geometry.mesh import TriMesh
@@ -263,6 +264,7 @@ class WallCheck:
 def check_walls(name: str, part: TriMesh, lumen: LumenDistance, params: ChecksParams = ChecksParams(),
                 wall: WallParams = WallParams()) -> WallCheck:
     """(b): the least exact distance from the part's samples to the lumen (module docstring)."""
+    checkpoint()
     t0 = time.perf_counter()
     limit = wall.wall_mm - params.wall_tol_mm
     corners = part.vertices[np.unique(part.faces)]
@@ -405,6 +407,7 @@ def _first_failure(x: np.ndarray, s_end: np.ndarray, d: np.ndarray, deepest: tup
 def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDistance,
                  params: ChecksParams = ChecksParams(), wall: WallParams = WallParams()) -> DemoldCheck:
     """(c): move the part along `direction` past the cast; the closest approach to the lumen."""
+    checkpoint()  # once per part and direction: the refinement's and the assembly's unit of work
     t0 = time.perf_counter()
     d = np.asarray(direction, float).reshape(3)
     d = d / np.linalg.norm(d)
@@ -465,6 +468,7 @@ def check_core(core, parts: dict[str, TriMesh], known: dict[str, float] | None =
     for name, mesh in parts.items():
         if name in (known or {}):
             continue
+        checkpoint()
         solid = _solid(mesh, f"part {name}")
         if boxes_touch(core, solid):
             v = (core ^ solid).volume()

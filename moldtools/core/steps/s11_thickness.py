@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from moldtools.core.cancel import checkpoint
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.placement import point_text
 from moldtools.core.geometry.thickness import Thinnest, thinnest_place
@@ -29,6 +30,7 @@ def cavity_edge_points(part: TriMesh, facets: np.ndarray) -> np.ndarray:
 def part_thinnest(name: str, part: TriMesh, cavity: CavitySurface, feature_mm: float, patch_mm2: float
                   ) -> Thinnest | None:
     """The thinnest place of mold part `name` away from the cavity's edge (band: `feature_mm`)."""
+    checkpoint()
     edge = cavity_edge_points(part, cavity_facets(part, cavity))
     return thinnest_place(name, part, edge, feature_mm, feature_mm, patch_mm2)
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from moldtools.core.cancel import checkpoint
 from moldtools.core.design_params import DesignParams
 from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.geometry.mesh import TriMesh
@@ -132,6 +133,7 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
     # faces each part shares with each neighbour, found once (their union changes per round)
     rows: dict[str, dict[str, np.ndarray]] = {}
     for name, mesh in parts.items():
+        checkpoint()
         rows[name] = {}
         for other in meshes:
             if other == name or not boxes_near(boxes[name], boxes[other]):
@@ -159,6 +161,7 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
         for name in sorted(left):
             old = trials.get(name)
             if old is None or gone_since[name] & (old.touching | old.blockers):
+                checkpoint()
                 in_place = {n: solids[n] for n in (left - {name}) | {PLATE}}
                 touching = {n for n in in_place if n in rows[name]}
                 # a pull depends on the part and the neighbours whose faces hold it; a move past

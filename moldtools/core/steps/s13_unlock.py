@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from moldtools.core.cancel import checkpoint
 from moldtools.core.design_params import DesignParams
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.tree import CenterlineTree
@@ -113,6 +114,7 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
     def first_freeing(name: str):
         """The first candidate cut of `name` that `_progress` keeps, as the state after it."""
         for where, candidate in _candidates(report, name, pulls[name], tree, frame, assess(name, parts[name])):
+            checkpoint()
             reason = f"part {name} is held in the assembly at {point_text(where, 2)}"
             cut = cut_part(name, parts[name], PlaneRecord.from_plane(candidate, "assembly", name, reason), set(parts),
                            params)
@@ -135,6 +137,7 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
         return None
 
     while report.locked and len(records) < params.max_unlock_cuts:
+        checkpoint()
         # each locked part's first freeing cut; the one leaving fewest locked, then least
         # locked volume, is kept (the first of all would shave one side of a cycle for ever)
         found = []

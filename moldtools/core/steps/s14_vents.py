@@ -26,6 +26,7 @@ from typing import Callable, Iterator
 import manifold3d as m3d
 import numpy as np
 
+from moldtools.core.cancel import checkpoint
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.geometry.distance import across_frame
 from moldtools.core.geometry.fill import FillParams, FillResult, Pocket, VoxelGrid, trapped_air, voxelize
@@ -255,6 +256,7 @@ def vent_mold(parts: dict[str, TriMesh], core: TriMesh, tbt: TBTResult, body: Bo
     for rnd in range(1, params.max_rounds + 1):
         made = 0
         for pocket in result.pockets:
+            checkpoint()
             vent = _vent(pocket, up, grid, obstacles, solids, lumen, body, frame, params, wall, rnd)
             if vent is None:
                 warnings.append(f"vents: no straight vent within {params.max_tilt_deg:g} deg of casting_up leaves the "
@@ -317,6 +319,7 @@ def _vent(pocket: Pocket, up: np.ndarray, grid: VoxelGrid, obstacles: m3d.Manifo
     exit_mm = lambda start, d: _box_exit(start, d, body, frame)  # noqa: E731
     for tilt, d, start, length in clear_routes(pocket.top, up, obstacles, exit_mm, grid.voxel_mm, params,
                                                wall.wall_mm):
+        checkpoint()  # each route tried costs booleans with the lumen and the parts
         vent_solid = cylinder(start, d, length, r, _SEGMENTS)
         if (vent_solid ^ lumen).volume() > _CROSSED_MM3:
             continue  # the vent would open the core's lumen

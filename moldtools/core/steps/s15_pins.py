@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import manifold3d as m3d
 import numpy as np
 
+from moldtools.core.cancel import checkpoint
 from moldtools.core.errors import InputError
 from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.geometry.mesh import TriMesh
@@ -328,6 +329,7 @@ def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid:
     lo, hi = solid_box(p_solid)  # the holes only take from P: its first box bounds every ray
     far = float(np.linalg.norm(hi - lo)) + 1.0
     while len(pins) < params.pins_per_pair:
+        checkpoint()
         pin, tries = None, 0
         for site in _candidates(sites, pins, 2.0 * params.reach_mm):
             fitted = _fit(site, p_solid, both, d, far, params, assembly)
@@ -387,6 +389,7 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
         for q in names[i + 1:]:
             if not boxes_near(boxes[p], boxes[q]):
                 continue
+            checkpoint()
             face = known_faces.get((keys[p], keys[q]))
             if face is None:
                 if q not in distances:
@@ -445,6 +448,7 @@ def check_pin_moves(pairs: list[PairPins], parts: dict[str, TriMesh], pulls: dic
     for pair in pairs:
         if not pair.pins or pair.pin_on not in order:
             continue  # a locked part's pins: no order to check them in
+        checkpoint()
         for x in order[: order.index(pair.pin_on)]:
             d = pulls.get(x)
             if d is None:
