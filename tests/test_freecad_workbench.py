@@ -189,9 +189,16 @@ def test_add_plane_at_a_centerline_point(gui):
 
 def test_cancel_leaves_the_document_as_it_was(gui):
     """MoldTools_DeletePlane cancelled from its progress dialog while it recomputes: the
-    plane is back, parts, results and undo steps as they were, nothing left touched."""
+    running step stops inside (well before the same step of the delete done later ends), its
+    object says "cancelled"; then the plane is back, parts, results and undo steps as they
+    were, nothing left touched."""
     c = gui.result["cancel"]
     assert c["dialog"] and "vents" in c["label"]  # cancelled during the vents step
+    stopped = [[label, seconds] for label, _, seconds, how in c["ran"] if how == "stopped"]
+    assert [label for label, _ in stopped] == ["vents"] and c["ran"][-1][0] == "vents", c["ran"]
+    vents_s = next(seconds for label, _, seconds, _ in gui.result["delete_ran"] if label == "vents")
+    assert stopped[0][1] < 0.5 * vents_s, (stopped, vents_s)
+    assert ["vents", "cancelled"] in c["statuses_during"], c["statuses_during"]
     # the parts had been made again and written to the document (pulls) before the Cancel
     assert {"parts", "pulls"} <= set(c["recomputed"])
     assert c["plane_back"] and c["planes"] == gui.result["add"]["planes"][1]
@@ -214,6 +221,6 @@ def test_the_worker_thread_touches_no_document_object(gui):
     """The steps' functions run in a worker thread (gui/progress.py) during the add, the
     cancelled delete and the delete: every object property was changed in the main thread."""
     ran = gui.result["steps_run"]
-    assert {"parts", "pulls", "vents"} <= {label for label, _ in ran}
-    assert all(in_worker for _, in_worker in ran), ran
+    assert {"parts", "pulls", "vents"} <= {label for label, *_ in ran}
+    assert all(in_worker for _, in_worker, *_ in ran), ran
     assert gui.result["changed_off_main_thread"] == []

@@ -6,6 +6,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -73,7 +74,20 @@ def _cli(*args, **kw) -> subprocess.Popen:
 
 @pytest.fixture(scope="module")
 def sample(tmp_path_factory):
-    return write_sample(tmp_path_factory.mktemp("sample"), SampleParams(seed=0, target_triangles=50_000))
+    return write_sample(tmp_path_factory.mktemp("sample"), SampleParams(seed=0, target_triangles=30_000))
+
+
+@pytest.fixture(scope="module")
+def pulls_run(sample):
+    """The sample's steps up to the pulls, uncancelled: (case, params, results, seconds by step)."""
+    from moldtools.core.case import load_case
+    from moldtools.core.design_params import DesignParams
+    from moldtools.core.pipeline import run_steps
+
+    case, params = load_case(sample["lumen.stl"], sample["centerline.csv"]), DesignParams()
+    results, timings = run_steps(case, params, until="pulls")
+    assert timings["pulls"] > 10 * max(timings[s] for s in ("tree", "frame", "body", "cutting_mesh", "parts"))
+    return case, params, results, timings
 
 
 def test_design_refuses_an_unwritable_output_before_the_work(sample, tmp_path):
@@ -85,17 +99,80 @@ def test_design_refuses_an_unwritable_output_before_the_work(sample, tmp_path):
     assert "Traceback" not in err and "mold:" not in out  # refused before the design ran
 
 
-def test_ctrl_c_writes_nothing_and_exits_130(sample, tmp_path):
+# `moldtools design` with each step's start and end announced on stderr (the test's spy)
+_ANNOUNCED_CLI = ("import sys\n"
+                  "from dataclasses import replace\n"
+                  "from moldtools.core import pipeline\n"
+                  "def announced(step):\n"
+                  "    def run(*args):\n"
+                  "        print(f'step {step.name} starts', file=sys.stderr, flush=True)\n"
+                  "        out = step.run(*args)\n"
+                  "        print(f'step {step.name} ends', file=sys.stderr, flush=True)\n"
+                  "        return out\n"
+                  "    return replace(step, run=run)\n"
+                  "pipeline.STEPS = tuple(announced(s) for s in pipeline.STEPS)\n"
+                  "from moldtools.cli import main\n"
+                  "sys.exit(main(sys.argv[1:]))\n")
+
+
+def test_ctrl_c_during_a_long_step_stops_it_writes_nothing_and_exits_130(sample, pulls_run, tmp_path):
+    """Ctrl-C a quarter into the pulls step: the design stops within it, long before the step
+    would end (its uncancelled length in this process is the yardstick), exit 130, no folder."""
+    step_s = pulls_run[3]["pulls"]
     out_dir = tmp_path / "mold"
-    proc = _cli("design", sample["lumen.stl"], sample["centerline.csv"], "-o", out_dir)
-    time.sleep(4.0)  # inside the design (which takes > 10 s), past the interpreter's start
+    proc = subprocess.Popen([sys.executable, "-c", _ANNOUNCED_CLI, "design", sample["lumen.stl"],
+                             sample["centerline.csv"], "-o", out_dir], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    seen = []
+    while not seen or seen[-1] != "step pulls starts":
+        line = proc.stderr.readline()
+        assert line, (seen, proc.communicate(timeout=60))  # the design ended before its pulls step
+        seen.append(line.strip())
+    time.sleep(0.25 * step_s)
     assert proc.poll() is None
+    sent = time.perf_counter()
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=300)
+    stopped_s = time.perf_counter() - sent
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1] == "interrupted, nothing written"
-    assert "Traceback" not in err
+    assert "Traceback" not in err and "step pulls ends" not in err, err
+    assert stopped_s < 0.25 * step_s, (stopped_s, step_s)
     assert not out_dir.exists() and [p.name for p in tmp_path.iterdir()] == []
+
+
+def test_cancel_stops_the_running_step_at_a_checkpoint(pulls_run):
+    """The workbench's case: the steps run in a worker thread and the main thread asks to cancel
+    (a threading.Event) a quarter into the pulls step; the step stops at its next checkpoint,
+    well before its uncancelled length, and the check is gone once the run has stopped."""
+    from moldtools.core.cancel import checkpoint
+    from moldtools.core.pipeline import run_steps
+
+    case, params, results, timings = pulls_run
+    step_s = timings["pulls"]
+    previous = {k: v for k, v in results.items() if k != "pulls"}  # the steps before are reused
+    stop = threading.Event()
+    out: dict = {}
+
+    def run() -> None:
+        try:
+            out["results"] = run_steps(case, params, previous=previous, until="pulls", cancelled=stop.is_set)
+        except KeyboardInterrupt as exc:
+            out["error"] = exc
+        out["ended"] = time.perf_counter()
+
+    worker = threading.Thread(target=run)
+    started = time.perf_counter()
+    worker.start()
+    time.sleep(0.25 * step_s)
+    asked = time.perf_counter()
+    stop.set()
+    worker.join(timeout=3 * step_s)
+    assert not worker.is_alive()
+    assert "results" not in out and str(out["error"]) == "cancelled during the pulls step"
+    assert out["ended"] - asked < 0.25 * step_s, (out["ended"] - asked, step_s)
+    assert out["ended"] - started < 0.5 * step_s
+    checkpoint()  # `stop` is still set, but no run watches it any more
 
 
 def test_ctrl_c_inside_compiled_code_counts_as_an_interrupt():

@@ -113,14 +113,23 @@ def plane_commands(doc, project, mw, shot) -> dict:
     holder = objs["parts"]
     watch = Recomputed()
     App.addDocumentObserver(watch)
-    # which thread runs each step's function (progress.CancellableRun hands it to a worker)
+    # which thread runs each step's function (progress.CancellableRun hands it to a worker),
+    # how long it ran and whether a Cancel stopped it inside (a checkpoint raised)
     ran: list = []
     call = progress.CancellableRun.__call__
 
     def spy(self, label, work):
         def noted():
-            ran.append([label, threading.current_thread() is not threading.main_thread()])
-            return work()
+            entry = [label, threading.current_thread() is not threading.main_thread(), None, "done"]
+            ran.append(entry)
+            t = time.perf_counter()
+            try:
+                return work()
+            except KeyboardInterrupt:
+                entry[3] = "stopped"
+                raise
+            finally:
+                entry[2] = time.perf_counter() - t
         return call(self, label, noted)
 
     progress.CancellableRun.__call__ = spy
@@ -192,7 +201,8 @@ def plane_commands(doc, project, mw, shot) -> dict:
     out["shot_added"] = shot("plane_added")
 
     # Delete, cancelled while it recomputes, once the parts were made again and written to
-    # the document (during the vents step): the plane stays, nothing changed
+    # the document (during the vents step, the long one of this recompute): the step stops
+    # inside, its object says "cancelled" until the abort; the plane stays, nothing changed
     plane = added[0]
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(plane)
@@ -216,6 +226,19 @@ def plane_commands(doc, project, mw, shot) -> dict:
     undo_before = list(doc.UndoNames)
     stamps = {k: o.ResultStamp for k, o in objs.items()}
     name = plane.Name
+    step_of = {o.Name: k for k, o in objs.items()}
+
+    class Statuses:  # each step object's Status as the recompute set it (the abort undoes them)
+        def __init__(self) -> None:
+            self.seen: list = []
+
+        def slotChangedObject(self, obj, prop) -> None:
+            if prop == "Status" and obj.Name in step_of and obj.Status:
+                self.seen.append([step_of[obj.Name], obj.Status])
+
+    statuses = Statuses()
+    App.addDocumentObserver(statuses)
+    first_run = len(ran)
     poll = QtCore.QTimer()
     poll.timeout.connect(cancel)
     poll.start(100)
@@ -224,8 +247,11 @@ def plane_commands(doc, project, mw, shot) -> dict:
     Gui.runCommand("MoldTools_DeletePlane")
     seconds = time.perf_counter() - t
     poll.stop()
+    App.removeDocumentObserver(statuses)
     Gui.updateGui()
-    out["cancel"] = {**seen, "seconds": seconds, "recomputed": steps_recomputed(), "planes": len(holder.Planes), "plane_back": doc.getObject(name) is not None,
+    out["cancel"] = {**seen, "seconds": seconds, "ran": ran[first_run:], "statuses_during": statuses.seen,
+                     "recomputed": steps_recomputed(), "planes": len(holder.Planes),
+                     "plane_back": doc.getObject(name) is not None,
                      "parts_same": parts() == after, "stamps_same": {k: o.ResultStamp for k, o in objs.items()} == stamps,
                      "status": [o.Status for o in objs.values() if o.Status],
                      "undo_same": list(doc.UndoNames) == undo_before,
@@ -240,10 +266,12 @@ def plane_commands(doc, project, mw, shot) -> dict:
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(plane)
     watch.names.clear()
+    first_run = len(ran)
     t = time.perf_counter()
     Gui.runCommand("MoldTools_DeletePlane")
     Gui.updateGui()
     out["delete_seconds"] = time.perf_counter() - t
+    out["delete_ran"] = ran[first_run:]
     final = parts()
     out["delete"] = {"planes": len(holder.Planes), "parts": len(final), "plane_gone": doc.getObject(name) is None,
                      "same_as_before_add": final == before, "recomputed": steps_recomputed(),
