@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from moldtools.core.cancel import checkpoint
 from moldtools.core.design_params import DesignParams
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord
@@ -116,6 +117,7 @@ def merge_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds
                     pairs.append((min(volumes[a], volumes[b]), -contact, a, b))
         made = None
         for _, neg_contact, a, b in sorted(pairs):
+            checkpoint()
             report.tried += 1
             refused.add((keys[a], keys[b]))  # a merged pair is gone; a refused one stays refused
             small, big = sorted((a, b), key=lambda n: (volumes[n], n))
