@@ -5,7 +5,8 @@
 Each size runs in its own process (so peak memory is that size's own): the sample is written
 and read back through the normal import, then `run_design` runs `--runs` times; every step's
 median is reported, and a plane edit: the last applied cutting plane moved 0.5 mm and the
-design re-run from the previous one (`run_design(..., planes=, previous=)`), as the
+design re-run from the previous one (`run_design(..., planes=, previous=, merges=)`: its
+merges made again by name), as the
 workbench does when a user drags a plane. The baseline, run once in this process, is the same cavity cut done two
 ways on the same part: the main-body box minus the lumen of a 20k-triangle sample, in
 OpenCASCADE (the lumen sewn into a faceted B-rep solid, then BRepAlgoAPI_Cut) and in
@@ -62,7 +63,7 @@ def run_size(triangles: int, runs: int) -> dict:
         planes = list(result.cutting_planes)
         planes[k] = replace(planes[k], origin=planes[k].origin + (0.5 + 0.1 * r) * planes[k].normal, source="user")
         t0 = time.perf_counter()
-        run_design(case, planes=planes, previous=result)
+        run_design(case, planes=planes, previous=result, merges=result.merge.pairs())
         edit_s.append(time.perf_counter() - t0)
     steps["plane_edit"] = edit_s
     return {
@@ -145,7 +146,7 @@ def _table(baseline: dict, sizes: list[dict]) -> str:
     lines.append("| parts / critical edges | " + " | ".join(f"{s['parts']} / {s['critical_edges']}" for s in sizes) + " |")
     lines.append("")
     lines.append(f"Medians of {sizes[0]['runs']} runs per size. plane_edit: the last applied cutting plane moved "
-                 "0.5 mm and the design re-run from the previous result (`run_design(case, planes=, previous=)`).")
+                 "0.5 mm and the design re-run from the previous result (`run_design(case, planes=, previous=, merges=)`).")
     by = {s["triangles"] // 1000: s for s in sizes}
     lines += ["", "Targets (issue 8) and these figures:", ""]
     for label, size, key, target in (("200k in process", 200, "total", 2.0), ("1M in process", 1003, "total", 10.0),

@@ -167,11 +167,11 @@ def test_step_files_read_back_as_the_stls(designed):
 
 
 class _Page(HTMLParser):
-    """The images of report.html and the rows of its first table (the parts)."""
+    """The images of report.html, the rows of its first table (the parts) and its text."""
 
     def __init__(self) -> None:
         super().__init__()
-        self.images, self.tables, self.cells = [], [], None
+        self.images, self.tables, self.cells, self.text = [], [], None, ""
 
     def handle_starttag(self, tag, attrs):
         if tag == "img":
@@ -185,6 +185,7 @@ class _Page(HTMLParser):
             self.cells.append("")
 
     def handle_data(self, data):
+        self.text += data
         if self.cells is not None:
             self.cells[-1] += data
 
@@ -207,6 +208,9 @@ def test_report_html_shows_the_pictures_and_one_row_per_part(designed):
     for row, part in zip(rows, report["parts"]):
         assert float(row[1]) == pytest.approx(part["volume_mm3"] / 1000, abs=0.006)
         assert int(row[3]) == part["triangles"]
+    m = report["merge"]  # the part counts before and after merging, above the table
+    assert m["merges"] and (f"{m['parts_before']} parts cut, {m['parts_after']} after merging neighbours: "
+                            f"{m['merges'][0]['taken']} into {m['merges'][0]['into']}") in page.text
 
 
 @pytest.mark.slow

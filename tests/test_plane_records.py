@@ -48,6 +48,11 @@ def test_the_records_of_a_design_give_that_design_again(designed):
     assert sorted(_meshes(again)) == sorted(_meshes(first))
     for name, mesh in _meshes(first).items():
         assert _same(_meshes(again)[name], mesh), name
+    # the merges searched again, or made again by name, are the same merges
+    replayed = run_design(case, planes=first.cutting_planes, previous=again, merges=first.merge.pairs())
+    assert again.merge.pairs() == replayed.merge.pairs() == first.merge.pairs() and first.merge.merges
+    for name, mesh in _meshes(first).items():
+        assert _same(_meshes(replayed)[name], mesh), name
     assert again.checks.failures == first.checks.failures and [p.to_dict() for p in again.cutting_planes] == [p.to_dict() for p in first.cutting_planes]
 
 
@@ -58,7 +63,9 @@ def test_moving_one_plane_changes_only_the_parts_it_splits(designed):
     plane = first.cutting_planes[k]
     planes = list(first.cutting_planes)
     planes[k] = replace(plane, origin=plane.origin + 0.5 * plane.normal, source="user")
-    moved = run_design(case, planes=planes, previous=first)
+    # the merges made again by name, as the workbench does after an edit
+    moved = run_design(case, planes=planes, previous=first, merges=first.merge.pairs())
+    assert moved.merge.pairs() == first.merge.pairs() and not moved.merge.skipped
     before, after = _unpinned(first), _unpinned(moved)
     assert sorted(after) == sorted(before)
     changed = sorted(n for n in after if not _same(after[n], before[n]))

@@ -147,18 +147,21 @@ def _moved_points(value, origin: np.ndarray):
 
 
 def run_design(case: AirwayCase, params: DesignParams | None = None, planes: list[PlaneRecord] | None = None,
-               previous: DesignResult | None = None, cancelled=None) -> DesignResult:
+               previous: DesignResult | None = None, cancelled=None,
+               merges: list[tuple[str, str]] | None = None) -> DesignResult:
     """Mold parts for an airway case. `planes`: cutting-plane records to use instead of those
     found from theta and the refinement (an edited `result.cutting_planes`; the design is the
     one they give, with no extra cut searched). `previous`: an earlier result of the same case
     and parameters, whose unchanged steps are reused. A part that fails its checks is
     reported in `.checks`, not raised. `cancelled()` is asked before each step and at the
-    long steps' checkpoints (see run_steps)."""
+    long steps' checkpoints (see run_steps). `merges`: the neighbours to merge again by name
+    (an earlier result's `merge.pairs()`, so an edit changes only the parts it touches);
+    None: searched."""
     params = params or (previous.params if previous is not None else DesignParams())
     params.validate()
     t0 = time.perf_counter()
     steps, timings = run_steps(case, params, planes, previous.steps if previous is not None else None,
-                               cancelled=cancelled)
+                               cancelled=cancelled, merges=merges)
     timings["total"] = time.perf_counter() - t0
     return design_result(steps, timings)
 

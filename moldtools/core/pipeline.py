@@ -49,7 +49,7 @@ from moldtools.core.steps.s12_core import CoreResult, build_core
 from moldtools.core.steps.s12_plate_features import Bolt, drill_parts
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s13_disassembly import PLATE, RemovalPlanner, plan_disassembly
-from moldtools.core.steps.s13_merge import MergeReport, merge_parts
+from moldtools.core.steps.s13_merge import MergeReport, merge_parts, replay_merges
 from moldtools.core.steps.s13_unlock import unlock_parts
 from moldtools.core.steps.s14_vents import VentReport, vent_mold
 from moldtools.core.steps.s15_pins import PinReport, pin_mold
@@ -113,6 +113,9 @@ class PullsStep:
     lumen_distance: LumenDistance = field(repr=False)
     assessments: AssessmentCache = field(repr=False)
     merge: MergeReport
+    # the parts as the cuts made them, before merging: what a plane record names (a user's
+    # plane splits one of these; the merges are then made again by name)
+    unmerged: dict[str, TriMesh] = field(repr=False)
     # the cavity surface, cones and removal plans by content the searches made (unlocking,
     # merging): the assembly step's memo to start from, and the next run's after a plane edit
     plans: dict = field(default_factory=dict, repr=False)
@@ -191,9 +194,10 @@ def _parts(cutting_mesh: CutStep, cutting_planes: list[PlaneRecord], tbt: TBTRes
 
 
 def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, params: DesignParams,
-           planes: list[PlaneRecord] | None, previous: dict | None) -> PullsStep:
+           planes: list[PlaneRecord] | None, merges: list[tuple[str, str]] | None, previous: dict | None) -> PullsStep:
     """Each part's pull; the refinement's extra cuts where a part does not come off (only when
-    the planes were not given: given planes are the design); the parts made printable."""
+    the planes were not given: given planes are the design); neighbours merged (the given
+    `merges` replayed, else searched); the parts made printable."""
     before = (previous or {}).get("pulls")
     lumen = before.lumen_distance if before is not None else LumenDistance(case.lumen)
     cache = before.assessments if before is not None else AssessmentCache()
@@ -214,7 +218,11 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
         records, warnings = records + unlocked.records, warnings + unlocked.warnings
     # merged with the design's planes (given or found): a user's plane is never merged across
     users = [p for p in (planes or []) if p.source == "user" and p.enabled]
-    merged = merge_parts(final, found_pulls, found_demolds, planner, users, params)
+    if merges is None or not params.merge_parts:
+        merged = merge_parts(final, found_pulls, found_demolds, planner, users, params)
+    else:
+        merged = replay_merges(final, found_pulls, found_demolds, merges, planner, users, params)
+    unmerged = final
     final, found_pulls, found_demolds = merged.parts, merged.pulls, merged.demolds
     # checked as they will be written (see moldtools.core.geometry.printable)
     mold = [MoldPart(name, printable(name, mesh), found_pulls[name]) for name, mesh in final.items()]
@@ -222,7 +230,8 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
     # the refinement already moved every final part along its pull: reuse that unless
     # printable changed the mesh
     demolds = {p.name: found_demolds[p.name] for p in mold if p.mesh is final[p.name] and p.name in found_demolds}
-    return PullsStep(mold, tbt, records, demolds, warnings + notes, lumen, cache, merged.report, planner.memo)
+    return PullsStep(mold, tbt, records, demolds, warnings + notes, lumen, cache, merged.report, unmerged,
+                     planner.memo)
 
 
 def _planner(tbt: TBTResult, body, frame, tree: TreeStep, lumen: LumenDistance, params: DesignParams,
@@ -401,7 +410,7 @@ STEPS: tuple[Step, ...] = (
     Step("criticality", ("cutting_mesh", "tree", "frame", "params"), _criticality),
     Step("cutting_planes", ("criticality", "frame", "planes"), _cutting_planes),
     Step("parts", ("cutting_mesh", "cutting_planes", "tbt", "body", "frame", "params", "previous"), _parts),
-    Step("pulls", ("parts", "frame", "tree", "body", "case", "params", "planes", "previous"), _pulls),
+    Step("pulls", ("parts", "frame", "tree", "body", "case", "params", "planes", "merges", "previous"), _pulls),
     Step("core", ("tbt", "body", "tree", "frame", "params"), _core),
     Step("vents", ("pulls", "core", "body", "frame", "params"), _vents),
     Step("bolts", ("vents", "core"), _bolts),
@@ -413,22 +422,25 @@ STEP_NAMES: tuple[str, ...] = tuple(s.name for s in STEPS)
 
 def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] | None = None,
               previous: dict | None = None, until: str | None = None,
-              cancelled: Callable[[], bool] | None = None) -> tuple[dict, dict[str, float]]:
+              cancelled: Callable[[], bool] | None = None,
+              merges: list[tuple[str, str]] | None = None) -> tuple[dict, dict[str, float]]:
     """Run the steps in order (up to and including `until`); returns (results by step name,
     seconds by step name). `previous`: the results of an earlier run of the same case and
     parameters; each step whose inputs are all unchanged is taken from it instead of run
     (the case and params must be the same objects; the planes change only the steps that
-    depend on them). `cancelled`: asked before each step and at the running step's
+    depend on them). `merges`: (taken, into) part names to merge again, as a previous design
+    merged them (`MergeReport.pairs()`; None: searched). `cancelled`: asked before each step and at the running step's
     checkpoints (`moldtools.core.cancel`); KeyboardInterrupt when it says so (a user's Ctrl-C
     or the workbench's Cancel)."""
     if until is not None and until not in STEP_NAMES:
         raise ValueError(f"no step {until!r}; the steps are {', '.join(STEP_NAMES)}")
     same_case = previous is not None and previous.get("case") is case and previous.get("params") is params
     # a previous run is used only for the same case and parameters
-    given = {"case": case, "params": params, "planes": planes, "previous": previous if same_case else None}
+    given = {"case": case, "params": params, "planes": planes, "merges": merges,
+             "previous": previous if same_case else None}
     results: dict[str, Any] = {}
-    # plane lists are compared as objects: an edit makes a new list
-    changed: set[str] = {"planes"} if previous is None or previous.get("planes") is not planes else set()
+    # plane and merge lists are compared as objects: an edit makes a new list
+    changed: set[str] = {k for k in ("planes", "merges") if previous is None or previous.get(k) is not given[k]}
     if not same_case:
         changed |= {"case", "params"}
     timings: dict[str, float] = {}
@@ -451,5 +463,5 @@ def run_steps(case: AirwayCase, params: DesignParams, planes: list[PlaneRecord] 
             timings[step.name] = time.perf_counter() - t0
             if step.name == until:
                 break
-    results.update(case=case, params=params, planes=planes)
+    results.update(case=case, params=params, planes=planes, merges=merges)
     return results, timings

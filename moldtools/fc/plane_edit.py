@@ -53,7 +53,8 @@ def plane_at(project, point) -> PlaneRecord:
     tree = session.result(project, "tree").tree
     edge, foot, tangent = nearest_edge(tree, [point[0], point[1], point[2]])
     theta = session.result(project, "criticality").theta_deg.get(edge, 180.0)
-    parts = {p.name: p.mesh for p in session.result(project, "pulls").parts}
+    # the parts as the cuts made them: a plane record names one of these (merges come after)
+    parts = session.result(project, "pulls").unmerged
     rec = user_plane(foot, tangent, parts, session.result(project, "frame").normal, "B" if theta < 180.0 else "A")
     rec.edge, rec.covers = edge, [edge]
     rec.reason += f" (theta {theta:.1f} deg there)"
@@ -132,7 +133,8 @@ def split_preview(plane) -> SplitPreview | None:
     planes = list(plane_holder(project).Planes)
     if not plane.Splits or len(plane.Into) != 2 or not plane.Enabled:
         return None
-    parts = {p.name: p.mesh for p in session.result(project, "pulls").parts}
+    # the parts as the cuts made them: a plane record names one of these (merges come after)
+    parts = session.result(project, "pulls").unmerged
     members = _members(planes, [p.Name for p in planes].index(plane.Name), set(parts))
     if not members:
         return None

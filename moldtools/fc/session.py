@@ -137,6 +137,11 @@ def planes(project):
     return design_records(holders[0].Planes, bool(holders[0].DeletedPlanes)) if holders else None
 
 
+def merge_pairs(obj) -> list[tuple[str, str]]:
+    """The (taken, into) pairs the automatic design merged, as its step object keeps them."""
+    return [tuple(p.split(">", 1)) for p in obj.MergePairs]
+
+
 def result(project, step_name: str):
     """The result of a step of `project`: the cached one if it is the object's, else made now."""
     obj = step_objects(project)[step_name]
@@ -162,6 +167,10 @@ def run(project, step_name: str, stamp: str) -> StepEntry:
         elif name == "planes":
             # the plane step always plans from theta: its records are what the user edits
             inputs[name] = None if step_name == PLANE_STEP else edited
+        elif name == "merges":
+            # an edited design merges again what the automatic one merged (kept on the step's
+            # object, saved with the document), so an edit changes only the parts it touches
+            inputs[name] = None if edited is None else merge_pairs(step_objects(project)[step_name])
         elif name == PLANE_STEP and edited is not None:
             inputs[name] = edited  # the edited records replace the plan (as run_steps does)
         elif name != "previous":

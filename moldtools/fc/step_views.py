@@ -151,6 +151,7 @@ def _pulls(obj, r, project) -> None:
         sync_planes(holder, project, applied, theta.critical, session.result(project, "frame").normal,
                     plane_size(project))
         holder.purgeTouched()  # its Planes were set after it ran: its result stands
+        obj.MergePairs = [f"{taken}>{into}" for taken, into in r.merge.pairs()]  # what an edit merges again
     else:
         set_notes(holder.Planes, applied)
     obj.PartNames = [p.name for p in r.parts]
@@ -260,7 +261,9 @@ VIEWS: dict[str, StepView] = {
     "pulls": StepView("MoldParts", "App::FeaturePython", (
         _out("App::PropertyStringList", "PartNames", "The final mold parts"),
         _out("App::PropertyInteger", "PartsBeforeMerge", "Parts the cuts made, before neighbours were merged"),
-        _out("App::PropertyStringList", "Merges", "Neighbouring parts merged where their union comes off")), _pulls,
+        _out("App::PropertyStringList", "Merges", "Neighbouring parts merged where their union comes off"),
+        _out("App::PropertyStringList", "MergePairs", "taken>into of the automatic design's merges, made again "
+             "by name once a plane is edited", hidden=True)), _pulls,
         "Each part's pull direction, extra cuts where one does not come off; one MoldPart per part"),
     "core": StepView("Core", "Mesh::FeaturePython", MESH_PROPS + (
         _out("App::PropertyLength", "NarrowestDiameter", "Narrowest branch of the core"),), _core,

@@ -31,7 +31,7 @@ def report_html(report: dict, pictures: dict[str, str], files: dict[str, str]) -
         f"<p>{len(report['critical_edges'])} critical edges, {len(report['cutting_planes'])} cutting planes, "
         f"design {report['timings_s'].get('total', 0):.1f} s. Units: mm.</p>",
         _pictures(pictures),
-        "<h2>Parts</h2>", _parts_table(report),
+        "<h2>Parts</h2>", _merges(report.get("merge")), _parts_table(report),
         "<h2>Cutting planes</h2>", _planes_table(report["cutting_planes"]),
         "<h2>Materials</h2>", _materials(report["materials"]),
         "<h2>Assembly order</h2>", _assembly(report["assembly"]),
@@ -67,6 +67,13 @@ def _pictures(pictures: dict[str, str]) -> str:
 
 def _vec(v, nd: int = 3) -> str:
     return "none" if v is None else "(" + ", ".join(f"{x:+.{nd}f}" for x in v) + ")"
+
+
+def _merges(merge: dict | None) -> str:
+    if not merge or not merge["merges"]:
+        return ""
+    joined = ", ".join(f"{m['taken']} into {m['into']}" for m in merge["merges"])
+    return f"<p>{merge['parts_before']} parts cut, {merge['parts_after']} after merging neighbours: {_e(joined)}.</p>"
 
 
 def _parts_table(report: dict) -> str:

@@ -10,9 +10,11 @@ still holds: the plan of the parts with the union in their place leaves no part 
 free (`RemovalPlanner.plan`). The smallest part is merged first (a crumb is the least sturdy),
 into the neighbour it shares most face with; the union keeps the larger part's name.
 
-A face that a user's plane made is the user's decision and is never merged across. The merges
-are a function of the parts alone (and the user's planes), so a design replayed from its plane
-records merges the same way.
+A face that a user's plane made is the user's decision and is never merged across. The search
+is a function of the parts alone (and the user's planes), so a design replayed from its plane
+records merges the same way. An edited design replays the merges it was given instead
+(`replay_merges`, by part name, as the cuts replay by record): the removal plan couples every
+part, so searching again after one plane moved could merge otherwise far from it.
 """
 
 from __future__ import annotations
@@ -57,10 +59,15 @@ class MergeReport:
     parts_after: int
     merges: list[Merge] = field(default_factory=list)
     tried: int = 0
+    skipped: list[str] = field(default_factory=list)  # given merges not made, and why
+
+    def pairs(self) -> list[tuple[str, str]]:
+        """(taken, into) of each merge, in order: what `replay_merges` makes again."""
+        return [(m.taken, m.into) for m in self.merges]
 
     def to_dict(self) -> dict:
         return {"parts_before": self.parts_before, "parts_after": self.parts_after, "tried": self.tried,
-                "merges": [m.to_dict() for m in self.merges]}
+                "merges": [m.to_dict() for m in self.merges], "skipped": list(self.skipped)}
 
 
 @dataclass
@@ -71,18 +78,24 @@ class Merged:
     report: MergeReport
 
 
-def _user_face(a: TriMesh, b_box: tuple[np.ndarray, np.ndarray], planes: list[PlaneRecord]) -> bool:
-    """Whether `a` has a face on one of the user's `planes` inside `b`'s box (their shared face,
-    if they share one there)."""
-    lo, hi = b_box
+def _on_plane_box(mesh: TriMesh, plane: PlaneRecord) -> tuple[np.ndarray, np.ndarray] | None:
+    """The box of `mesh`'s faces lying on `plane`, None if it has none."""
+    on = np.abs(plane.signed_distance(mesh.vertices)) < _ON_PLANE_MM
+    flat = on[mesh.faces].all(axis=1)
+    if not flat.any():
+        return None
+    corners = mesh.vertices[mesh.faces[flat]].reshape(-1, 3)
+    return corners.min(axis=0), corners.max(axis=0)
+
+
+def _user_face(a: TriMesh, b: TriMesh, planes: list[PlaneRecord]) -> bool:
+    """Whether `a` and `b` both have faces on one of the user's `planes`, where they overlap:
+    the two sides of that plane's cut (only the part it split has faces on it)."""
     for plane in planes:
-        n = np.asarray(plane.normal, float) / np.linalg.norm(plane.normal)
-        on = np.abs((a.vertices - np.asarray(plane.origin, float)) @ n) < _ON_PLANE_MM
-        flat = on[a.faces].all(axis=1)
-        if flat.any():
-            mid = a.vertices[a.faces[flat]].mean(axis=1)
-            if np.any(np.all((mid >= lo - _ON_PLANE_MM) & (mid <= hi + _ON_PLANE_MM), axis=1)):
-                return True
+        boxes = [_on_plane_box(m, plane) for m in (a, b)]
+        if all(x is not None for x in boxes) and np.all(boxes[0][0] <= boxes[1][1] + _ON_PLANE_MM) \
+                and np.all(boxes[1][0] <= boxes[0][1] + _ON_PLANE_MM):
+            return True
     return False
 
 
@@ -121,8 +134,7 @@ def merge_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds
             report.tried += 1
             refused.add((keys[a], keys[b]))  # a merged pair is gone; a refused one stays refused
             small, big = sorted((a, b), key=lambda n: (volumes[n], n))
-            box = tuple(np.asarray(v, float) for v in np.split(np.asarray(solids[big].bounding_box()), 2))
-            if _user_face(parts[small], box, user_planes):
+            if _user_face(parts[small], parts[big], user_planes):
                 continue
             union = contacts[(keys[a], keys[b])][1]
             mesh = TriMesh.from_manifold(union)
@@ -145,5 +157,41 @@ def merge_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds
         small, big, union, mesh, contact, parts, pulls, demolds, plan = made
         solids = {n: s for n, s in solids.items() if n not in (small, big)} | {big: union}
         report.merges.append(Merge(big, small, contact, mesh.volume()))
+    report.parts_after = len(parts)
+    return Merged(parts, pulls, demolds, report)
+
+
+def replay_merges(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds: dict[str, DemoldCheck],
+                  pairs: list[tuple[str, str]], planner: RemovalPlanner, user_planes: list[PlaneRecord],
+                  params: DesignParams) -> Merged:
+    """The given merges (taken, into), in order, where both parts are there and still share a
+    face no user's plane made; each union's pull is found as the refinement finds one (the
+    assembly step then checks the order). A merge not made is named in `skipped`."""
+    parts, pulls, demolds = dict(parts), dict(pulls), dict(demolds)
+    report = MergeReport(len(parts), len(parts), tried=len(pairs))
+    # the unions made as the search makes them (operands in name order, each union's own
+    # solid kept), so a replay gives the searched parts to the bit
+    solids = {n: m.to_manifold() for n, m in parts.items()}
+    for taken, into in pairs:
+        checkpoint()
+        if taken not in parts or into not in parts:
+            report.skipped.append(f"{taken} into {into}: part {taken if taken not in parts else into} does not exist")
+            continue
+        contact, union = face_contact_mm2(*(solids[n] for n in sorted((taken, into))))
+        if union is None or contact <= params.clean.min_contact_mm2:
+            report.skipped.append(f"{taken} into {into}: they share no face")
+            continue
+        if _user_face(parts[taken], parts[into], user_planes):
+            report.skipped.append(f"{taken} into {into}: a user's plane parts them")
+            continue
+        mesh = TriMesh.from_manifold(union)
+        assessed = planner.assess(into, mesh)
+        for gone in (parts, pulls, demolds, solids):
+            gone.pop(taken, None)
+        parts[into], pulls[into], solids[into] = mesh, assessed.pull, union
+        demolds.pop(into, None)
+        if assessed.demold is not None:
+            demolds[into] = assessed.demold
+        report.merges.append(Merge(into, taken, contact, mesh.volume()))
     report.parts_after = len(parts)
     return Merged(parts, pulls, demolds, report)
