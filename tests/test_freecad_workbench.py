@@ -162,9 +162,10 @@ def test_drag_preview_is_the_split_of_the_part_it_splits(gui):
 
 def test_add_plane_at_a_centerline_point(gui):
     """MoldTools_AddPlane on a picked centerline edge: one user plane across the centerline,
-    one part more; before their pins only the part it splits changed (its two halves), with
-    them only those and the parts a pin joins to them; the steps before the cutting planes
-    and the core not recomputed; one undo step."""
+    one part more; before their pins only the parts holding the two halves of the part it
+    splits changed (a half is merged again as the part was, by name), with them only those
+    and the parts a pin joins to them; the steps before the cutting planes and the core not
+    recomputed; one undo step."""
     r = gui.result
     add = r["add"]
     assert r["add_active"] and not r["delete_active_on_centerline"]
@@ -172,12 +173,14 @@ def test_add_plane_at_a_centerline_point(gui):
     (plane,) = add["new_plane"]
     assert plane["source"] == "user" and plane["splits"] and len(plane["into"]) == 2 and not plane["note"]
     assert abs(np.dot(plane["normal"], add["branch_direction"])) > 0.7  # across the branch
-    assert add["unpinned_changed"] == sorted(plane["into"]) and add["gone"] == []
-    partners = {q for pairs in add["pin_pairs"] for pair in pairs if set(pair) & set(plane["into"]) for q in pair}
-    assert set(plane["into"]) <= set(add["changed"])
+    halves = set(add["owners"].values())
+    assert sorted(add["owners"]) == sorted(plane["into"]) and len(halves) == 2  # the user's face stays
+    assert add["unpinned_changed"] == sorted(halves) and add["gone"] == []
+    partners = {q for pairs in add["pin_pairs"] for pair in pairs if set(pair) & halves for q in pair}
+    assert halves <= set(add["changed"])
     # any other part is the same to float noise: a neighbour of a half whose pull the
     # assembly found again (equal to 1e-9) has its pins made again, their lengths ~1e-15 off
-    others = set(add["changed"]) - set(plane["into"]) - partners
+    others = set(add["changed"]) - halves - partners
     assert all(add["moved_mm"][n] is not None and add["moved_mm"][n] < 1e-9 for n in others), \
         {n: add["moved_mm"][n] for n in others}
     assert plane["splits"] in plane["into"]  # the part keeps its name on one side

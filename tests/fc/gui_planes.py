@@ -195,6 +195,13 @@ def plane_commands(doc, project, mw, shot) -> dict:
                   "gone": sorted(set(before) - set(after)), "recomputed": steps_recomputed(),
                   "undo": list(doc.UndoNames)[:1], "status": [o.Status for o in objs.values() if o.Status],
                   "picked": list(map(float, point))}
+    # the part each half ends in: itself, or the one the design's merges (made again by name
+    # after an edit) joined it to
+    from moldtools.fc import session
+    owner = {h: h for h in out["add"]["new_plane"][0]["into"]} if added else {}
+    for taken, into in session.result(project, "pulls").merge.pairs():
+        owner = {h: into if o == taken else o for h, o in owner.items()}
+    out["add"]["owners"] = owner
     # the plane normal against the centerline's direction there
     d = np.diff(branch.points, axis=0)
     out["add"]["branch_direction"] = (d.sum(axis=0) / np.linalg.norm(d.sum(axis=0))).tolist()
