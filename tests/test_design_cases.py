@@ -26,9 +26,11 @@ def _case(name: str, tmp_path):
 @pytest.mark.parametrize("name", ["sample seed 2", pytest.param("LIDC0066 x0.6", marks=pytest.mark.shared_data)])
 def test_every_part_comes_off_and_the_parts_fill_the_body(name, tmp_path):
     # seed 2: 3 parts hold each other (no removal order) until the assembly's cuts (on by
-    # default) free them; LIDC keeps parts locked, and its search is bounded to 12 cuts here to
-    # keep the CI's time (each cut tried costs a removal plan of its 30-40 parts)
-    params = DesignParams() if name == "sample seed 2" else DesignParams(max_unlock_cuts=12)
+    # default) free them, and neighbours are then merged (on by default); LIDC keeps parts
+    # locked, and its searches are bounded here to keep the CI's time: 12 cuts (each cut tried
+    # costs a removal plan of its 30-40 parts) and no merging (93 pairs tried on its 41 parts,
+    # a plan each for those that come off; the merge is tested on the sample cases)
+    params = DesignParams() if name == "sample seed 2" else DesignParams(max_unlock_cuts=12, merge_parts=False)
     result = run_design(_case(name, tmp_path), params)
     checks = result.checks
     assert set(checks.failures) <= set(checks.assembly.failures), checks.failures
