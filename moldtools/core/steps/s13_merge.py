@@ -99,6 +99,17 @@ def _user_face(a: TriMesh, b: TriMesh, planes: list[PlaneRecord]) -> bool:
     return False
 
 
+def _joined(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds: dict[str, DemoldCheck],
+            taken: str, into: str, mesh: TriMesh, assessed) -> tuple[dict, dict, dict]:
+    """(parts, pulls, demolds) with `taken` gone into `into`, now `mesh` with its assessment."""
+    parts = {n: m for n, m in parts.items() if n != taken} | {into: mesh}
+    pulls = {n: p for n, p in pulls.items() if n != taken} | {into: assessed.pull}
+    demolds = {n: d for n, d in demolds.items() if n not in (taken, into)}
+    if assessed.demold is not None:
+        demolds[into] = assessed.demold
+    return parts, pulls, demolds
+
+
 def merge_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds: dict[str, DemoldCheck],
                 planner: RemovalPlanner, user_planes: list[PlaneRecord], params: DesignParams) -> Merged:
     """Merge neighbouring parts (see the module docstring) until no pair can be. `pulls`,
@@ -141,11 +152,7 @@ def merge_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds
             assessed = planner.assess(big, mesh)
             if assessed.failure is not None:
                 continue
-            new = {n: m for n, m in parts.items() if n not in (a, b)} | {big: mesh}
-            new_pulls = {n: p for n, p in pulls.items() if n in new} | {big: assessed.pull}
-            new_demolds = {n: d for n, d in demolds.items() if n in new and n != big}
-            if assessed.demold is not None:
-                new_demolds[big] = assessed.demold
+            new, new_pulls, new_demolds = _joined(parts, pulls, demolds, small, big, mesh, assessed)
             new_plan = planner.plan(new, new_pulls, new_demolds)
             # no part locked that was free: a locked one merged is the union's to answer for
             allowed = set(plan.locked) - {a, b} | ({big} if {a, b} & set(plan.locked) else set())
@@ -186,12 +193,8 @@ def replay_merges(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demol
             continue
         mesh = TriMesh.from_manifold(union)
         assessed = planner.assess(into, mesh)
-        for gone in (parts, pulls, demolds, solids):
-            gone.pop(taken, None)
-        parts[into], pulls[into], solids[into] = mesh, assessed.pull, union
-        demolds.pop(into, None)
-        if assessed.demold is not None:
-            demolds[into] = assessed.demold
+        parts, pulls, demolds = _joined(parts, pulls, demolds, taken, into, mesh, assessed)
+        solids = {n: x for n, x in solids.items() if n != taken} | {into: union}
         report.merges.append(Merge(into, taken, contact, mesh.volume()))
     report.parts_after = len(parts)
     return Merged(parts, pulls, demolds, report)
