@@ -5,17 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from moldtools.core.case import load_case
-from moldtools.core.design import run_design
-from moldtools.core.sample import SampleParams, write_sample
 
 
 @pytest.fixture(scope="module")
-def design(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sample")
-    files = write_sample(out, SampleParams(seed=0, target_triangles=50_000))
-    case = load_case(files["lumen.stl"], files["centerline.csv"])
-    return run_design(case)
+def design(sample_50k_design):
+    return sample_50k_design[1]
 
 
 @pytest.mark.slow

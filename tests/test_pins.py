@@ -10,14 +10,10 @@ import manifold3d as m3d
 import numpy as np
 import pytest
 
-from moldtools.core.case import load_case
-from moldtools.core.design_params import DesignParams
 from moldtools.core.geometry.distance import MeshDistance, across_frame
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.printable import as_written
 from moldtools.core.geometry.solids import cylinder
-from moldtools.core.pipeline import run_steps
-from moldtools.core.sample import SampleParams, write_sample
 from moldtools.core.steps.s11_checks import check_demold
 from moldtools.core.steps.s13_assembly import AssemblyParams, apart_travel, solid_box
 from moldtools.core.steps.s15_pins import PinParams, pin_mold
@@ -144,11 +140,9 @@ def test_no_pins_asked_leaves_the_parts_alone(blocks):
 
 
 @pytest.fixture(scope="module")
-def sample(tmp_path_factory):
-    files = write_sample(tmp_path_factory.mktemp("pins"), SampleParams(seed=0, target_triangles=50_000))
-    case = load_case(files["lumen.stl"], files["centerline.csv"])
-    steps, _ = run_steps(case, DesignParams(), until="checks")
-    return case, steps
+def sample(sample_50k_design):
+    case, result = sample_50k_design
+    return case, result.steps
 
 
 @pytest.mark.slow

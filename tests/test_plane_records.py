@@ -9,18 +9,15 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from moldtools.core.case import load_case
+from moldtools.core.steps import s11_checks
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord
 from moldtools.core.design import run_design
 from moldtools.core.errors import InputError
-from moldtools.core.sample import SampleParams, write_sample
 
 
 @pytest.fixture(scope="module")
-def designed(tmp_path_factory):
-    files = write_sample(tmp_path_factory.mktemp("sample"), SampleParams(seed=0, target_triangles=50_000))
-    case = load_case(files["lumen.stl"], files["centerline.csv"])
-    return case, run_design(case)
+def designed(sample_50k_design):
+    return sample_50k_design
 
 
 def _meshes(result) -> dict:
@@ -57,12 +54,20 @@ def test_the_records_of_a_design_give_that_design_again(designed):
 
 
 @pytest.mark.slow
-def test_moving_one_plane_changes_only_the_parts_it_splits(designed):
+def test_moving_one_plane_changes_only_the_parts_it_splits(designed, monkeypatch):
     case, first = designed
     k = max(i for i, p in enumerate(first.cutting_planes) if p.splits is not None)
     plane = first.cutting_planes[k]
     planes = list(first.cutting_planes)
     planes[k] = replace(plane, origin=plane.origin + 0.5 * plane.normal, source="user")
+    # the parts the checks move past the lumen (the real check, watched)
+    checked = []
+
+    def check_demold(name, *args):
+        checked.append(name)
+        return real_check(name, *args)
+    real_check = s11_checks.check_demold
+    monkeypatch.setattr(s11_checks, "check_demold", check_demold)
     # the merges made again by name, as the workbench does after an edit
     moved = run_design(case, planes=planes, previous=first, merges=first.merge.pairs())
     assert moved.merge.pairs() == first.merge.pairs() and not moved.merge.skipped
@@ -80,6 +85,16 @@ def test_moving_one_plane_changes_only_the_parts_it_splits(designed):
     assert all(abs(b - a) > 1.0 for b, a in v.values())
     assert sum(a for _, a in v.values()) == pytest.approx(sum(b for b, _ in v.values()), rel=1e-6)
     assert moved.checks.volumes.passed
+    # a part the edit left as it was, coming off the same way, keeps its lumen move: the
+    # checks move only the parts the edit changed
+    was = {p.name: p for p in first.parts}
+    same = {p.name for p in moved.parts if _same(p.mesh, was[p.name].mesh)
+            and np.array_equal(p.pull.direction, was[p.name].pull.direction)}
+    assert len(same) >= len(first.parts) // 2 and not same & set(checked), (same, checked)
+    def move(check) -> dict:
+        return {k: v for k, v in check.to_dict().items() if k != "time_s"}
+    kept = {c.part: move(c) for c in first.checks.demolding}
+    assert all(move(c) == kept[c.part] for c in moved.checks.demolding if c.part in same)
     # only the steps from the cutting planes on ran again
     assert moved.steps["tbt"] is first.steps["tbt"] and moved.steps["cutting_mesh"] is first.steps["cutting_mesh"]
 

@@ -28,6 +28,8 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
+import numpy as np
+
 from moldtools.core.steps.s04_main_body import BodyResult, body_without, build_main_body
 from moldtools.core.cancel import watching
 from moldtools.core.case import AirwayCase
@@ -366,24 +368,33 @@ def _pins(assembly: AssemblyStep, bolts: BoltsStep, params: DesignParams, previo
     return PinsStep(parts, body_without(bolts.body, pinned.clearances), demolds, pinned.report, memo)
 
 
+def _same_direction(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    """Whether two pulls are the same direction to the bit (a lumen move is kept only then)."""
+    return a is not None and b is not None and np.array_equal(a, b)
+
+
 def _checks(bolts: BoltsStep, assembly: AssemblyStep, pins: PinsStep, case: AirwayCase, params: DesignParams,
             previous: dict | None):
     """The self-checks (of the final parts, core and body) and the pins' moves; for a part the
-    previous run had exactly so, its walls check and its overlap with the same core are kept."""
+    previous run had exactly so, its walls check and its overlap with the same core are kept,
+    and its lumen move too where it comes off along the same pull."""
     pulls, core, body = bolts.pulls, bolts.core, pins.body
-    walled, core_known, thinned = {}, {}, {}
+    walled, core_known, thinned, demolded = {}, {}, {}, dict(pins.demolds)
     if previous is not None and "checks" in previous:
-        old = {p.name: p.mesh for p in previous["pins"].parts}
+        old = {p.name: p for p in previous["pins"].parts}
         before = previous["checks"]
+        moved = {c.part: c for c in before.demolding}
         for part in pins.parts:
             was = old.get(part.name)
-            if was is not None and AssessmentCache.digest(was) == AssessmentCache.digest(part.mesh):
+            if was is not None and AssessmentCache.digest(was.mesh) == AssessmentCache.digest(part.mesh):
                 walled[part.name] = next(w for w in before.walls if w.part == part.name)
                 thinned.update((t.part, t) for t in before.thinnest if t.part == part.name)
                 if before.core is not None and previous["bolts"].core is core:
                     core_known[part.name] = before.core.overlaps.get(part.name, 0.0)
+                if part.name in moved and _same_direction(was.pull.direction, part.pull.direction):
+                    demolded.setdefault(part.name, moved[part.name])
     report = run_checks(body, pulls.tbt, case.lumen, [(p.name, p.mesh, p.pull.direction) for p in pins.parts],
-                        params.checks, params.wall, pulls.lumen_distance, pins.demolds, walled, core.solid, core_known,
+                        params.checks, params.wall, pulls.lumen_distance, demolded, walled, core.solid, core_known,
                         assembly.report, assembly.memo.get("cavity"), thinned)
     return replace(report, failures=report.failures + pins.report.failures)
 
