@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 
-
 @pytest.fixture(scope="module")
 def design(sample_50k_design):
     return sample_50k_design[1]

@@ -91,6 +91,7 @@ def test_moving_one_plane_changes_only_the_parts_it_splits(designed, monkeypatch
     same = {p.name for p in moved.parts if _same(p.mesh, was[p.name].mesh)
             and np.array_equal(p.pull.direction, was[p.name].pull.direction)}
     assert len(same) >= len(first.parts) // 2 and not same & set(checked), (same, checked)
+
     def move(check) -> dict:
         return {k: v for k, v in check.to_dict().items() if k != "time_s"}
     kept = {c.part: move(c) for c in first.checks.demolding}
