@@ -1,6 +1,7 @@
 """Registration pins (paper 3.3.2): a pin on Q in a through hole of P along P's pull, a wall
-away from the cavity; P slides off it along its pull and is held by it sideways; pairs with no
-room are reported with why. Measured on the solids: volumes with manifold3d booleans.
+away from the cavity; P slides off it along its pull and is held by it sideways. Where P slides
+along the face, a key on P in a groove of Q along the pull, run out at the mold's outside. Pairs
+with no room are reported with why. Measured on the solids: volumes with manifold3d booleans.
 
 A block pair (fast) and the sample's real design (seed 0, 50k triangles: slow)."""
 
@@ -54,31 +55,36 @@ def test_pins_register_the_block_pair_and_name_why_the_others_have_none(blocks):
     # P-Q (a 40 x 40 mm face less the cavity), S-P and S-Q (side faces), T-P (4 mm2)
     assert set(pairs) == {("P", "Q"), ("S", "P"), ("S", "Q"), ("T", "P")}
     pq = pairs[("P", "Q")]
-    assert pq.hole_in == "P" and pq.pin_on == "Q" and len(pq.pins) == PARAMS.pins_per_pair and not pq.why
+    assert pq.first == "P" and pq.then == "Q" and len(pq.pins) == PARAMS.pins_per_pair and not pq.why
+    assert not pq.keys
     for pin in pq.pins:
         assert np.allclose(pin.axis, pulls["P"], atol=1e-6)
     a, b = (p.point for p in pq.pins)
     assert np.linalg.norm(a - b) > 20.0  # far apart on the face
-    assert pairs[("S", "P")].why == pairs[("S", "Q")].why == "tilt"  # S slides along them
+    # S slides up along P's side: keys on S, in grooves of P run out at the top
+    sp = pairs[("S", "P")]
+    assert not sp.pins and len(sp.keys) == PARAMS.pins_per_pair and not sp.why
+    # along S-Q's face a key would run on into P, still in place when S comes off
+    assert not pairs[("S", "Q")].registered and pairs[("S", "Q")].why == "wall"
     assert pairs[("T", "P")].why == "edge"  # too small for a pin with its wall
     assert all(p.reason for p in pinned.report.unregistered)
-    assert pinned.report.summary().startswith("pins: 1 pairs registered (2 pins), 3 not (2 slides along the face, ")
-    # one warning for the three, naming each pair and its reason
+    assert pinned.report.summary() == ("pins: 2 pairs registered (2 pins, 2 keys), 2 not (1 face too small, "
+                                       "1 no wall)")
+    # one warning for the two, naming each pair and its reason
     (warning,) = pinned.report.warnings
-    assert warning.startswith("pins: 3 of 4 pairs of parts sharing a parting face are not registered")
-    assert all(f"{a}-{b} (" in warning for a, b in (("S", "P"), ("S", "Q"), ("T", "P")))
-    assert "T-P (face too small)" in warning
-    # only P and Q changed; the others are the same objects
-    assert {n for n in parts if pinned.parts[n] is not parts[n]} == {"P", "Q"}
+    assert warning.startswith("pins: 2 of 4 pairs of parts sharing a parting face are not registered")
+    assert "T-P (face too small)" in warning and "S-Q (no wall)" in warning
+    # only P, Q and S changed; T is the same object
+    assert {n for n in parts if pinned.parts[n] is not parts[n]} == {"P", "Q", "S"}
 
 
 def _check_pinned_pair(before: dict[str, TriMesh], after: dict[str, TriMesh], pair, pulls, cavity: m3d.Manifold,
                        params: PinParams) -> None:
     """What every pinned pair must show, measured on the solids."""
-    p0 = before[pair.hole_in].to_manifold()
-    p1, q1 = after[pair.hole_in].to_manifold(), after[pair.pin_on].to_manifold()
-    d = np.asarray(pulls[pair.hole_in], float)
-    for mesh in (after[pair.hole_in], after[pair.pin_on]):
+    p0 = before[pair.first].to_manifold()
+    p1, q1 = after[pair.first].to_manifold(), after[pair.then].to_manifold()
+    d = np.asarray(pulls[pair.first], float)
+    for mesh in (after[pair.first], after[pair.then]):
         assert mesh.is_watertight() and as_written(mesh).is_watertight()
         assert len(mesh.to_manifold().decompose()) == 1
     u = across_frame(d)[0]
@@ -108,6 +114,48 @@ def _check_pinned_pair(before: dict[str, TriMesh], after: dict[str, TriMesh], pa
             assert (p1.translate(tuple(side)) ^ peg).volume() > 1e-3
 
 
+def _check_keyed_pair(before: dict[str, TriMesh], after: dict[str, TriMesh], pair, pulls, cavity: m3d.Manifold,
+                      params: PinParams) -> None:
+    """What every pair held by keys must show, measured on the solids."""
+    p0, q0 = before[pair.first].to_manifold(), before[pair.then].to_manifold()
+    p1, q1 = after[pair.first].to_manifold(), after[pair.then].to_manifold()
+    d = np.asarray(pulls[pair.first], float)
+    for mesh in (after[pair.first], after[pair.then]):
+        assert mesh.is_watertight() and as_written(mesh).is_watertight()
+        assert len(mesh.to_manifold().decompose()) == 1
+    assert (p1 ^ q1).volume() < 1e-3  # the key lies in its groove, not in Q
+    for key in pair.keys:
+        assert np.allclose(key.axis, d, atol=1e-6)
+        peg, groove = key.solid(), key.hole()
+        length = key.tip_mm - key.base_mm
+        assert (peg - p1).volume() < 1e-6  # the key is P's ...
+        assert (peg ^ q0).volume() > 0.3 * np.pi * key.radius_mm**2 * length  # ... standing in Q's place
+        assert (groove ^ q0).volume() > 0.0 and (groove ^ q1).volume() < 1e-9  # the groove is cut from Q
+        # it runs out of both parts along the pull: the mold's outside
+        end = key.point + key.hole_to_mm * d
+        assert (_box(end - 0.02, end + 0.02) ^ (p0 + q0)).volume() < 1e-12
+        assert (groove ^ (p0 + q0)).min_gap(cavity, 5.0) >= params.pin_wall_mm - 0.1
+        # P moved along its pull over its whole travel never meets Q ...
+        lo, hi = solid_box(p1)
+        travel = apart_travel(lo, hi, d, [solid_box(q1)])
+        for t in np.linspace(0.0, travel, 25):
+            assert (p1.translate(tuple(t * d)) ^ q1).volume() < 1e-3
+        # ... and moved 0.3 mm (3 x the allowance) either way along the face across the key, it
+        # does: the key registers it (along a flat face, P without its key slides freely)
+        into_q = _centroid(peg ^ q0) - key.point
+        into_q -= (into_q @ d) * d
+        side = 0.3 * np.cross(d, into_q / np.linalg.norm(into_q))
+        for s in (side, -side):
+            assert (p1.translate(tuple(s)) ^ q1).volume() > 1e-3
+
+
+def _centroid(solid: m3d.Manifold) -> np.ndarray:
+    mesh = TriMesh.from_manifold(solid)
+    a, b, c = (mesh.vertices[mesh.faces[:, k]] for k in range(3))
+    v = np.einsum("ij,ij->i", a, np.cross(b, c))  # 6 x the signed volume of each tetrahedron with the origin
+    return ((a + b + c) * v[:, None]).sum(axis=0) / (4.0 * v.sum())
+
+
 def test_block_pins_stand_on_q_in_through_holes_of_p_that_slide_off_and_register(blocks):
     parts, pulls, _, cavity, pinned = blocks
     pair = _pairs(pinned.report)[("P", "Q")]
@@ -121,6 +169,45 @@ def test_block_pins_stand_on_q_in_through_holes_of_p_that_slide_off_and_register
     # the clearances are what the parts no longer fill: hole less pin
     lost = sum(m.volume() for m in parts.values()) - sum(m.volume() for m in pinned.parts.values())
     assert lost == pytest.approx(sum(c.volume() for c in pinned.clearances), rel=1e-6) and lost > 0
+
+
+def test_block_keys_on_s_slide_up_out_of_grooves_in_p_and_register(blocks):
+    parts, pulls, _, cavity, pinned = blocks
+    pair = _pairs(pinned.report)[("S", "P")]
+    _check_keyed_pair(parts, pinned.parts, pair, pulls, cavity.mesh.to_manifold(), PARAMS)
+    for key in pair.keys:
+        assert key.point[0] == pytest.approx(40.0, abs=1e-6)  # on the face, half in each part
+        assert key.tip_mm - key.base_mm == pytest.approx(2 * PARAMS.pin_length_mm)  # along the face: the longest
+        assert key.point[2] + key.hole_to_mm * 1.0 > 20.0  # the groove runs out at the top
+    a, b = (k.point for k in pair.keys)
+    assert np.linalg.norm(a - b) >= 2 * PARAMS.reach_mm
+    # their moves: S's keys past P (out of the grooves) and Q (in place), no shared volume
+    moves = [m for m in pinned.report.moves if m.past]
+    assert {(m.part, m.past) for m in moves} == {("S", "P"), ("S", "Q")}
+    assert all(m.passed and m.overlap_mm3 < 1e-6 for m in moves)
+    # the clearances are what the parts no longer fill: hole less pin, groove less key
+    lost = sum(m.volume() for m in parts.values()) - sum(m.volume() for m in pinned.parts.values())
+    assert lost == pytest.approx(sum(c.volume() for c in pinned.clearances), rel=1e-6) and lost > 0
+
+
+def test_a_key_that_would_run_into_a_part_in_place_is_not_made():
+    """K slides up along L's side; M, on L and still in place when K comes off, stands over the
+    line of every key: K's keys would run into it."""
+    cavity = _box((5, 5, 5), (10, 10, 10))
+    solids = {"K": _box((0, 0, 0), (30, 30, 30)) - cavity, "L": _box((30, 0, 0), (60, 30, 30)),
+              "M": _box((30, 0, 30), (60, 30, 40))}
+    parts = {n: TriMesh.from_manifold(s) for n, s in solids.items()}
+    pulls = {"K": Z, "L": Z, "M": X}
+    distance = MeshDistance(TriMesh.from_manifold(cavity))
+    free = pin_mold({n: parts[n] for n in ("K", "L")}, pulls, ["K", "L"], distance, PARAMS, AssemblyParams(), {})
+    assert len(_pairs(free.report)[("K", "L")].keys) == PARAMS.pins_per_pair
+    held = pin_mold(parts, pulls, ["K", "M", "L"], distance, PARAMS, AssemblyParams(), {})
+    kl = _pairs(held.report)[("K", "L")]
+    assert not kl.registered and kl.why == "blocked"
+    assert "K-L (key blocked)" in held.report.warnings[0]
+    # M removed first, the keys fit again
+    after = pin_mold(parts, pulls, ["M", "K", "L"], distance, PARAMS, AssemblyParams(), {})
+    assert len(_pairs(after.report)[("K", "L")].keys) == PARAMS.pins_per_pair
 
 
 def test_a_pair_whose_parts_did_not_change_keeps_its_pins(blocks):
@@ -159,10 +246,12 @@ def test_sample_pins_fit_slide_off_and_keep_the_checks(sample):
     rank = {n: i for i, n in enumerate(order + sorted(set(before) - set(order)))}
     cavity = steps["bolts"].pulls.tbt.gross.to_manifold()
     for pair in report.pairs:
-        assert rank[pair.hole_in] < rank[pair.pin_on]  # the part with the hole comes off first
-        assert pair.locked == (pair.hole_in not in order or pair.pin_on not in order)
+        assert rank[pair.first] < rank[pair.then]  # the part with the hole (or key) comes off first
+        assert pair.locked == (pair.first not in order or pair.then not in order)
     for pair in report.registered:
-        _check_pinned_pair(before, after, pair, pulls, cavity, params.pins)
+        (_check_pinned_pair if pair.pins else _check_keyed_pair)(before, after, pair, pulls, cavity, params.pins)
+    # the pairs whose first part slides along their face are held by keys
+    assert any(pair.keys for pair in report.registered)
     # every move past a pin is clear, and the checks pass as they did without the pins
     assert report.moves and all(m.passed for m in report.moves)
     checks = steps["checks"]

@@ -357,12 +357,13 @@ class PinsStep:
 
 
 def _pins(assembly: AssemblyStep, bolts: BoltsStep, params: DesignParams, previous: dict | None) -> PinsStep:
-    """Pins on every shared parting face, along the pull of the part that comes off first (the
-    assembly's order); a pair whose parts did not change keeps its pins."""
+    """Pins (or keys) on every shared parting face, along the pull of the part that comes off
+    first (the assembly's order); a pair whose parts did not change keeps its pins."""
     memo = previous["pins"].memo if previous is not None and "pins" in previous else {}
     meshes = {p.name: p.mesh for p in assembly.parts}
     pinned = pin_mold(meshes, {p.name: p.pull.direction for p in assembly.parts}, assembly.report.order,
-                      assembly.memo["cavity"].distance, params.pins, params.assembly, memo)
+                      assembly.memo["cavity"].distance, params.pins, params.assembly, memo,
+                      bolts.body.solids.get("plate_gross") or bolts.body.plate_gross.to_manifold())
     parts = [p if pinned.parts[p.name] is p.mesh else replace(p, mesh=pinned.parts[p.name]) for p in assembly.parts]
     demolds = {n: d for n, d in assembly.demolds.items() if pinned.parts[n] is meshes[n]}
     return PinsStep(parts, body_without(bolts.body, pinned.clearances), demolds, pinned.report, memo)

@@ -203,7 +203,8 @@ def _pins(obj, r, project) -> None:
     from moldtools.fc.mold_part import part_objects, sync_parts
 
     obj.Written = sync_parts(obj, project, r.parts)
-    obj.Registered = [" ".join(p.parts) for p in r.report.registered]
+    obj.Registered = [" ".join(p.parts) + (f": {len(p.pins)} pins" if p.pins else f": {len(p.keys)} keys")
+                      for p in r.report.registered]
     obj.Unregistered = [f"{' '.join(p.parts)}: {p.reason}" for p in r.report.unregistered]
     order = session.result(project, "assembly").report.order
     for part in part_objects(project):
@@ -273,10 +274,12 @@ VIEWS: dict[str, StepView] = {
         _out("App::PropertyStringList", "Locked", "Parts that cannot come off")), _assembly,
         "Pulls and a removal order found together: each part slides off what is still in place (paper 3.3.2)"),
     "pins": StepView("Pins", "App::FeaturePython", (
-        _out("App::PropertyStringList", "Registered", "Pairs of parts held by pins (hole in the first)"),
-        _out("App::PropertyStringList", "Unregistered", "Pairs sharing a parting face without a pin, and why"),
+        _out("App::PropertyStringList", "Registered",
+             "Pairs of parts held by pins (hole in the first) or keys (on the first, in a groove of the second)"),
+        _out("App::PropertyStringList", "Unregistered", "Pairs sharing a parting face without a pin or key, and why"),
         _out("App::PropertyStringList", "Written", "Parts whose mesh changed in the last recompute")), _pins,
-        "Registration pins on the shared parting faces, along the pull of the part that comes off first (paper 3.3.2)"),
+        "Registration pins (or keys, where it slides along the face) on the shared parting faces, along the pull "
+        "of the part that comes off first (paper 3.3.2)"),
     "checks": StepView("Checks", "App::FeaturePython", (
         _out("App::PropertyBool", "Passed", "Every check passed"),
         _out("App::PropertyStringList", "Failures", "Checks that failed")), _checks,

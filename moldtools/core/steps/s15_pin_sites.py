@@ -1,17 +1,19 @@
-"""Where a registration pin can stand on the face two mold parts share (paper 3.3.2: on the
-parting faces, away from the cavity, with a wall around it).
+"""Where a registration pin or key can stand on the face two mold parts share (paper 3.3.2: on
+the parting faces, away from the cavity, with a wall around it).
 
 The shared face of parts P and Q is P's faces that lie on Q facing it (`contact_faces`, as
-the assembly finds them). It is sampled at points; a point is a site for a pin along P's pull
-d when d leaves the face into P steeply enough (`min_cos`: the pin's tilt from the face normal)
-and the pin's hole with its wall (radius `reach_mm`) keeps clear of the face's edge (where P
-and Q stop touching: the cavity, another part or the outside) and of the cavity. A site's
-margin is how much room is left beyond that; `s15_pins` checks the whole pin and hole on the
-solids.
+the assembly finds them). It is sampled at points. A point is a site for a pin along P's pull
+d when d leaves the face into P steeply enough (`min_cos`: the pin's tilt from the face normal),
+and for a key (a pin along d lying in the face, half in each part) when d runs along the face
+closely enough (`max_sin`). The hole or groove with its wall (radius `reach_mm`, and a key's
+half length about its site) must keep clear of the face's edge (where P and Q stop touching: the
+cavity, another part or the outside) and of the cavity. A site's margin is how much room is
+left beyond that; `s15_pins` checks the whole pin or key on the solids.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,6 +92,30 @@ def _sample(part: TriMesh, faces: np.ndarray, spacing_mm: float) -> tuple[np.nda
     return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0]), faces[which]
 
 
+def _ranked(pts: np.ndarray, normals: np.ndarray, cos_tilt: np.ndarray, fits: np.ndarray, edge_room: np.ndarray,
+            cavity: MeshDistance, reach_mm: float) -> tuple[list[Site], dict[str, int]]:
+    """The points whose tilt `fits` with room to the edge and the cavity, best margin first, and
+    how many each test ruled out."""
+    cav_room = np.full(len(pts), -np.inf)
+    cav_room[fits] = cavity.closest_points(pts[fits])[0] - reach_mm
+    margin = np.minimum(edge_room, cav_room)
+    ok = fits & (margin >= 0.0)
+    why = {"tilt": int((~fits).sum()), "edge": int((fits & (edge_room < 0)).sum()),
+           "cavity": int((fits & (edge_room >= 0) & (cav_room < 0)).sum())}
+    keep = np.flatnonzero(ok)[np.argsort(-margin[ok], kind="stable")]
+    return [Site(pts[k], normals[k], float(cos_tilt[k]), float(margin[k])) for k in keep], why
+
+
+def _face_points(part: TriMesh, face: SharedFace, d: np.ndarray, spacing_mm: float
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Points of the face, P's outward normal at each, the cosine of d's tilt from it, and
+    each point's distance to the face's edge."""
+    pts, on = _sample(part, face.faces, spacing_mm)
+    normals = part.face_normals()[on]
+    edge_d = cKDTree(face.edge).query(pts)[0] if len(face.edge) else np.full(len(pts), np.inf)
+    return pts, normals, -(normals @ d), edge_d
+
+
 def pin_sites(part: TriMesh, face: SharedFace, d: np.ndarray, cavity: MeshDistance, reach_mm: float,
               min_cos: float, spacing_mm: float = SITE_SPACING_MM) -> tuple[list[Site], dict[str, int]]:
     """The sites of the shared face for a pin along unit d (into `part`) whose hole with its
@@ -97,18 +123,33 @@ def pin_sites(part: TriMesh, face: SharedFace, d: np.ndarray, cavity: MeshDistan
     out ("tilt", "edge", "cavity"), to say why when none is left."""
     if len(face.faces) == 0:
         return [], {}
-    pts, on = _sample(part, face.faces, spacing_mm)
-    normals = part.face_normals()[on]
-    cos_tilt = -(normals @ d)
-    steep = cos_tilt >= min_cos
+    pts, normals, cos_tilt, edge_d = _face_points(part, face, d, spacing_mm)
     # the hole's wall meets the (locally flat) face in an ellipse: reach / cos along the tilt
-    edge_d = cKDTree(face.edge).query(pts)[0] if len(face.edge) else np.full(len(pts), np.inf)
     edge_room = edge_d * np.maximum(cos_tilt, 1e-9) - reach_mm
-    cav_room = np.full(len(pts), -np.inf)
-    cav_room[steep] = cavity.closest_points(pts[steep])[0] - reach_mm
-    margin = np.minimum(edge_room, cav_room)
-    ok = steep & (margin >= 0.0)
-    why = {"tilt": int((~steep).sum()), "edge": int((steep & (edge_room < 0)).sum()),
-           "cavity": int((steep & (edge_room >= 0) & (cav_room < 0)).sum())}
-    keep = np.flatnonzero(ok)[np.argsort(-margin[ok], kind="stable")]
-    return [Site(pts[k], normals[k], float(cos_tilt[k]), float(margin[k])) for k in keep], why
+    return _ranked(pts, normals, cos_tilt, cos_tilt >= min_cos, edge_room, cavity, reach_mm)
+
+
+def key_sites(part: TriMesh, face: SharedFace, d: np.ndarray, cavity: MeshDistance, reach_mm: float,
+              behind_mm: float, ahead_mm: float, max_sin: float, spacing_mm: float = SITE_SPACING_MM
+              ) -> tuple[list[Site], dict[str, int]]:
+    """The sites of the shared face for a key along unit d from `behind_mm` before the site to
+    `ahead_mm` past it: d within `max_sin` of the face (cos_tilt is then the sine of d's angle
+    to it), and no point of the face's edge within `reach_mm` (the groove's wall) of the key's
+    line over that length. The edge farther along d is where the groove runs out (`s15_pins`
+    checks that it is the mold's outside). Ranked as `pin_sites`."""
+    if len(face.faces) == 0:
+        return [], {}
+    pts, normals, cos_tilt, _ = _face_points(part, face, d, spacing_mm)
+    fits = np.abs(cos_tilt) <= max_sin
+    edge_room = np.full(len(pts), np.inf)
+    if len(face.edge) and fits.any():
+        near = cKDTree(face.edge).query_ball_point(pts[fits], math.hypot(reach_mm, max(behind_mm, ahead_mm)))
+        for k, idx in zip(np.flatnonzero(fits), near):
+            rel = face.edge[idx] - pts[k]
+            along = rel @ d
+            beside = rel - along[:, None] * d
+            across = np.linalg.norm(beside - (beside @ normals[k])[:, None] * normals[k], axis=1)
+            window = (along >= -behind_mm) & (along <= ahead_mm)
+            if window.any():
+                edge_room[k] = float(across[window].min()) - reach_mm
+    return _ranked(pts, normals, cos_tilt, fits, edge_room, cavity, reach_mm)

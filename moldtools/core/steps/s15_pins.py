@@ -1,5 +1,6 @@
 """Registration pins (paper 3.3.2): every pair of mold parts that share a parting face is
-located by pins integrated in one part, standing in through holes in the other.
+located by pins integrated in one part, standing in through holes in the other, or, where the
+part that comes off first slides along the face, by keys.
 
 For parts P and Q sharing a face, P removed before Q (the assembly's order; locked parts
 after every part in it, by name), the pin's axis is P's pull d: P slides off a pin that stands
@@ -15,6 +16,16 @@ most room, each next one as far from those placed as the face allows.
 The check: each pin, moved with its part Q, is swept (its convex hull with itself moved) past
 every part removed before Q, over that part's full travel along its pull: no shared volume
 (as `s13_assembly.interference` counts it). For P this is the hole sliding off the pin.
+
+Where P's pull runs along the face (within `key_max_sin`: theta planes contain the pull, so
+most faces between parts of one side do), no pin along d can stand on it: such a pair gets keys.
+A key is a pin along d lying in the face, its axis on it at the site: unioned onto P (a ridge
+of P in Q's place), in a groove of Q (the key's radius plus the allowance) that runs along d
+from just behind the key out of both parts, so P slides the key out of Q as it comes off. A
+key registers P sideways along the face, as a pin does; the face holds it across. It is kept
+when the groove with its wall lies in P and Q up to where its line leaves them, that exit is
+the mold's outside (not the cavity, a part still in place or the core's plate: the key,
+moving on with P, would run into them) and the key slides out of Q.
 
 A pair whose parts did not change is pinned as before (by content digest; plane edits).
 """
@@ -38,7 +49,7 @@ from moldtools.core.geometry.printable import printable
 from moldtools.core.geometry.solids import cylinder
 from moldtools.core.params import check_numbers
 from moldtools.core.steps.s13_assembly import AssemblyParams, apart_travel, boxes_near, interference, solid_box
-from moldtools.core.steps.s15_pin_sites import SharedFace, Site, pin_sites, shared_face
+from moldtools.core.steps.s15_pin_sites import SharedFace, Site, key_sites, pin_sites, shared_face
 
 # the pin's base is sunk this far into Q below the face, and the hole starts this far below it
 # and ends this far past P's outside: no face of a cutter coincides with a face it cuts (as
@@ -65,6 +76,8 @@ _WHY = {  # key: (for the summary line, for the report: said of P, the part the 
     "wall": ("no wall", "the hole's wall would reach the cavity, another part, a vent, a bolt hole or the outside"),
     "slide": ("face not flat", "the face is not flat under the pin: it would run into the pin as it comes off"),
     "room": ("no room", "no room for another pin with the walls apart"),
+    "blocked": ("key blocked", "a key along its pull would leave the parts into the cavity, a part still in place or "
+                "the core's plate"),
     "pull": ("no pull", "it has no pull direction"),
     "none": ("no pins asked", "no pins asked (pins_per_pair 0)"),
 }
@@ -102,6 +115,20 @@ class PinParams:
     def reach_mm(self) -> float:
         """The hole's radius with its wall."""
         return self.hole_radius_mm + self.pin_wall_mm
+
+    @property
+    def key_max_sin(self) -> float:
+        """The sine of the largest angle between a key (along the pull) and the face: its axis,
+        on the face at the key's middle, then stays within half the radius of it over a key
+        of `pin_length_mm`, so it stands at least half its height in each part (and the lips
+        of the groove meet the face at 60 deg or more)."""
+        return min(self.radius_mm / self.pin_length_mm, 1.0)
+
+    def key_half_length_mm(self, sin_angle: float) -> float:
+        """Half a key's length at its angle to the face: as long as the axis stays within half
+        the radius of the face (above), up to twice `pin_length_mm` (a ridge 8 mm long at the
+        default: as stiff against shear as the pin, and short enough to find room)."""
+        return 0.5 * min(2.0 * self.pin_length_mm, self.radius_mm / max(sin_angle, 1e-12))
 
     def validate(self) -> None:
         check_numbers(self, "pins", positive=("pin_diameter_mm", "pin_length_mm", "pin_wall_mm"),
@@ -144,16 +171,18 @@ class Pin:
 
 @dataclass
 class PairPins:
-    """The pins of one pair: their holes in `hole_in` (P, removed first), standing on `pin_on`
-    (Q); the shared face's area; why it has fewer pins than asked (empty: as asked; `reason`
-    says it of P); whether a part of it is locked (its pins then follow the pull it has)."""
+    """The pins of one pair of parts, `first` (P, removed first) and `then` (Q): pins stand on Q
+    in holes of P; keys (`Pin`s too: the key its solid, the groove its hole) are P's, in
+    grooves of Q. The shared face's area; why it has fewer than asked (empty: as asked;
+    `reason` says it of P); whether a part of it is locked (its pins then follow the pull it has)."""
 
-    hole_in: str
-    pin_on: str
+    first: str
+    then: str
     face_mm2: float
     pins: list[Pin] = field(default_factory=list)
     why: str = ""  # a key of _WHY
     locked: bool = False
+    keys: list[Pin] = field(default_factory=list)
 
     @property
     def reason(self) -> str:
@@ -161,13 +190,23 @@ class PairPins:
 
     @property
     def parts(self) -> list[str]:
-        return [self.hole_in, self.pin_on]
+        return [self.first, self.then]
+
+    @property
+    def registered(self) -> bool:
+        return bool(self.pins or self.keys)
 
     def to_dict(self, diameter_mm: float) -> dict:
-        out = {"parts": self.parts, "pin_on": self.pin_on, "hole_in": self.hole_in,
-               "axis": [round(float(c), 6) for c in self.pins[0].axis] if self.pins else None,
-               "points": [p.to_dict()["point_mm"] for p in self.pins], "diameter": diameter_mm,
-               "pins": [p.to_dict() for p in self.pins], "face_mm2": round(self.face_mm2, 2)}
+        located = self.pins or self.keys
+        out = {"parts": self.parts,
+               **({"pin_on": self.then, "hole_in": self.first} if self.pins else {"key_on": self.first,
+                                                                                  "groove_in": self.then}),
+               "axis": [round(float(c), 6) for c in located[0].axis] if located else None,
+               "points": [p.to_dict()["point_mm"] for p in located], "diameter": diameter_mm,
+               **({"pins": [p.to_dict() for p in self.pins]} if self.pins else
+                  {"keys": [{"point_mm": k.to_dict()["point_mm"], "key_mm": k.to_dict()["pin_mm"],
+                             "groove_mm": k.to_dict()["hole_mm"]} for k in self.keys]}),
+               "face_mm2": round(self.face_mm2, 2)}
         if self.reason:
             out["note" if self.pins else "reason"] = self.reason
         if self.locked:
@@ -178,7 +217,8 @@ class PairPins:
 
 @dataclass
 class PinMove:
-    """A part's move along its pull past a pin of a part still in place: travel and shared volume."""
+    """A part's move along its pull past a pin of a part still in place (`past` empty), or with
+    its own key past a part still in place (`past`): travel and shared volume."""
 
     part: str
     pin_on: str
@@ -186,10 +226,18 @@ class PinMove:
     travel_mm: float
     overlap_mm3: float
     passed: bool
+    past: str = ""
+
+    def failure(self) -> str:
+        at = f"({self.overlap_mm3:.3g} mm3 at {self.travel_mm:.1f} mm)"
+        if self.past:
+            return f"pins: key {self.pin} of part {self.part}, moved along its pull, runs into part {self.past} {at}"
+        return f"pins: part {self.part} moved along its pull runs into pin {self.pin} of part {self.pin_on} {at}"
 
     def to_dict(self) -> dict:
         return {"part": self.part, "pin_on": self.pin_on, "pin": self.pin, "travel_mm": round(self.travel_mm, 3),
-                "overlap_mm3": float(f"{self.overlap_mm3:.3g}"), "passed": self.passed}
+                "overlap_mm3": float(f"{self.overlap_mm3:.3g}"), "passed": self.passed,
+                **({"key_past": self.past} if self.past else {})}
 
 
 @dataclass
@@ -204,16 +252,15 @@ class PinReport:
 
     @property
     def registered(self) -> list[PairPins]:
-        return [p for p in self.pairs if p.pins]
+        return [p for p in self.pairs if p.registered]
 
     @property
     def unregistered(self) -> list[PairPins]:
-        return [p for p in self.pairs if not p.pins]
+        return [p for p in self.pairs if not p.registered]
 
     @property
     def failures(self) -> list[str]:
-        return [f"pins: part {m.part} moved along its pull runs into pin {m.pin} of part {m.pin_on} "
-                f"({m.overlap_mm3:.3g} mm3 at {m.travel_mm:.1f} mm)" for m in self.moves if not m.passed]
+        return [m.failure() for m in self.moves if not m.passed]
 
     def pins_list(self) -> list[dict]:
         """`report.json["pins"]`: one entry per registered pair."""
@@ -222,7 +269,7 @@ class PinReport:
     def to_dict(self) -> dict:
         """`report.json["registration"]`: counts, the pairs not registered and why, the moves."""
         return {"passed": not self.failures, "pairs": len(self.pairs), "registered": len(self.registered),
-                "pins": sum(len(p.pins) for p in self.pairs),
+                "pins": sum(len(p.pins) for p in self.pairs), "keys": sum(len(p.keys) for p in self.pairs),
                 "unregistered": [{"parts": p.parts, "face_mm2": round(p.face_mm2, 2), "reason": p.reason}
                                  for p in self.unregistered],
                 "moves_checked": len(self.moves), "worst_overlap_mm3": float(f"{max((m.overlap_mm3 for m in self.moves), default=0.0):.3g}"),
@@ -231,7 +278,9 @@ class PinReport:
     def summary(self) -> str:
         """One line: how many pairs are registered, how many not and why."""
         why = Counter(_WHY[p.why][0] for p in self.unregistered)
-        text = f"pins: {len(self.registered)} pairs registered ({sum(len(p.pins) for p in self.pairs)} pins)"
+        keys = sum(len(p.keys) for p in self.pairs)
+        text = (f"pins: {len(self.registered)} pairs registered ({sum(len(p.pins) for p in self.pairs)} pins"
+                + (f", {keys} keys)" if keys else ")"))
         return text + (f", {len(self.unregistered)} not (" + ", ".join(f"{n} {w}" for w, n in why.most_common()) + ")"
                        if why else ", every pair sharing a face")
 
@@ -282,6 +331,45 @@ def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, f
     return pin
 
 
+def _fit_key(site: Site, q_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, far: float, params: PinParams,
+             assembly: AssemblyParams, cavity: MeshDistance, in_place: list[m3d.Manifold]) -> Pin | str:
+    """The key at `site` (on P, in a groove of Q: `Pin.solid`, `Pin.hole`) if it fits (see the
+    module docstring), else why not; `in_place` the solids P's key must not run into (the
+    parts still in place when P comes off, but Q, and the core's plate)."""
+    r, rh, reach = params.radius_mm, params.hole_radius_mm, params.reach_mm
+    half = params.key_half_length_mm(abs(site.cos_tilt))
+    # where the line leaves P and Q: from just inside P (the site is on the face between them)
+    inside = 1e-2
+    hits = both.ray_cast(tuple(site.point - inside * site.normal), tuple(site.point + far * d))
+    out = next((h for h in hits if h.crossing < 0), None)
+    if out is None:
+        return "exit"
+    t_exit = out.distance * far
+    cos_exit = float(np.asarray(out.normal) @ d)
+    if cos_exit < math.cos(math.radians(params.pin_max_tilt_deg)):
+        return "exit"
+    tan_exit = math.sqrt(max(1.0 - cos_exit**2, 0.0)) / cos_exit
+    end = site.point + t_exit * d
+    if cavity.closest_points(end[None, :])[0][0] < reach:
+        return "blocked"  # it leaves into the cavity (or beside it): the key would run into the cast
+    wall_to = t_exit - reach * tan_exit
+    groove_from = -half - params.allowance_mm
+    if wall_to < half + params.allowance_mm:
+        return "edge"
+    fat = cylinder(site.point + (groove_from - params.pin_wall_mm) * d, d, wall_to - groove_from + params.pin_wall_mm,
+                   reach)
+    if interference(fat - both, assembly):
+        return "wall"
+    key = Pin(site.point, d, -half, half, groove_from, t_exit + rh * tan_exit + _PROUD_MM, r, rh)
+    peg = key.solid()
+    # Q stays: P's key slides out of the groove, and past the outside meets nothing in place
+    if sweep_past(peg, -d, q_solid - key.hole(), assembly)[1] > _SLIDE_MM3:
+        return "slide"
+    if any(sweep_past(peg, -d, other, assembly)[2] for other in in_place):
+        return "blocked"
+    return key
+
+
 def sweep_past(peg: m3d.Manifold, d: np.ndarray, part: m3d.Manifold, assembly: AssemblyParams
                ) -> tuple[float, float, bool]:
     """(travel, shared mm3, whether that counts as running into it) of `part` moved along unit
@@ -312,27 +400,19 @@ def _candidates(sites: list[Site], chosen: list[Pin], spacing_mm: float) -> list
                                               kind="stable")]]
 
 
-def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid: m3d.Manifold, d: np.ndarray,
-              cavity: MeshDistance, params: PinParams, assembly: AssemblyParams
-              ) -> tuple[list[Pin], str, m3d.Manifold, m3d.Manifold, list[m3d.Manifold]]:
-    """Pins for one pair: (pins, why fewer than asked (a key of `_WHY`), P with the holes, Q with
-    the pins, the clearances)."""
-    sites, ruled_out = pin_sites(p_mesh, face, d, cavity, params.reach_mm,
-                                 math.cos(math.radians(params.pin_max_tilt_deg)))
-    if not sites:
-        worst = max(ruled_out, key=ruled_out.get) if ruled_out else "edge"
-        return [], worst, p_solid, q_solid, []
+def _place(sites: list[Site], fit, p_solid: m3d.Manifold, q_solid: m3d.Manifold, params: PinParams, mount
+           ) -> tuple[list[Pin], Counter, m3d.Manifold, m3d.Manifold, list[m3d.Manifold]]:
+    """Up to `pins_per_pair` pins (or keys) at `sites`, each `fit(site, p, q, both)` on the
+    solids as made so far and `mount`ed: (pin, p, q) -> (p, q, clearance)."""
     pins: list[Pin] = []
     clearances: list[m3d.Manifold] = []
     why: Counter = Counter()
-    both = p_solid + q_solid
-    lo, hi = solid_box(p_solid)  # the holes only take from P: its first box bounds every ray
-    far = float(np.linalg.norm(hi - lo)) + 1.0
     while len(pins) < params.pins_per_pair:
         checkpoint()
         pin, tries = None, 0
+        both = p_solid + q_solid
         for site in _candidates(sites, pins, 2.0 * params.reach_mm):
-            fitted = _fit(site, p_solid, both, d, far, params, assembly)
+            fitted = fit(site, p_solid, q_solid, both)
             if isinstance(fitted, Pin):
                 pin = fitted
                 break
@@ -342,15 +422,64 @@ def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid:
                 break
         if pin is None:
             break
-        peg, hole = pin.solid(), pin.hole()
-        clearances.append((p_solid ^ hole) - peg)
-        p_solid, q_solid = p_solid - hole, q_solid + peg
-        both = p_solid + q_solid
+        p_solid, q_solid, clearance = mount(pin, p_solid, q_solid)
+        clearances.append(clearance)
         pins.append(pin)
+    return pins, why, p_solid, q_solid, clearances
+
+
+def _with_pin(pin: Pin, p: m3d.Manifold, q: m3d.Manifold) -> tuple[m3d.Manifold, m3d.Manifold, m3d.Manifold]:
+    """A pin on Q in its hole through P: (P, Q, what the hole leaves unfilled)."""
+    peg, hole = pin.solid(), pin.hole()
+    return p - hole, q + peg, (p ^ hole) - peg
+
+
+def _with_key(key: Pin, p: m3d.Manifold, q: m3d.Manifold) -> tuple[m3d.Manifold, m3d.Manifold, m3d.Manifold]:
+    """A key on P in its groove of Q: (P, Q, what the groove leaves unfilled)."""
+    peg, groove = key.solid(), key.hole()
+    return p + peg, q - groove, (q ^ groove) - peg
+
+
+def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid: m3d.Manifold, d: np.ndarray,
+              cavity: MeshDistance, in_place, params: PinParams, assembly: AssemblyParams
+              ) -> tuple[list[Pin], list[Pin], str, m3d.Manifold, m3d.Manifold, list[m3d.Manifold]]:
+    """Pins for one pair, or keys where P slides along the face: (pins, keys, why fewer than
+    asked (a key of `_WHY`), P with them, Q with them, the clearances); `in_place()` the solids
+    a key must not run into (`_fit_key`)."""
+    def far(solid: m3d.Manifold) -> float:  # bounds any path through `solid`: its box's diagonal and more
+        lo, hi = solid_box(solid)
+        return float(np.linalg.norm(hi - lo)) + 1.0
+
+    sites, ruled_out = pin_sites(p_mesh, face, d, cavity, params.reach_mm,
+                                 math.cos(math.radians(params.pin_max_tilt_deg)))
+    p_far = far(p_solid)  # the holes only take from P: its first box bounds every ray
+    pins, why, p_after, q_after, clearances = _place(
+        sites, lambda site, p, q, both: _fit(site, p, both, d, p_far, params, assembly), p_solid, q_solid, params,
+        _with_pin)
+    keys: list[Pin] = []
+    if not pins:
+        # the longest key (along the face), from its groove's wall behind it to its end
+        half = params.key_half_length_mm(0.0)
+        key_at, key_out = key_sites(p_mesh, face, d, cavity, params.reach_mm,
+                                    half + params.allowance_mm + params.pin_wall_mm, half, params.key_max_sin)
+        both_far = far(p_solid + q_solid)  # the keys' lines run through both
+        obstacles = in_place() if key_at else []
+        keys, key_why, p_after, q_after, clearances = _place(
+            key_at, lambda site, p, q, both: _fit_key(site, q, both, d, both_far, params, assembly, cavity, obstacles),
+            p_solid, q_solid, params, _with_key)
+        # say why of keys where any site was tried, or where the face suits them better (fewer
+        # points ruled out by their tilt), else of pins
+        if key_at or (not sites and key_out.get("tilt", 0) < ruled_out.get("tilt", 0)):
+            why, ruled_out, sites = key_why, key_out, key_at
     reason = ""
-    if len(pins) < params.pins_per_pair:
-        reason = why.most_common(1)[0][0] if why else "room"
-    return pins, reason, p_solid, q_solid, clearances
+    if len(pins) + len(keys) < params.pins_per_pair:
+        if why:
+            reason = why.most_common(1)[0][0]
+        elif not sites:
+            reason = max(ruled_out, key=ruled_out.get) if ruled_out else "edge"
+        else:
+            reason = "room"
+    return pins, keys, reason, p_after, q_after, clearances
 
 
 def _key(*parts: bytes) -> bytes:
@@ -361,12 +490,13 @@ def _key(*parts: bytes) -> bytes:
 
 
 def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], order: list[str],
-             cavity: MeshDistance, params: PinParams, assembly: AssemblyParams, memo: dict | None = None
-             ) -> PinnedMold:
+             cavity: MeshDistance, params: PinParams, assembly: AssemblyParams, memo: dict | None = None,
+             plate: m3d.Manifold | None = None) -> PinnedMold:
     """Pins for every pair of `parts` sharing a parting face (see the module docstring); `order`
     the removal order (parts not in it are locked), `cavity` the TBT gross shape's distance (the
-    assembly's, built once per design). `memo` (kept by the caller between runs) lets a pair
-    whose parts did not change keep its pins."""
+    assembly's, built once per design), `plate` the core's plate (in place while the parts come
+    off). `memo` (kept by the caller between runs) lets a pair whose parts did not change keep
+    its pins (and its keys, where the parts still in place when it comes off did not change)."""
     # here, not at the top: s10_refine imports the design parameters, which hold PinParams
     from moldtools.core.steps.s10_refine import AssessmentCache
 
@@ -385,6 +515,11 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
     names = sorted(parts, key=rank.get)
     pairs, clearances, warnings = [], [], []
     current = dict(keys)  # each part's key as its pins and holes are made
+    def solid(n: str) -> m3d.Manifold:
+        if n not in solids:
+            solids[n] = parts[n].to_manifold()
+        return solids[n]
+
     for i, p in enumerate(names):
         for q in names[i + 1:]:
             if not boxes_near(boxes[p], boxes[q]):
@@ -400,22 +535,28 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
             d = pulls.get(p)
             locked = p not in order or q not in order
             key = _key(current[p], current[q], b"" if d is None else np.asarray(d, float).tobytes(), param_key)
+            # a key must also miss what is in place when P comes off: those parts as they are now
+            others = [n for n in names[i + 1:] if n != q]
+            in_place_key = _key(*(current[n] for n in others))
             done = known_pairs.get(key)
+            if done is not None and done[-1] is not None and done[-1] != in_place_key:
+                done = None
             if done is None:
                 if d is None or params.pins_per_pair == 0:
                     reason = "none" if params.pins_per_pair == 0 else "pull"
-                    done = ([], reason, None, None, [])
+                    done = ([], [], reason, None, None, [], None)
                 else:
-                    for n in (p, q):
-                        if n not in solids:
-                            solids[n] = parts[n].to_manifold()
-                    done = _pin_pair(face, parts[p], solids[p], solids[q], np.asarray(d, float), cavity, params, assembly)
+                    found = _pin_pair(face, parts[p], solid(p), solid(q), np.asarray(d, float), cavity,
+                                      lambda: [solid(n) for n in others] + ([plate] if plate is not None else []),
+                                      params, assembly)
+                    # keys were tried (none of the pins fitted): the answer holds for these parts in place
+                    done = (*found, None if found[0] else in_place_key)
                 known_pairs[key] = done
-            pins, reason, p_after, q_after, cut = done
-            pairs.append(PairPins(p, q, face.area_mm2, list(pins), reason, locked))
-            if pins:
+            pins, pair_keys, reason, p_after, q_after, cut, _ = done
+            pairs.append(PairPins(p, q, face.area_mm2, list(pins), reason, locked, list(pair_keys)))
+            if pins or pair_keys:
                 solids[p], solids[q] = p_after, q_after
-                current[p], current[q] = _key(key, b"hole"), _key(key, b"pin")
+                current[p], current[q] = _key(key, b"P"), _key(key, b"Q")
                 clearances += cut
     out = {}
     finals = memo.setdefault("finals", {})
@@ -427,36 +568,49 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
                 finals[current[n]] = printable(n, TriMesh.from_manifold(solids[n]))
             out[n] = finals[current[n]]
     # one line for all of them (the reasons in full are in report.json["registration"])
-    bare = [f"{p.hole_in}-{p.pin_on} ({_WHY[p.why][0]})" for p in pairs if not p.pins]
+    bare = [f"{p.first}-{p.then} ({_WHY[p.why][0]})" for p in pairs if not p.registered]
     if bare:
         warnings.append(f"pins: {len(bare)} of {len(pairs)} pairs of parts sharing a parting face are not registered "
                         f"(nothing keeps them from shifting sideways there; report.json registration says why): "
                         + ", ".join(bare))
-    moves = check_pin_moves(pairs, out, pulls, order, assembly)
+    moves = check_pin_moves(pairs, out, pulls, order, assembly, plate)
     report = PinReport(pairs, moves, params.pin_diameter_mm, time.perf_counter() - t0, warnings)
     return PinnedMold(out, clearances, report)
 
 
 def check_pin_moves(pairs: list[PairPins], parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None],
-                    order: list[str], assembly: AssemblyParams) -> list[PinMove]:
+                    order: list[str], assembly: AssemblyParams, plate: m3d.Manifold | None = None) -> list[PinMove]:
     """Each pin swept past every part removed while its part is in place, over that part's travel
-    along its pull (to where its box leaves the pin's): the volume they share. The sweep of a
-    cylinder moved along a line is the hull of it and its moved copy: the check is exact, not
-    sampled at travels."""
+    along its pull (to where its box leaves the pin's), and each key swept along its part's pull
+    past every part still in place then and the core's `plate`: the volume they share. The sweep
+    of a cylinder moved along a line is the hull of it and its moved copy: the check is exact,
+    not sampled at travels."""
     moves = []
     solids: dict[str, m3d.Manifold] = {}
+
+    def solid(n: str) -> m3d.Manifold:
+        if n not in solids:
+            solids[n] = parts[n].to_manifold()
+        return solids[n]
+
     for pair in pairs:
-        if not pair.pins or pair.pin_on not in order:
+        if pair.then not in order or pair.first not in order:
             continue  # a locked part's pins: no order to check them in
         checkpoint()
-        for x in order[: order.index(pair.pin_on)]:
+        for x in order[: order.index(pair.then)]:
             d = pulls.get(x)
             if d is None:
                 continue
             for k, pin in enumerate(pair.pins):
-                if x not in solids:
-                    solids[x] = parts[x].to_manifold()
-                travel, shared, hits = sweep_past(pin.solid(), np.asarray(d, float), solids[x], assembly)
+                travel, shared, hits = sweep_past(pin.solid(), np.asarray(d, float), solid(x), assembly)
                 if travel > 0.0:
-                    moves.append(PinMove(x, pair.pin_on, k, travel, shared, not hits))
+                    moves.append(PinMove(x, pair.then, k, travel, shared, not hits))
+        if pair.keys:
+            d = -np.asarray(pulls[pair.first], float)  # what stays moves the other way past the key
+            stay = [(x, solid(x)) for x in order[order.index(pair.first) + 1:]]
+            for k, key in enumerate(pair.keys):
+                for x, other in stay + ([("core", plate)] if plate is not None else []):
+                    travel, shared, hits = sweep_past(key.solid(), d, other, assembly)
+                    if travel > 0.0:
+                        moves.append(PinMove(pair.first, pair.first, k, travel, shared, not hits, x))
     return moves
