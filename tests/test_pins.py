@@ -199,15 +199,19 @@ def test_a_key_that_would_run_into_a_part_in_place_is_not_made():
     parts = {n: TriMesh.from_manifold(s) for n, s in solids.items()}
     pulls = {"K": Z, "L": Z, "M": X}
     distance = MeshDistance(TriMesh.from_manifold(cavity))
-    free = pin_mold({n: parts[n] for n in ("K", "L")}, pulls, ["K", "L"], distance, PARAMS, AssemblyParams(), {})
+    memo: dict = {}  # one memo throughout, as a plane edit keeps it: K and L never change
+    free = pin_mold({n: parts[n] for n in ("K", "L")}, pulls, ["K", "L"], distance, PARAMS, AssemblyParams(), memo)
     assert len(_pairs(free.report)[("K", "L")].keys) == PARAMS.pins_per_pair
-    held = pin_mold(parts, pulls, ["K", "M", "L"], distance, PARAMS, AssemblyParams(), {})
+    held = pin_mold(parts, pulls, ["K", "M", "L"], distance, PARAMS, AssemblyParams(), memo)
     kl = _pairs(held.report)[("K", "L")]
     assert not kl.registered and kl.why == "blocked"
     assert "K-L (key blocked)" in held.report.warnings[0]
+    assert held.parts["K"] is parts["K"]  # not the keys of the first call (L has M's: M slides along its top)
+    assert len(_pairs(held.report)[("M", "L")].keys) == PARAMS.pins_per_pair
     # M removed first, the keys fit again
-    after = pin_mold(parts, pulls, ["M", "K", "L"], distance, PARAMS, AssemblyParams(), {})
+    after = pin_mold(parts, pulls, ["M", "K", "L"], distance, PARAMS, AssemblyParams(), memo)
     assert len(_pairs(after.report)[("K", "L")].keys) == PARAMS.pins_per_pair
+    assert after.parts["K"].volume() > parts["K"].volume() and after.parts["L"].volume() < parts["L"].volume()
 
 
 def test_a_pair_whose_parts_did_not_change_keeps_its_pins(blocks):

@@ -446,8 +446,9 @@ def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid:
     """Pins for one pair, or keys where P slides along the face: (pins, keys, why fewer than
     asked (a key of `_WHY`), P with them, Q with them, the clearances); `in_place()` the solids
     a key must not run into (`_fit_key`)."""
-    def far(solid: m3d.Manifold) -> float:  # bounds any path through `solid`: its box's diagonal and more
-        lo, hi = solid_box(solid)
+    def far(*solids: m3d.Manifold) -> float:  # bounds any path through `solids`: their box's diagonal and more
+        boxes = [solid_box(x) for x in solids]
+        lo, hi = np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
         return float(np.linalg.norm(hi - lo)) + 1.0
 
     sites, ruled_out = pin_sites(p_mesh, face, d, cavity, params.reach_mm,
@@ -462,7 +463,7 @@ def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid:
         half = params.key_half_length_mm(0.0)
         key_at, key_out = key_sites(p_mesh, face, d, cavity, params.reach_mm,
                                     half + params.allowance_mm + params.pin_wall_mm, half, params.key_max_sin)
-        both_far = far(p_solid + q_solid)  # the keys' lines run through both
+        both_far = far(p_solid, q_solid)  # the keys' lines run through both
         obstacles = in_place() if key_at else []
         keys, key_why, p_after, q_after, clearances = _place(
             key_at, lambda site, p, q, both: _fit_key(site, q, both, d, both_far, params, assembly, cavity, obstacles),
