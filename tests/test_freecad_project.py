@@ -83,6 +83,12 @@ def test_the_mold_parts_object_says_what_was_merged(run):
         assert line.startswith(f"{merge['taken']} into {merge['into']} (")
         assert merge["taken"] not in run["built"]["parts"]  # gone into its neighbour
     assert m["headless"]["merges"][-1]["into"] in run["built"]["parts"]
+    # the planes the merges made go are marked (drawn faint), as the merged parts show them
+    applied = [p for p in run["built"]["planes"] if len(p["into"]) == 2]
+    across = [p["name"] for p in applied if p["merged_across"]]
+    assert across == run["built"]["merged_across_headless"]
+    assert across and len(across) < len(applied)  # the sample at 60k: 2 of 14
+    assert not [p for p in run["built"]["planes"] if p["merged_across"] and len(p["into"]) != 2]
 
 
 def test_planes_are_objects_with_faces(run):

@@ -128,3 +128,30 @@ def test_a_mold_island_the_cast_encloses_is_filled_and_reported():
     # an island touching the box is not enclosed: left as a part
     side = {"A": mesh(box - outer), "A_island1": mesh(m3d.Manifold.cube((2.0, 2.0, 40.0), center=True).translate((15.0, 15.0, 0.0)))}
     assert fill_enclosed_islands(side, tbt, body, frame)[0] == side
+
+
+def test_a_plane_parts_the_mold_until_the_parts_on_its_sides_are_merged():
+    """`parts_meet_on`: which planes still part two parts (the workbench draws the others faint)."""
+    import manifold3d as m3d
+    import numpy as np
+
+    from moldtools.core.steps.s07_cutting_planes import PlaneRecord
+    from moldtools.core.steps.s13_merge import parts_meet_on
+
+    def box(lo, hi):
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        return m3d.Manifold.cube(tuple(hi - lo)).translate(tuple(lo))
+
+    left, low, high = box((0, 0, 0), (10, 10, 10)), box((10, 0, 0), (20, 10, 5)), box((10, 0, 5), (20, 10, 10))
+    x10 = PlaneRecord(np.array([10.0, 0, 0]), np.array([1.0, 0, 0]), "A")
+    z5 = PlaneRecord(np.array([15.0, 0, 5]), np.array([0, 0, 1.0]), "A")
+    x50 = PlaneRecord(np.array([50.0, 0, 0]), np.array([1.0, 0, 0]), "A")  # cuts nothing
+    z5_beside = PlaneRecord(np.array([5.0, 0, 5]), np.array([0, 0, 1.0]), "A")  # z = 5 too, where one part lies
+    planes = [x10, z5, x50]
+    three = {n: TriMesh.from_manifold(s) for n, s in (("L", left), ("R1", low), ("R2", high))}
+    assert parts_meet_on(three, planes) == [True, True, False]
+    # R1 and R2 merged: z = 5 parts nothing now (the left part lies across it without a face on it)
+    two = {"L": three["L"], "R": TriMesh.from_manifold(low + high)}
+    assert parts_meet_on(two, planes + [z5_beside]) == [True, False, False, False]
+    # all one part: no plane parts it
+    assert parts_meet_on({"M": TriMesh.from_manifold(left + low + high)}, planes) == [False, False, False]

@@ -55,6 +55,8 @@ class CuttingPlaneProxy(StatelessProxy):
         Prop("App::PropertyStringList", "Into", GROUP, "Names of the two halves (positive side first)",
              read_only=True),
         Prop("App::PropertyString", "Note", GROUP, "Why the plane was not applied, if it was not", read_only=True),
+        Prop("App::PropertyBool", "MergedAcross", GROUP,
+             "The parts on its two sides were merged: it no longer parts the mold (drawn faint)", read_only=True),
         Prop("App::PropertyString", "Warning", GROUP, "Warning of the plan (an ordering cycle)", read_only=True),
         Prop("App::PropertyAngle", "Theta", "Critical edge", "theta of its critical edge (Eq. 1)", read_only=True),
         Prop("App::PropertyAngle", "ThetaMin", "Critical edge", "Threshold theta_min of that edge", read_only=True),
@@ -197,10 +199,14 @@ def plane_label(i: int, rec: PlaneRecord) -> str:
     return f"CuttingPlane{i + 1:02d} ({rec.side}, {what})"
 
 
-def set_notes(planes, applied: list[PlaneRecord]) -> None:
-    """Show how each (edited) plane was applied: the part it split and why it was not."""
-    for obj, rec in zip(planes, applied):
+def set_notes(planes, applied: list[PlaneRecord], parts_meet: list[bool]) -> None:
+    """Show how each (edited) plane was applied: the part it split and why it was not, and
+    whether it still parts the mold after the merges (`parts_meet`, per record)."""
+    for obj, rec, meet in zip(planes, applied, parts_meet):
         obj.Splits = rec.splits or ""
         obj.Into = list(rec.into or ())
         obj.Note = rec.note or ""
+        merged = rec.into is not None and not meet
+        if obj.MergedAcross != merged:  # a property set re-draws the plane: only when it changes
+            obj.MergedAcross = merged
 

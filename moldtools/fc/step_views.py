@@ -139,6 +139,7 @@ def _parts(obj, r, project) -> None:
 
 def _pulls(obj, r, project) -> None:
     from moldtools.fc import session
+    from moldtools.core.steps.s13_merge import parts_meet_on
     from moldtools.fc.cutting_plane import set_notes, sync_planes
 
     holder = plane_holder(project)
@@ -152,8 +153,7 @@ def _pulls(obj, r, project) -> None:
                     plane_size(project))
         holder.purgeTouched()  # its Planes were set after it ran: its result stands
         obj.MergePairs = [f"{taken}>{into}" for taken, into in r.merge.pairs()]  # what an edit merges again
-    else:
-        set_notes(holder.Planes, applied)
+    set_notes(holder.Planes, applied, parts_meet_on({p.name: p.mesh for p in r.parts}, applied))
     obj.PartNames = [p.name for p in r.parts]
     obj.PartsBeforeMerge = r.merge.parts_before
     obj.Merges = [f"{m.taken} into {m.into} ({m.contact_mm2:.0f} mm2 shared)" for m in r.merge.merges]

@@ -170,7 +170,8 @@ class ViewProviderCriticality(_Overlaid, ViewProviderStep):
 
 
 class ViewProviderCuttingPlane(_StatelessViewProvider):
-    """A cutting plane: a translucent square, red while enabled, grey when disabled."""
+    """A cutting plane: a translucent square, red while enabled, grey when disabled, faint blue
+    where the parts on its two sides were merged (it no longer parts the mold)."""
 
     ICON = "CuttingPlane"
 
@@ -179,8 +180,11 @@ class ViewProviderCuttingPlane(_StatelessViewProvider):
         self.editor = None
 
     def updateData(self, obj, prop: str) -> None:
-        if prop in ("Shape", "Enabled") and obj.ViewObject is not None:
-            obj.ViewObject.ShapeColor = (0.9, 0.2, 0.2) if obj.Enabled else (0.6, 0.6, 0.6)
+        if prop in ("Shape", "Enabled", "MergedAcross") and obj.ViewObject is not None:
+            merged = bool(getattr(obj, "MergedAcross", False))
+            obj.ViewObject.ShapeColor = (0.55, 0.65, 0.9) if merged else (0.9, 0.2, 0.2) if obj.Enabled \
+                else (0.6, 0.6, 0.6)
+            obj.ViewObject.Transparency = 85 if merged else 60
 
     def doubleClicked(self, vobj) -> bool:
         import FreeCADGui as Gui

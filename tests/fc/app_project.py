@@ -48,7 +48,7 @@ def state(doc, project) -> dict:
                       "stamp": o.ResultStamp, "touched": "Touched" in o.State or "Invalid" in o.State}
                   for k, o in steps.items()},
         "planes": [{"name": o.Name, "source": o.Source, "side": o.Side, "splits": o.Splits, "into": list(o.Into),
-                    "note": o.Note, "normal": list(o.Normal), "origin": list(o.Origin),
+                    "note": o.Note, "merged_across": o.MergedAcross, "normal": list(o.Normal), "origin": list(o.Origin),
                     "shape_area": o.Shape.Area, "shape_valid": o.Shape.isValid(),
                     "edge_start": list(o.EdgeStart), "edge_end": list(o.EdgeEnd)} for o in planes],
         "checks_passed": steps["checks"].Passed, "failures": list(steps["checks"].Failures),
@@ -65,12 +65,24 @@ def state(doc, project) -> dict:
         # the parts before their pins (the assembly's), and the pairs the pins join
         "unpinned": {p.name: AssessmentCache.digest(p.mesh).hex() for p in session.result(project, "assembly").parts},
         "pin_pairs": [p.parts for p in session.result(project, "pins").report.registered],
+        # the applied planes no two merged parts meet on (headless, from the pulls step's parts)
+        "merged_across_headless": merged_across(project, planes),
         "touched": sorted(o.Name for o in doc.Objects if "Touched" in o.State),
         "invalid": sorted(o.Name for o in doc.Objects if "Invalid" in o.State),
         "group": [o.Name for o in project.Group],
         "core_shapes": core_shapes(project),
     }
     return out
+
+
+def merged_across(project, planes) -> list[str]:
+    from moldtools.core.steps.s13_merge import parts_meet_on
+    from moldtools.fc import session
+
+    pulls, applied = session.result(project, "pulls"), session.result(project, "parts").planes
+    records = applied + pulls.extra_planes
+    meet = parts_meet_on({p.name: p.mesh for p in pulls.parts}, records)
+    return [o.Name for o, rec, m in zip(planes, records, meet) if rec.into is not None and not m]
 
 
 def core_shapes(project) -> dict:

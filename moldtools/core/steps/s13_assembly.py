@@ -119,6 +119,22 @@ def apart_travel(lo: np.ndarray, hi: np.ndarray, d: np.ndarray, others: list[tup
     return max(far, 0.0)
 
 
+def sweep_meets(lo: np.ndarray, hi: np.ndarray, d: np.ndarray, other: tuple[np.ndarray, np.ndarray],
+                tol: float = 1e-2) -> bool:
+    """Whether the box [lo, hi] moved along d (any travel >= 0) comes within `tol` of the box
+    `other`: on every axis the travels where their intervals overlap, intersected."""
+    t_lo, t_hi = 0.0, np.inf
+    for k in range(3):
+        gap_lo, gap_hi = other[0][k] - tol - hi[k], other[1][k] + tol - lo[k]  # d_k t must lie between
+        if abs(d[k]) < 1e-12:
+            if gap_lo > 0.0 or gap_hi < 0.0:
+                return False
+            continue
+        a, b = sorted((gap_lo / d[k], gap_hi / d[k]))
+        t_lo, t_hi = max(t_lo, a), min(t_hi, b)
+    return t_lo <= t_hi
+
+
 def sampled_travels(first: float, end: float) -> list[float]:
     out, t = [], first
     while t < end:

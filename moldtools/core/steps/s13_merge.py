@@ -91,12 +91,19 @@ def _on_plane_box(mesh: TriMesh, plane: PlaneRecord) -> tuple[np.ndarray, np.nda
 def _user_face(a: TriMesh, b: TriMesh, planes: list[PlaneRecord]) -> bool:
     """Whether `a` and `b` both have faces on one of the user's `planes`, where they overlap:
     the two sides of that plane's cut (only the part it split has faces on it)."""
+    return any(parts_meet_on({"a": a, "b": b}, planes))
+
+
+def parts_meet_on(parts: dict[str, TriMesh], planes: list[PlaneRecord]) -> list[bool]:
+    """For each plane, whether two of `parts` still meet on it (both with faces on it, where
+    their boxes overlap): False for a plane the merges made go (its two sides one part now) or
+    one that cut nothing."""
+    out = []
     for plane in planes:
-        boxes = [_on_plane_box(m, plane) for m in (a, b)]
-        if all(x is not None for x in boxes) and np.all(boxes[0][0] <= boxes[1][1] + _ON_PLANE_MM) \
-                and np.all(boxes[1][0] <= boxes[0][1] + _ON_PLANE_MM):
-            return True
-    return False
+        boxes = [b for b in (_on_plane_box(m, plane) for m in parts.values()) if b is not None]
+        out.append(any(np.all(a[0] <= b[1] + _ON_PLANE_MM) and np.all(b[0] <= a[1] + _ON_PLANE_MM)
+                       for i, a in enumerate(boxes) for b in boxes[i + 1:]))
+    return out
 
 
 def _joined(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds: dict[str, DemoldCheck],

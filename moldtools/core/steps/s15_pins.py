@@ -17,8 +17,8 @@ The check: each pin, moved with its part Q, is swept (its convex hull with itsel
 every part removed before Q, over that part's full travel along its pull: no shared volume
 (as `s13_assembly.interference` counts it). For P this is the hole sliding off the pin.
 
-Where P's pull runs along the face (within `key_max_sin`: theta planes contain the pull, so
-most faces between parts of one side do), no pin along d can stand on it: such a pair gets keys.
+Where P's pull runs along the face (within 30 deg, `key_max_sin`: theta planes contain the
+pull, so most faces between parts of one side do), no pin along d can stand on it: such a pair gets keys.
 A key is a pin along d lying in the face, its axis on it at the site: unioned onto P (a ridge
 of P in Q's place), in a groove of Q (the key's radius plus the allowance) that runs along d
 from just behind the key out of both parts, so P slides the key out of Q as it comes off. A
@@ -48,7 +48,8 @@ from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.printable import printable
 from moldtools.core.geometry.solids import cylinder
 from moldtools.core.params import check_numbers
-from moldtools.core.steps.s13_assembly import AssemblyParams, apart_travel, boxes_near, interference, solid_box
+from moldtools.core.steps.s13_assembly import (AssemblyParams, apart_travel, boxes_near, interference, solid_box,
+                                               sweep_meets)
 from moldtools.core.steps.s15_pin_sites import SharedFace, Site, key_sites, pin_sites, shared_face
 
 # the pin's base is sunk this far into Q below the face, and the hole starts this far below it
@@ -118,16 +119,16 @@ class PinParams:
 
     @property
     def key_max_sin(self) -> float:
-        """The sine of the largest angle between a key (along the pull) and the face: its axis,
-        on the face at the key's middle, then stays within half the radius of it over a key
-        of `pin_length_mm`, so it stands at least half its height in each part (and the lips
-        of the groove meet the face at 60 deg or more)."""
-        return min(self.radius_mm / self.pin_length_mm, 1.0)
+        """The sine of the largest angle between a key (along the pull) and the face: 30 deg,
+        where a key is as short as it is wide (its axis, on the face at the key's middle, then
+        stays within half the radius of it: at least half the key in each part, the groove's
+        lips at 60 deg or more), and where pins at the default `pin_max_tilt_deg` take over."""
+        return 0.5
 
     def key_half_length_mm(self, sin_angle: float) -> float:
         """Half a key's length at its angle to the face: as long as the axis stays within half
         the radius of the face (above), up to twice `pin_length_mm` (a ridge 8 mm long at the
-        default: as stiff against shear as the pin, and short enough to find room)."""
+        default: along the face it can be long, and is as stiff against shear as the pin)."""
         return 0.5 * min(2.0 * self.pin_length_mm, self.radius_mm / max(sin_angle, 1e-12))
 
     def validate(self) -> None:
@@ -510,6 +511,7 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
     keys = {n: AssessmentCache.digest(m) for n, m in parts.items()}
     param_key = repr(params).encode()
     boxes = {n: m.bbox() for n, m in parts.items()}
+    stand_out_mm = 2.0 * params.reach_mm + params.pin_length_mm
     distances: dict[str, MeshDistance] = {}
     solids: dict[str, m3d.Manifold] = {}
     known_faces, known_pairs = memo.setdefault("faces", {}), memo.setdefault("pairs", {})
@@ -536,8 +538,13 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
             d = pulls.get(p)
             locked = p not in order or q not in order
             key = _key(current[p], current[q], b"" if d is None else np.asarray(d, float).tobytes(), param_key)
-            # a key must also miss what is in place when P comes off: those parts as they are now
-            others = [n for n in names[i + 1:] if n != q]
+            # a key must also miss what is in place when P comes off: those parts as they are
+            # now, where P and Q moved along P's pull could meet them at all (their boxes as
+            # cut: a pin stands out of its part's by less than `reach`, a tilted pin's
+            # footprint, and its length; the pins' moves check the final parts in full)
+            lo, hi = np.minimum(*(boxes[n][0] for n in (p, q))), np.maximum(*(boxes[n][1] for n in (p, q)))
+            others = [n for n in names[i + 1:] if n != q and d is not None
+                      and sweep_meets(lo, hi, np.asarray(d, float), boxes[n], stand_out_mm)]
             in_place_key = _key(*(current[n] for n in others))
             done = known_pairs.get(key)
             if done is not None and done[-1] is not None and done[-1] != in_place_key:
