@@ -91,6 +91,12 @@ def test_the_mold_parts_object_says_what_was_merged(run):
     assert not [p for p in run["built"]["planes"] if p["merged_across"] and len(p["into"]) != 2]
 
 
+def test_the_pins_object_names_the_parts_nothing_holds(run):
+    # as the headless report does; pins and keys hold most of the parts
+    unheld = run["built"]["unheld"]
+    assert unheld["object"] == unheld["headless"] and len(unheld["object"]) < len(unheld["parts"]) // 2
+
+
 def test_planes_are_objects_with_faces(run):
     planes = run["built"]["planes"]
     theta = [p for p in planes if p["source"] == "theta"]

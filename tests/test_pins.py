@@ -69,7 +69,9 @@ def test_pins_register_the_block_pair_and_name_why_the_others_have_none(blocks):
     assert pairs[("T", "P")].why == "edge"  # too small for a pin with its wall
     assert all(p.reason for p in pinned.report.unregistered)
     assert pinned.report.summary() == ("pins: 2 pairs registered (2 pins, 2 keys), 2 not (1 face too small, "
-                                       "1 no wall)")
+                                       "1 no wall); held together in 2 groups, T by nothing")
+    # P, Q and S are located together (S by its keys in P, P by its pins on Q); T by nothing
+    assert pinned.report.groups == [["P", "Q", "S"], ["T"]] and pinned.report.unheld == ["T"]
     # one warning for the two, naming each pair and its reason
     (warning,) = pinned.report.warnings
     assert warning.startswith("pins: 2 of 4 pairs of parts sharing a parting face are not registered")

@@ -206,6 +206,7 @@ def _pins(obj, r, project) -> None:
     obj.Registered = [" ".join(p.parts) + (f": {len(p.pins)} pins" if p.pins else f": {len(p.keys)} keys")
                       for p in r.report.registered]
     obj.Unregistered = [f"{' '.join(p.parts)}: {p.reason}" for p in r.report.unregistered]
+    obj.Unheld = r.report.unheld
     order = session.result(project, "assembly").report.order
     for part in part_objects(project):
         part.RemovalOrder = order.index(part.PartName) + 1 if part.PartName in order else 0
@@ -277,6 +278,7 @@ VIEWS: dict[str, StepView] = {
         _out("App::PropertyStringList", "Registered",
              "Pairs of parts held by pins (hole in the first) or keys (on the first, in a groove of the second)"),
         _out("App::PropertyStringList", "Unregistered", "Pairs sharing a parting face without a pin or key, and why"),
+        _out("App::PropertyStringList", "Unheld", "Parts no pin or key holds to any neighbour"),
         _out("App::PropertyStringList", "Written", "Parts whose mesh changed in the last recompute")), _pins,
         "Registration pins (or keys, where it slides along the face) on the shared parting faces, along the pull "
         "of the part that comes off first (paper 3.3.2)"),

@@ -65,6 +65,8 @@ def state(doc, project) -> dict:
         # the parts before their pins (the assembly's), and the pairs the pins join
         "unpinned": {p.name: AssessmentCache.digest(p.mesh).hex() for p in session.result(project, "assembly").parts},
         "pin_pairs": [p.parts for p in session.result(project, "pins").report.registered],
+        "unheld": {"object": list(steps["pins"].Unheld), "headless": session.result(project, "pins").report.unheld,
+                   "parts": sorted({n for p in session.result(project, "pins").report.pairs for n in p.parts})},
         # the applied planes no two merged parts meet on (headless, from the pulls step's parts)
         "merged_across_headless": merged_across(project, planes),
         "touched": sorted(o.Name for o in doc.Objects if "Touched" in o.State),

@@ -263,6 +263,25 @@ class PinReport:
     def failures(self) -> list[str]:
         return [m.failure() for m in self.moves if not m.passed]
 
+    @property
+    def unheld(self) -> list[str]:
+        """The parts no pin or key holds to any neighbour: free to be put in shifted."""
+        held = {n for p in self.registered for n in p.parts}
+        return sorted({n for p in self.pairs for n in p.parts} - held)
+
+    @property
+    def groups(self) -> list[list[str]]:
+        """The parts held together by pins and keys, each group located as one (parts held by
+        none are groups of their own): one group is a mold that goes together one way."""
+        group = {n: {n} for p in self.pairs for n in p.parts}
+        for pair in self.registered:
+            a, b = group[pair.first], group[pair.then]
+            if a is not b:
+                a |= b
+                for n in b:
+                    group[n] = a
+        return sorted({id(g): sorted(g) for g in group.values()}.values())
+
     def pins_list(self) -> list[dict]:
         """`report.json["pins"]`: one entry per registered pair."""
         return [p.to_dict(self.diameter_mm) for p in self.registered]
@@ -270,6 +289,7 @@ class PinReport:
     def to_dict(self) -> dict:
         """`report.json["registration"]`: counts, the pairs not registered and why, the moves."""
         return {"passed": not self.failures, "pairs": len(self.pairs), "registered": len(self.registered),
+                "unheld_parts": self.unheld, "groups": self.groups,
                 "pins": sum(len(p.pins) for p in self.pairs), "keys": sum(len(p.keys) for p in self.pairs),
                 "unregistered": [{"parts": p.parts, "face_mm2": round(p.face_mm2, 2), "reason": p.reason}
                                  for p in self.unregistered],
@@ -282,8 +302,12 @@ class PinReport:
         keys = sum(len(p.keys) for p in self.pairs)
         text = (f"pins: {len(self.registered)} pairs registered ({sum(len(p.pins) for p in self.pairs)} pins"
                 + (f", {keys} keys)" if keys else ")"))
-        return text + (f", {len(self.unregistered)} not (" + ", ".join(f"{n} {w}" for w, n in why.most_common()) + ")"
-                       if why else ", every pair sharing a face")
+        text += (f", {len(self.unregistered)} not (" + ", ".join(f"{n} {w}" for w, n in why.most_common()) + ")"
+                 if why else ", every pair sharing a face")
+        if len(self.groups) > 1:
+            text += f"; held together in {len(self.groups)} groups" + (
+                f", {', '.join(self.unheld)} by nothing" if self.unheld else "")
+        return text
 
 
 @dataclass
