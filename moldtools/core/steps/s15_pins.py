@@ -66,6 +66,8 @@ _BY_RAY = ("exit", "thin")
 # this (mm3; the booleans' rounding is ~1e-9), not only below the assembly's tolerance for
 # folds of the parting face
 _SLIDE_MM3 = 1e-3
+# the core's plate among what a key must miss, named as the assembly names it (parts are A*, B*)
+_PLATE = "core"
 # why a site was given up, for the report
 _WHY = {  # key: (for the summary line, for the report: said of P, the part the hole is in)
     "tilt": ("slides along the face",
@@ -357,10 +359,12 @@ def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, f
 
 
 def _fit_key(site: Site, q_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, far: float, params: PinParams,
-             assembly: AssemblyParams, cavity: MeshDistance, in_place: list[m3d.Manifold]) -> Pin | str:
+             assembly: AssemblyParams, cavity: MeshDistance, in_place: dict[str, m3d.Manifold],
+             consulted: set[str]) -> Pin | str:
     """The key at `site` (on P, in a groove of Q: `Pin.solid`, `Pin.hole`) if it fits (see the
     module docstring), else why not; `in_place` the solids P's key must not run into (the
-    parts still in place when P comes off, but Q, and the core's plate)."""
+    parts still in place when P comes off, but Q, and the core's plate), by name; the names of
+    those its sweep came near are added to `consulted` (the answer depends on them)."""
     r, rh, reach = params.radius_mm, params.hole_radius_mm, params.reach_mm
     half = params.key_half_length_mm(abs(site.cos_tilt))
     # where the line leaves P and Q: from just inside P (the site is on the face between them)
@@ -390,7 +394,10 @@ def _fit_key(site: Site, q_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarra
     # Q stays: P's key slides out of the groove, and past the outside meets nothing in place
     if sweep_past(peg, -d, q_solid - key.hole(), assembly)[1] > _SLIDE_MM3:
         return "slide"
-    if any(sweep_past(peg, -d, other, assembly)[2] for other in in_place):
+    lo, hi = solid_box(peg)
+    near = [n for n, other in in_place.items() if sweep_meets(lo, hi, d, solid_box(other))]
+    consulted.update(near)
+    if any(sweep_past(peg, -d, in_place[n], assembly)[2] for n in near):
         return "blocked"
     return key
 
@@ -467,10 +474,10 @@ def _with_key(key: Pin, p: m3d.Manifold, q: m3d.Manifold) -> tuple[m3d.Manifold,
 
 def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid: m3d.Manifold, d: np.ndarray,
               cavity: MeshDistance, in_place, params: PinParams, assembly: AssemblyParams
-              ) -> tuple[list[Pin], list[Pin], str, m3d.Manifold, m3d.Manifold, list[m3d.Manifold]]:
+              ) -> tuple[list[Pin], list[Pin], str, m3d.Manifold, m3d.Manifold, list[m3d.Manifold], set[str]]:
     """Pins for one pair, or keys where P slides along the face: (pins, keys, why fewer than
-    asked (a key of `_WHY`), P with them, Q with them, the clearances); `in_place()` the solids
-    a key must not run into (`_fit_key`)."""
+    asked (a key of `_WHY`), P with them, Q with them, the clearances, the obstacles the keys
+    tried came near); `in_place()` the solids a key must not run into, by name (`_fit_key`)."""
     def far(*solids: m3d.Manifold) -> float:  # bounds any path through `solids`: their box's diagonal and more
         boxes = [solid_box(x) for x in solids]
         lo, hi = np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
@@ -483,15 +490,17 @@ def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid:
         sites, lambda site, p, q, both: _fit(site, p, both, d, p_far, params, assembly), p_solid, q_solid, params,
         _with_pin)
     keys: list[Pin] = []
+    consulted: set[str] = set()
     if not pins:
         # the longest key (along the face), from its groove's wall behind it to its end
         half = params.key_half_length_mm(0.0)
         key_at, key_out = key_sites(p_mesh, face, d, cavity, params.reach_mm,
                                     half + params.allowance_mm + params.pin_wall_mm, half, params.key_max_sin)
         both_far = far(p_solid, q_solid)  # the keys' lines run through both
-        obstacles = in_place() if key_at else []
+        obstacles = in_place() if key_at else {}
         keys, key_why, p_after, q_after, clearances = _place(
-            key_at, lambda site, p, q, both: _fit_key(site, q, both, d, both_far, params, assembly, cavity, obstacles),
+            key_at, lambda site, p, q, both: _fit_key(site, q, both, d, both_far, params, assembly, cavity, obstacles,
+                                                     consulted),
             p_solid, q_solid, params, _with_key)
         # say why of keys where any site was tried, or where the face suits them better (fewer
         # points ruled out by their tilt), else of pins
@@ -505,7 +514,7 @@ def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid:
             reason = max(ruled_out, key=ruled_out.get) if ruled_out else "edge"
         else:
             reason = "room"
-    return pins, keys, reason, p_after, q_after, clearances
+    return pins, keys, reason, p_after, q_after, clearances, consulted
 
 
 def _key(*parts: bytes) -> bytes:
@@ -567,22 +576,25 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
             # cut: a pin stands out of its part's by less than `reach`, a tilted pin's
             # footprint, and its length; the pins' moves check the final parts in full)
             lo, hi = np.minimum(*(boxes[n][0] for n in (p, q))), np.maximum(*(boxes[n][1] for n in (p, q)))
-            others = [n for n in names[i + 1:] if n != q and d is not None
-                      and sweep_meets(lo, hi, np.asarray(d, float), boxes[n], stand_out_mm)]
-            in_place_key = _key(*(current[n] for n in others))
+            others = tuple(n for n in names[i + 1:] if n != q and d is not None
+                           and sweep_meets(lo, hi, np.asarray(d, float), boxes[n], stand_out_mm))
             done = known_pairs.get(key)
-            if done is not None and done[-1] is not None and done[-1] != in_place_key:
+            # keys found among other parts in place, or beside another version of one their
+            # sweeps came near, are found again
+            if done is not None and done[-1] is not None and (
+                    done[-1][0] != others or any(current.get(n) != k for n, k in done[-1][1].items())):
                 done = None
             if done is None:
                 if d is None or params.pins_per_pair == 0:
                     reason = "none" if params.pins_per_pair == 0 else "pull"
                     done = ([], [], reason, None, None, [], None)
                 else:
-                    found = _pin_pair(face, parts[p], solid(p), solid(q), np.asarray(d, float), cavity,
-                                      lambda: [solid(n) for n in others] + ([plate] if plate is not None else []),
-                                      params, assembly)
+                    *found, consulted = _pin_pair(
+                        face, parts[p], solid(p), solid(q), np.asarray(d, float), cavity,
+                        lambda: {n: solid(n) for n in others} | ({_PLATE: plate} if plate is not None else {}),
+                        params, assembly)
                     # keys were tried (none of the pins fitted): the answer holds for these parts in place
-                    done = (*found, None if found[0] else in_place_key)
+                    done = (*found, None if found[0] else (others, {n: current[n] for n in consulted if n != _PLATE}))
                 known_pairs[key] = done
             pins, pair_keys, reason, p_after, q_after, cut, _ = done
             pairs.append(PairPins(p, q, face.area_mm2, list(pins), reason, locked, list(pair_keys)))
@@ -641,7 +653,7 @@ def check_pin_moves(pairs: list[PairPins], parts: dict[str, TriMesh], pulls: dic
             d = -np.asarray(pulls[pair.first], float)  # what stays moves the other way past the key
             stay = [(x, solid(x)) for x in order[order.index(pair.first) + 1:]]
             for k, key in enumerate(pair.keys):
-                for x, other in stay + ([("core", plate)] if plate is not None else []):
+                for x, other in stay + ([(_PLATE, plate)] if plate is not None else []):
                     travel, shared, hits = sweep_past(key.solid(), d, other, assembly)
                     if travel > 0.0:
                         moves.append(PinMove(pair.first, pair.first, k, travel, shared, not hits, x))
