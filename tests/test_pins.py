@@ -180,7 +180,7 @@ def test_block_keys_on_s_slide_up_out_of_grooves_in_p_and_register(blocks):
     for key in pair.keys:
         assert key.point[0] == pytest.approx(40.0, abs=1e-6)  # on the face, half in each part
         assert key.tip_mm - key.base_mm == pytest.approx(2 * PARAMS.pin_length_mm)  # along the face: the longest
-        assert key.point[2] + key.hole_to_mm * 1.0 > 20.0  # the groove runs out at the top
+        assert (key.point + key.hole_to_mm * Z)[2] > 20.0  # the groove runs out at the top
     a, b = (k.point for k in pair.keys)
     assert np.linalg.norm(a - b) >= 2 * PARAMS.reach_mm
     # their moves: S's keys past P (out of the grooves) and Q (in place), no shared volume

@@ -49,8 +49,8 @@ from moldtools.core.geometry.printable import printable
 from moldtools.core.steps.s09_pull import CavitySurface, PullResult, part_pull_cone
 from moldtools.core.steps.s12_core import CoreResult, build_core
 from moldtools.core.steps.s12_plate_features import Bolt, drill_parts
-from moldtools.core.steps.s13_assembly import AssemblyReport
-from moldtools.core.steps.s13_disassembly import PLATE, RemovalPlanner, plan_disassembly
+from moldtools.core.steps.s13_assembly import PLATE, AssemblyReport
+from moldtools.core.steps.s13_disassembly import RemovalPlanner, plan_disassembly
 from moldtools.core.steps.s13_merge import MergeReport, merge_parts, replay_merges
 from moldtools.core.steps.s13_unlock import unlock_parts
 from moldtools.core.steps.s14_vents import VentReport, vent_mold
@@ -363,7 +363,7 @@ def _pins(assembly: AssemblyStep, bolts: BoltsStep, params: DesignParams, previo
     meshes = {p.name: p.mesh for p in assembly.parts}
     pinned = pin_mold(meshes, {p.name: p.pull.direction for p in assembly.parts}, assembly.report.order,
                       assembly.memo["cavity"].distance, params.pins, params.assembly, memo,
-                      bolts.body.solids.get("plate_gross") or bolts.body.plate_gross.to_manifold())
+                      bolts.body.solid("plate_gross"))
     parts = [p if pinned.parts[p.name] is p.mesh else replace(p, mesh=pinned.parts[p.name]) for p in assembly.parts]
     demolds = {n: d for n, d in assembly.demolds.items() if pinned.parts[n] is meshes[n]}
     return PinsStep(parts, body_without(bolts.body, pinned.clearances), demolds, pinned.report, memo)

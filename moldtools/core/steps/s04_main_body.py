@@ -78,6 +78,11 @@ class BodyResult:
     # the same solids as double-precision manifold3d objects (see TBTResult.solids)
     solids: dict[str, m3d.Manifold] = field(default_factory=dict, repr=False, compare=False)
 
+    def solid(self, name: str) -> m3d.Manifold:
+        """The manifold3d solid of the mesh field `name` ("box", "plate_gross", "body"): the
+        one kept, else made from the mesh."""
+        return self.solids.get(name) or getattr(self, name).to_manifold()
+
 
 def body_without(body: BodyResult, cutters: list[m3d.Manifold]) -> BodyResult:
     """The main body with holes made in the mold after the split (bolt holes, vents) taken out
@@ -85,8 +90,7 @@ def body_without(body: BodyResult, cutters: list[m3d.Manifold]) -> BodyResult:
     if not cutters:
         return body
     cut = m3d.Manifold.batch_boolean(cutters, m3d.OpType.Add)
-    solids = {"box": body.solids.get("box") or body.box.to_manifold(),
-              "body": body.solids.get("body") or body.body.to_manifold()}
+    solids = {"box": body.solid("box"), "body": body.solid("body")}
     solids = {name: solid - cut for name, solid in solids.items()}
     return replace(body, box=TriMesh.from_manifold(solids["box"]), body=TriMesh.from_manifold(solids["body"]),
                    solids={**body.solids, **solids})

@@ -92,7 +92,7 @@ def build_core(tbt: TBTResult, body: BodyResult, tree: CenterlineTree, frame: Ma
     the whole lumen."""
     params.validate()
     complete = tbt.solids.get("complete_lumen") or tbt.complete_lumen.to_manifold()
-    plate = body.solids.get("plate_gross") or body.plate_gross.to_manifold()
+    plate = body.solid("plate_gross")
     features = plate_features(tbt, body.plate_gross, frame, params)
     if (features.basin ^ complete).volume() > 0.0:
         raise GeometryError("core: the pouring basin would cut the lumen's loft",

@@ -94,6 +94,9 @@ class AssemblyReport:
                 "blocking": [b.to_dict() for b in self.blocking], "time_s": round(self.time_s, 3)}
 
 
+PLATE = "core"  # the obstacle name of the core's plate in the reports (it is the core's rigid part)
+
+
 def solid_box(solid) -> tuple[np.ndarray, np.ndarray]:
     b = np.asarray(solid.bounding_box(), float)
     return b[:3], b[3:]

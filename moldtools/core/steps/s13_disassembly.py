@@ -31,10 +31,9 @@ from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.steps.s09_pull import RIGID_TOL, CavitySurface, PartCone, PullResult, part_pull_cone
 from moldtools.core.steps.s10_refine import LEARN_ROUNDS, Assessed, AssessmentCache, approach_limit, assess_part
 from moldtools.core.steps.s11_checks import DemoldCheck, LumenDistance, check_demold
-from moldtools.core.steps.s13_assembly import (AssemblyReport, Blocking, apart_travel, boxes_near, solid_box,
+from moldtools.core.steps.s13_assembly import (PLATE, AssemblyReport, Blocking, apart_travel, boxes_near, solid_box,
                                                first_block, sampled_travels, contact_normals)
 
-PLATE = "core"  # the obstacle name of the core's plate in the report (it is the core's rigid part)
 
 
 @dataclass

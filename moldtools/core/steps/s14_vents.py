@@ -328,7 +328,7 @@ def _vent(pocket: Pocket, up: np.ndarray, grid: VoxelGrid, obstacles: m3d.Manifo
             continue
         solids.update(cut)
         # the core is cut at the end (`_vented_core`); it is crossed where its plate is
-        plate = body.solids.get("plate_gross") or body.plate_gross.to_manifold()
+        plate = body.solid("plate_gross")
         core = ["core"] if (vent_solid ^ plate).volume() > _CROSSED_MM3 else []
         return Vent(start, d, length, tilt, params.diameter_mm, pocket.volume_mm3, rnd, sorted(cut) + core)
     return None

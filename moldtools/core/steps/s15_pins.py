@@ -48,8 +48,8 @@ from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.printable import printable
 from moldtools.core.geometry.solids import cylinder
 from moldtools.core.params import check_numbers
-from moldtools.core.steps.s13_assembly import (AssemblyParams, apart_travel, boxes_near, interference, solid_box,
-                                               sweep_meets)
+from moldtools.core.steps.s13_assembly import (PLATE, AssemblyParams, apart_travel, boxes_near, interference,
+                                               solid_box, sweep_meets)
 from moldtools.core.steps.s15_pin_sites import SharedFace, Site, key_sites, pin_sites, shared_face
 
 # the pin's base is sunk this far into Q below the face, and the hole starts this far below it
@@ -66,8 +66,6 @@ _BY_RAY = ("exit", "thin")
 # this (mm3; the booleans' rounding is ~1e-9), not only below the assembly's tolerance for
 # folds of the parting face
 _SLIDE_MM3 = 1e-3
-# the core's plate among what a key must miss, named as the assembly names it (parts are A*, B*)
-_PLATE = "core"
 # why a site was given up, for the report
 _WHY = {  # key: (for the summary line, for the report: said of P, the part the hole is in)
     "tilt": ("slides along the face",
@@ -207,8 +205,8 @@ class PairPins:
                "axis": [round(float(c), 6) for c in located[0].axis] if located else None,
                "points": [p.to_dict()["point_mm"] for p in located], "diameter": diameter_mm,
                **({"pins": [p.to_dict() for p in self.pins]} if self.pins else
-                  {"keys": [{"point_mm": k.to_dict()["point_mm"], "key_mm": k.to_dict()["pin_mm"],
-                             "groove_mm": k.to_dict()["hole_mm"]} for k in self.keys]}),
+                  {"keys": [{"point_mm": k["point_mm"], "key_mm": k["pin_mm"], "groove_mm": k["hole_mm"]}
+                            for k in (key.to_dict() for key in self.keys)]}),
                "face_mm2": round(self.face_mm2, 2)}
         if self.reason:
             out["note" if self.pins else "reason"] = self.reason
@@ -359,11 +357,12 @@ def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, f
 
 
 def _fit_key(site: Site, q_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, far: float, params: PinParams,
-             assembly: AssemblyParams, cavity: MeshDistance, in_place: dict[str, m3d.Manifold],
+             assembly: AssemblyParams, cavity: MeshDistance, in_place: dict[str, tuple[m3d.Manifold, tuple]],
              consulted: set[str]) -> Pin | str:
     """The key at `site` (on P, in a groove of Q: `Pin.solid`, `Pin.hole`) if it fits (see the
     module docstring), else why not; `in_place` the solids P's key must not run into (the
-    parts still in place when P comes off, but Q, and the core's plate), by name; the names of
+    parts still in place when P comes off, but Q, and the core's plate), by name, with their
+    boxes; the names of
     those its sweep came near are added to `consulted` (the answer depends on them)."""
     r, rh, reach = params.radius_mm, params.hole_radius_mm, params.reach_mm
     half = params.key_half_length_mm(abs(site.cos_tilt))
@@ -395,9 +394,9 @@ def _fit_key(site: Site, q_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarra
     if sweep_past(peg, -d, q_solid - key.hole(), assembly)[1] > _SLIDE_MM3:
         return "slide"
     lo, hi = solid_box(peg)
-    near = [n for n, other in in_place.items() if sweep_meets(lo, hi, d, solid_box(other))]
+    near = [n for n, (_, box) in in_place.items() if sweep_meets(lo, hi, d, box)]
     consulted.update(near)
-    if any(sweep_past(peg, -d, in_place[n], assembly)[2] for n in near):
+    if any(sweep_past(peg, -d, in_place[n][0], assembly)[2] for n in near):
         return "blocked"
     return key
 
@@ -517,6 +516,19 @@ def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid:
     return pins, keys, reason, p_after, q_after, clearances, consulted
 
 
+class _Solids(dict):
+    """Each part's manifold3d solid by name, made from its mesh when first asked for (and
+    replaced as pins and keys are added)."""
+
+    def __init__(self, parts: dict[str, TriMesh]) -> None:
+        super().__init__()
+        self.parts = parts
+
+    def __missing__(self, name: str) -> m3d.Manifold:
+        self[name] = solid = self.parts[name].to_manifold()
+        return solid
+
+
 def _key(*parts: bytes) -> bytes:
     h = hashlib.blake2b(digest_size=16)
     for p in parts:
@@ -546,16 +558,11 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
     boxes = {n: m.bbox() for n, m in parts.items()}
     stand_out_mm = 2.0 * params.reach_mm + params.pin_length_mm
     distances: dict[str, MeshDistance] = {}
-    solids: dict[str, m3d.Manifold] = {}
+    solids = _Solids(parts)
     known_faces, known_pairs = memo.setdefault("faces", {}), memo.setdefault("pairs", {})
     names = sorted(parts, key=rank.get)
     pairs, clearances, warnings = [], [], []
     current = dict(keys)  # each part's key as its pins and holes are made
-    def solid(n: str) -> m3d.Manifold:
-        if n not in solids:
-            solids[n] = parts[n].to_manifold()
-        return solids[n]
-
     for i, p in enumerate(names):
         for q in names[i + 1:]:
             if not boxes_near(boxes[p], boxes[q]):
@@ -590,11 +597,12 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
                     done = ([], [], reason, None, None, [], None)
                 else:
                     *found, consulted = _pin_pair(
-                        face, parts[p], solid(p), solid(q), np.asarray(d, float), cavity,
-                        lambda: {n: solid(n) for n in others} | ({_PLATE: plate} if plate is not None else {}),
+                        face, parts[p], solids[p], solids[q], np.asarray(d, float), cavity,
+                        lambda: {n: (solids[n], solid_box(solids[n])) for n in others}
+                        | ({PLATE: (plate, solid_box(plate))} if plate is not None else {}),
                         params, assembly)
                     # keys were tried (none of the pins fitted): the answer holds for these parts in place
-                    done = (*found, None if found[0] else (others, {n: current[n] for n in consulted if n != _PLATE}))
+                    done = (*found, None if found[0] else (others, {n: current[n] for n in consulted if n != PLATE}))
                 known_pairs[key] = done
             pins, pair_keys, reason, p_after, q_after, cut, _ = done
             pairs.append(PairPins(p, q, face.area_mm2, list(pins), reason, locked, list(pair_keys)))
@@ -630,13 +638,7 @@ def check_pin_moves(pairs: list[PairPins], parts: dict[str, TriMesh], pulls: dic
     of a cylinder moved along a line is the hull of it and its moved copy: the check is exact,
     not sampled at travels."""
     moves = []
-    solids: dict[str, m3d.Manifold] = {}
-
-    def solid(n: str) -> m3d.Manifold:
-        if n not in solids:
-            solids[n] = parts[n].to_manifold()
-        return solids[n]
-
+    solids = _Solids(parts)
     for pair in pairs:
         if pair.then not in order or pair.first not in order:
             continue  # a locked part's pins: no order to check them in
@@ -646,14 +648,14 @@ def check_pin_moves(pairs: list[PairPins], parts: dict[str, TriMesh], pulls: dic
             if d is None:
                 continue
             for k, pin in enumerate(pair.pins):
-                travel, shared, hits = sweep_past(pin.solid(), np.asarray(d, float), solid(x), assembly)
+                travel, shared, hits = sweep_past(pin.solid(), np.asarray(d, float), solids[x], assembly)
                 if travel > 0.0:
                     moves.append(PinMove(x, pair.then, k, travel, shared, not hits))
         if pair.keys:
             d = -np.asarray(pulls[pair.first], float)  # what stays moves the other way past the key
-            stay = [(x, solid(x)) for x in order[order.index(pair.first) + 1:]]
+            stay = [(x, solids[x]) for x in order[order.index(pair.first) + 1:]]
             for k, key in enumerate(pair.keys):
-                for x, other in stay + ([(_PLATE, plate)] if plate is not None else []):
+                for x, other in stay + ([(PLATE, plate)] if plate is not None else []):
                     travel, shared, hits = sweep_past(key.solid(), d, other, assembly)
                     if travel > 0.0:
                         moves.append(PinMove(pair.first, pair.first, k, travel, shared, not hits, x))
