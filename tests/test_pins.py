@@ -225,6 +225,27 @@ def test_a_pair_whose_parts_did_not_change_keeps_its_pins(blocks):
     assert [p.pins for p in again.report.pairs] == [p.pins for p in first.report.pairs]
 
 
+def test_an_edit_away_from_a_pair_keeps_its_pins_and_the_parts_nothing_else_changed(blocks):
+    """S grows outward (as a plane edit moves its far side): S-P finds the same keys, so P gets
+    the same grooves; P-Q then keeps its pins (before, any change to a part removed earlier made
+    every later pair be pinned again and its parts be made anew). Equal to a fresh run."""
+    parts, pulls, order, cavity, _ = blocks
+    memo: dict = {}
+    first = pin_mold(parts, pulls, order, cavity, PARAMS, AssemblyParams(), memo)
+    grown = dict(parts, S=TriMesh.from_manifold(_box((40, 0, 0), (65, 40, 20))))
+    edited = pin_mold(grown, pulls, order, cavity, PARAMS, AssemblyParams(), memo)
+    fresh = pin_mold(grown, pulls, order, cavity, PARAMS, AssemblyParams(), {})
+    for n in ("P", "Q", "T"):
+        assert edited.parts[n] is first.parts[n]
+    assert edited.parts["S"] is not first.parts["S"]
+    assert edited.parts["S"].volume() == pytest.approx(first.parts["S"].volume() + 5 * 40 * 20, rel=1e-9)
+    for a, b in zip(edited.report.pairs, fresh.report.pairs):
+        assert (a.parts, a.why) == (b.parts, b.why)
+        assert all(np.array_equal(x.digest(), y.digest()) for x, y in zip(a.pins + a.keys, b.pins + b.keys))
+    for n in grown:
+        assert edited.parts[n].volume() == pytest.approx(fresh.parts[n].volume(), rel=1e-9)
+
+
 def test_no_pins_asked_leaves_the_parts_alone(blocks):
     parts, pulls, order, cavity, _ = blocks
     none = pin_mold(parts, pulls, order, cavity, PinParams(pins_per_pair=0), AssemblyParams(), {})

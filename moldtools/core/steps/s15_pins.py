@@ -164,6 +164,17 @@ class Pin:
         return cylinder(self.point + self.hole_from_mm * self.axis, self.axis, self.hole_to_mm - self.hole_from_mm,
                         self.hole_radius_mm)
 
+    def digest(self) -> bytes:
+        """The pin and its hole, to the bit."""
+        return np.concatenate([self.point, self.axis, [self.base_mm, self.tip_mm, self.hole_from_mm, self.hole_to_mm,
+                                                       self.radius_mm, self.hole_radius_mm]]).astype(float).tobytes()
+
+    def box(self) -> tuple[np.ndarray, np.ndarray]:
+        """A box around the pin and its hole (their axis' ends, widened by the larger radius)."""
+        ends = self.point + np.outer([self.base_mm, self.tip_mm, self.hole_from_mm, self.hole_to_mm], self.axis)
+        r = max(self.radius_mm, self.hole_radius_mm)
+        return ends.min(axis=0) - r, ends.max(axis=0) + r
+
     def to_dict(self) -> dict:
         return {"point_mm": [round(float(c), 4) for c in self.point],
                 "pin_mm": [round(self.base_mm, 3), round(self.tip_mm, 3)],
@@ -471,34 +482,64 @@ def _with_key(key: Pin, p: m3d.Manifold, q: m3d.Manifold) -> tuple[m3d.Manifold,
     return p + peg, q - groove, (q ^ groove) - peg
 
 
-def _pin_pair(face: SharedFace, p_mesh: TriMesh, p_solid: m3d.Manifold, q_solid: m3d.Manifold, d: np.ndarray,
-              cavity: MeshDistance, in_place, params: PinParams, assembly: AssemblyParams
-              ) -> tuple[list[Pin], list[Pin], str, m3d.Manifold, m3d.Manifold, list[m3d.Manifold], set[str]]:
-    """Pins for one pair, or keys where P slides along the face: (pins, keys, why fewer than
-    asked (a key of `_WHY`), P with them, Q with them, the clearances, the obstacles the keys
-    tried came near); `in_place()` the solids a key must not run into, by name (`_fit_key`)."""
-    def far(*solids: m3d.Manifold) -> float:  # bounds any path through `solids`: their box's diagonal and more
-        boxes = [solid_box(x) for x in solids]
-        lo, hi = np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
-        return float(np.linalg.norm(hi - lo)) + 1.0
+@dataclass
+class _PairSites:
+    """Where a pair's pins and keys may stand (`s15_pin_sites`), and why the other points of
+    its face may not: from the parts as cut, so kept while they stay the same."""
 
-    sites, ruled_out = pin_sites(p_mesh, face, d, cavity, params.reach_mm,
-                                 math.cos(math.radians(params.pin_max_tilt_deg)))
-    p_far = far(p_solid)  # the holes only take from P: its first box bounds every ray
+    pins: list[Site]
+    pins_out: Counter
+    keys: list[Site]
+    keys_out: Counter
+
+    @classmethod
+    def find(cls, face: SharedFace, p_mesh: TriMesh, d: np.ndarray, cavity: MeshDistance, params: PinParams
+             ) -> _PairSites:
+        pins, pins_out = pin_sites(p_mesh, face, d, cavity, params.reach_mm,
+                                   math.cos(math.radians(params.pin_max_tilt_deg)))
+        # the longest key (along the face), from its groove's wall behind it to its end
+        half = params.key_half_length_mm(0.0)
+        keys, keys_out = key_sites(p_mesh, face, d, cavity, params.reach_mm,
+                                   half + params.allowance_mm + params.pin_wall_mm, half, params.key_max_sin)
+        return cls(pins, Counter(pins_out), keys, Counter(keys_out))
+
+    def line_meets(self, d: np.ndarray, reach_mm: float):
+        """Whether a box comes within `reach_mm` of the line along d through any site: all that
+        fitting a pin or key there looks at (rays, walls, pins, keys and their sweeps). Seen
+        along d, the sites against the box's bounds: it may say yes for a box that misses
+        every line, never no for one that meets one."""
+        pts = np.array([s.point for s in self.pins + self.keys]).reshape(-1, 3)
+        u = np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 else [0.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        uv = np.stack([u, np.cross(d, u)], axis=1)  # (3, 2): across d
+        seen = pts @ uv
+        tol = reach_mm + 0.1  # and the booleans' tolerance
+        corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
+
+        def meets(box: tuple) -> bool:
+            b = (box[0] + corners * (np.asarray(box[1]) - box[0])) @ uv
+            return bool(np.any(np.all((seen >= b.min(axis=0) - tol) & (seen <= b.max(axis=0) + tol), axis=1)))
+        return meets
+
+
+def _pin_pair(at: _PairSites, p_solid: m3d.Manifold, q_solid: m3d.Manifold, d: np.ndarray,
+              cavity: MeshDistance, in_place, far: float, params: PinParams, assembly: AssemblyParams
+              ) -> tuple[list[Pin], list[Pin], str, m3d.Manifold, m3d.Manifold, list[m3d.Manifold], set[str]]:
+    """Pins for one pair at its sites, or keys where P slides along the face: (pins, keys, why
+    fewer than asked (a key of `_WHY`), P with them, Q with them, the clearances, the obstacles
+    the keys tried came near); `in_place()` the solids a key must not run into, by name
+    (`_fit_key`); `far` bounds any path through P and Q."""
+    sites, ruled_out = at.pins, at.pins_out
     pins, why, p_after, q_after, clearances = _place(
-        sites, lambda site, p, q, both: _fit(site, p, both, d, p_far, params, assembly), p_solid, q_solid, params,
+        sites, lambda site, p, q, both: _fit(site, p, both, d, far, params, assembly), p_solid, q_solid, params,
         _with_pin)
     keys: list[Pin] = []
     consulted: set[str] = set()
     if not pins:
-        # the longest key (along the face), from its groove's wall behind it to its end
-        half = params.key_half_length_mm(0.0)
-        key_at, key_out = key_sites(p_mesh, face, d, cavity, params.reach_mm,
-                                    half + params.allowance_mm + params.pin_wall_mm, half, params.key_max_sin)
-        both_far = far(p_solid, q_solid)  # the keys' lines run through both
+        key_at, key_out = at.keys, at.keys_out
         obstacles = in_place() if key_at else {}
         keys, key_why, p_after, q_after, clearances = _place(
-            key_at, lambda site, p, q, both: _fit_key(site, q, both, d, both_far, params, assembly, cavity, obstacles,
+            key_at, lambda site, p, q, both: _fit_key(site, q, both, d, far, params, assembly, cavity, obstacles,
                                                      consulted),
             p_solid, q_solid, params, _with_key)
         # say why of keys where any site was tried, or where the face suits them better (fewer
@@ -527,6 +568,19 @@ class _Solids(dict):
     def __missing__(self, name: str) -> m3d.Manifold:
         self[name] = solid = self.parts[name].to_manifold()
         return solid
+
+
+def _mount(pins: list[Pin], keys: list[Pin], p: m3d.Manifold, q: m3d.Manifold
+           ) -> tuple[m3d.Manifold, m3d.Manifold, list[m3d.Manifold]]:
+    """P and Q with a pair's pins and keys, as `_place` made them, and the clearances."""
+    cut = []
+    for pin in pins:
+        p, q, c = _with_pin(pin, p, q)
+        cut.append(c)
+    for key in keys:
+        p, q, c = _with_key(key, p, q)
+        cut.append(c)
+    return p, q, cut
 
 
 def _key(*parts: bytes) -> bytes:
@@ -560,9 +614,14 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
     distances: dict[str, MeshDistance] = {}
     solids = _Solids(parts)
     known_faces, known_pairs = memo.setdefault("faces", {}), memo.setdefault("pairs", {})
+    known_sites = memo.setdefault(("sites", param_key), {})
+    # the solids of the last run and this one, by the keys of P and Q as their pairs' pins left them
+    mounted, mounted_now = memo.get("mounted", {}), {}
     names = sorted(parts, key=rank.get)
     pairs, clearances, warnings = [], [], []
-    current = dict(keys)  # each part's key as its pins and holes are made
+    # each part's key as its pins, holes, keys and grooves are made: its mesh's and theirs, in order
+    current = dict(keys)
+    features: dict[str, list[tuple[bytes, tuple]]] = {n: [] for n in parts}  # (role and digest, box)
     for i, p in enumerate(names):
         for q in names[i + 1:]:
             if not boxes_near(boxes[p], boxes[q]):
@@ -577,48 +636,76 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
                 continue  # they touch at an edge or a fold, not at a parting face
             d = pulls.get(p)
             locked = p not in order or q not in order
-            key = _key(current[p], current[q], b"" if d is None else np.asarray(d, float).tobytes(), param_key)
+            lo, hi = np.minimum(*(boxes[n][0] for n in (p, q))), np.maximum(*(boxes[n][1] for n in (p, q)))
+            # the pair's answer depends on the parts as cut and on the features earlier pairs put
+            # on them in line with its face along d: every ray, wall, pin, key and sweep it tries
+            # lies within `reach` of such a line (the features elsewhere change nothing it sees)
+            near = []
+            if d is not None:
+                d = np.asarray(d, float)
+                at = known_sites.get((keys[p], keys[q], d.tobytes()))
+                if at is None:
+                    at = known_sites[(keys[p], keys[q], d.tobytes())] = _PairSites.find(face, parts[p], d, cavity,
+                                                                                          params)
+                line = at.line_meets(d, params.reach_mm)
+                near = [role + f for n, role in ((p, b"P"), (q, b"Q")) for f, box in features[n] if line(box)]
+            key = _key(keys[p], keys[q], b"" if d is None else d.tobytes(), param_key, *near)
             # a key must also miss what is in place when P comes off: those parts as they are
             # now, where P and Q moved along P's pull could meet them at all (their boxes as
             # cut: a pin stands out of its part's by less than `reach`, a tilted pin's
             # footprint, and its length; the pins' moves check the final parts in full)
-            lo, hi = np.minimum(*(boxes[n][0] for n in (p, q))), np.maximum(*(boxes[n][1] for n in (p, q)))
             others = tuple(n for n in names[i + 1:] if n != q and d is not None
-                           and sweep_meets(lo, hi, np.asarray(d, float), boxes[n], stand_out_mm))
+                           and sweep_meets(lo, hi, d, boxes[n], stand_out_mm))
             done = known_pairs.get(key)
             # keys found among other parts in place, or beside another version of one their
             # sweeps came near, are found again
             if done is not None and done[-1] is not None and (
                     done[-1][0] != others or any(current.get(n) != k for n, k in done[-1][1].items())):
                 done = None
+            made = None
             if done is None:
                 if d is None or params.pins_per_pair == 0:
                     reason = "none" if params.pins_per_pair == 0 else "pull"
-                    done = ([], [], reason, None, None, [], None)
+                    done = ([], [], reason, None)
                 else:
-                    *found, consulted = _pin_pair(
-                        face, parts[p], solids[p], solids[q], np.asarray(d, float), cavity,
+                    # any path through P and Q: their boxes, and what features stand out of them
+                    far = float(np.linalg.norm(hi - lo)) + 2.0 * stand_out_mm + 1.0
+                    pins, pair_keys, reason, *made, consulted = _pin_pair(
+                        at, solids[p], solids[q], d, cavity,
                         lambda: {n: (solids[n], solid_box(solids[n])) for n in others}
                         | ({PLATE: (plate, solid_box(plate))} if plate is not None else {}),
-                        params, assembly)
+                        far, params, assembly)
                     # keys were tried (none of the pins fitted): the answer holds for these parts in place
-                    done = (*found, None if found[0] else (others, {n: current[n] for n in consulted if n != PLATE}))
+                    done = (pins, pair_keys, reason,
+                            None if pins else (others, {n: current[n] for n in consulted if n != PLATE}))
                 known_pairs[key] = done
-            pins, pair_keys, reason, p_after, q_after, cut, _ = done
+            pins, pair_keys, reason, _ = done
             pairs.append(PairPins(p, q, face.area_mm2, list(pins), reason, locked, list(pair_keys)))
             if pins or pair_keys:
-                solids[p], solids[q] = p_after, q_after
-                current[p], current[q] = _key(key, b"P"), _key(key, b"Q")
+                made_p = [(b"hole" + pin.digest(), pin.box()) for pin in pins] + [
+                    (b"key" + k.digest(), k.box()) for k in pair_keys]
+                made_q = [(b"pin" + pin.digest(), pin.box()) for pin in pins] + [
+                    (b"groove" + k.digest(), k.box()) for k in pair_keys]
+                after = (_key(current[p], *(f for f, _ in made_p)), _key(current[q], *(f for f, _ in made_q)))
+                got = mounted.get(after) or mounted_now.get(after) or (
+                    tuple(made) if made else _mount(pins, pair_keys, solids[p], solids[q]))
+                mounted_now[after] = got
+                solids[p], solids[q], cut = got
                 clearances += cut
+                features[p] += made_p
+                features[q] += made_q
+                current[p], current[q] = after
+    memo["mounted"] = mounted_now
     out = {}
-    finals = memo.setdefault("finals", {})
+    finals, finals_now = memo.get("finals", {}), {}
     for n, mesh in parts.items():
         if current[n] == keys[n]:
             out[n] = mesh
         else:
             if current[n] not in finals:
                 finals[current[n]] = printable(n, TriMesh.from_manifold(solids[n]))
-            out[n] = finals[current[n]]
+            out[n] = finals_now[current[n]] = finals[current[n]]
+    memo["finals"] = finals_now  # what this run made: a plane edit keeps the parts it does not touch
     # one line for all of them (the reasons in full are in report.json["registration"])
     bare = [f"{p.first}-{p.then} ({_WHY[p.why][0]})" for p in pairs if not p.registered]
     if bare:
