@@ -228,7 +228,8 @@ def test_a_pair_whose_parts_did_not_change_keeps_its_pins(blocks):
 def test_an_edit_away_from_a_pair_keeps_its_pins_and_the_parts_nothing_else_changed(blocks):
     """S grows outward (as a plane edit moves its far side): S-P finds the same keys, so P gets
     the same grooves; P-Q then keeps its pins (before, any change to a part removed earlier made
-    every later pair be pinned again and its parts be made anew). Equal to a fresh run."""
+    every later pair be pinned again and its parts be made anew). Equal to a fresh run; the
+    edit undone gives the first run's parts to the bit."""
     parts, pulls, order, cavity, _ = blocks
     memo: dict = {}
     first = pin_mold(parts, pulls, order, cavity, PARAMS, AssemblyParams(), memo)
@@ -244,6 +245,13 @@ def test_an_edit_away_from_a_pair_keeps_its_pins_and_the_parts_nothing_else_chan
         assert all(np.array_equal(x.digest(), y.digest()) for x, y in zip(a.pins + a.keys, b.pins + b.keys))
     for n in grown:
         assert edited.parts[n].volume() == pytest.approx(fresh.parts[n].volume(), rel=1e-9)
+    # S as it was (the edit undone): its keys recalled, not fitted, onto S made again give the
+    # same mesh to the bit as the first run's
+    back = pin_mold(dict(parts), pulls, order, cavity, PARAMS, AssemblyParams(), memo)
+    for n in parts:
+        a, b = back.parts[n], first.parts[n]
+        assert a.vertices.shape == b.vertices.shape and np.array_equal(a.vertices, b.vertices)
+        assert np.array_equal(a.faces, b.faces)
 
 
 def test_no_pins_asked_leaves_the_parts_alone(blocks):

@@ -470,16 +470,24 @@ def _place(sites: list[Site], fit, p_solid: m3d.Manifold, q_solid: m3d.Manifold,
     return pins, why, p_solid, q_solid, clearances
 
 
+def _made(solid: m3d.Manifold) -> m3d.Manifold:
+    """`solid` evaluated now (manifold3d is lazy): a part with a pair's features is then the
+    same mesh whether they were fitted or recalled (`_mount`): the next boolean starts from
+    it, not from a tree of operations that manifold3d may regroup."""
+    solid.status()
+    return solid
+
+
 def _with_pin(pin: Pin, p: m3d.Manifold, q: m3d.Manifold) -> tuple[m3d.Manifold, m3d.Manifold, m3d.Manifold]:
     """A pin on Q in its hole through P: (P, Q, what the hole leaves unfilled)."""
     peg, hole = pin.solid(), pin.hole()
-    return p - hole, q + peg, (p ^ hole) - peg
+    return _made(p - hole), _made(q + peg), (p ^ hole) - peg
 
 
 def _with_key(key: Pin, p: m3d.Manifold, q: m3d.Manifold) -> tuple[m3d.Manifold, m3d.Manifold, m3d.Manifold]:
     """A key on P in its groove of Q: (P, Q, what the groove leaves unfilled)."""
     peg, groove = key.solid(), key.hole()
-    return p + peg, q - groove, (q ^ groove) - peg
+    return _made(p + peg), _made(q - groove), (q ^ groove) - peg
 
 
 @dataclass
