@@ -162,10 +162,10 @@ def test_drag_preview_is_the_split_of_the_part_it_splits(gui):
 
 def test_add_plane_at_a_centerline_point(gui):
     """MoldTools_AddPlane on a picked centerline edge: one user plane across the centerline,
-    one part more; before their pins only the parts holding the two halves of the part it
-    splits changed (a half is merged again as the part was, by name), with them only those
-    and the parts a pin joins to them; the steps before the cutting planes and the core not
-    recomputed; one undo step."""
+    one part more; it splits the part as shown, merged from pieces as cut, whole: two halves,
+    one each side of the plane, whose union is that part. Before their pins only the two
+    halves changed, with them only those and the parts a pin joins to them; the steps before
+    the cutting planes and the core not recomputed; one undo step."""
     r = gui.result
     add = r["add"]
     assert r["add_active"] and not r["delete_active_on_centerline"]
@@ -175,6 +175,11 @@ def test_add_plane_at_a_centerline_point(gui):
     assert abs(np.dot(plane["normal"], add["branch_direction"])) > 0.7  # across the branch
     halves = set(add["owners"].values())
     assert sorted(add["owners"]) == sorted(plane["into"]) and len(halves) == 2  # the user's face stays
+    split = add["split"]
+    assert split["pieces"] >= 2  # the picked point is on a part merged from pieces as cut
+    assert sum(split["halves"]) == pytest.approx(split["whole"], rel=1e-6)
+    (lo0, _), (_, hi1) = split["sides"]
+    assert lo0 > -1e-6 and hi1 < 1e-6  # all of it: no piece of it left across the plane
     assert add["unpinned_changed"] == sorted(halves) and add["gone"] == []
     partners = {q for pairs in add["pin_pairs"] for pair in pairs if set(pair) & halves for q in pair}
     assert halves <= set(add["changed"])

@@ -180,3 +180,37 @@ def test_merging_never_undoes_a_users_plane(designed):
     owner = _owners(applied.into, kept.report.merges)
     assert owner[applied.into[0]] != owner[applied.into[1]], kept.report.merges
     assert set(owner.values()) <= set(kept.parts)
+
+
+@pytest.mark.slow
+def test_a_plane_added_on_a_merged_part_splits_that_part_as_shown(designed):
+    """A plane the user adds on the mold as shown (`after_merging`), across a part merged
+    from pieces as cut, splits every one of them: two parts, one on each side of it, whose
+    union is that part. The other parts stay as they were; both halves come off."""
+    case, first = designed
+    pulls = first.steps["pulls"]
+    shown = {p.name: p.mesh for p in pulls.parts}
+    owner = _owners(list(pulls.unmerged), first.merge.merges)
+    name = max((n for n in shown if "_rim" not in n and list(owner.values()).count(n) >= 3),
+               key=lambda n: shown[n].volume())
+    mesh = shown[name]
+    origin = mesh.vertices.mean(axis=0)
+    normal = np.linalg.svd(mesh.vertices - origin, full_matrices=False)[2][0]
+    members = [n for n, o in owner.items() if o == name]
+    crossed = [n for n in members if np.ptp(np.sign((pulls.unmerged[n].vertices - origin) @ normal).round()) == 2]
+    assert len(crossed) >= 2  # the plane runs across more than the piece it would split as cut
+    rec = PlaneRecord(origin, normal, name[0], "user", name, after_merging=True)
+    edited = run_design(case, planes=list(first.cutting_planes) + [rec], previous=first,
+                        merges=first.merge.pairs())
+    applied = edited.cutting_planes[-1]
+    assert applied.splits == name and applied.note is None and applied.after_merging
+    after = {p.name: p.mesh for p in edited.steps["pulls"].parts}
+    assert set(after) == set(shown) | set(applied.into) and not set(applied.into) - {name} & set(pulls.unmerged)
+    plus, minus = (after[n] for n in applied.into)
+    assert plus.volume() + minus.volume() == pytest.approx(mesh.volume(), rel=1e-6)
+    assert ((plus.vertices - origin) @ normal).min() > -1e-6 and ((minus.vertices - origin) @ normal).max() < 1e-6
+    assert all(_same(after[n], shown[n]) for n in shown if n != name)
+    for n in applied.into:
+        demold = edited.steps["pulls"].demolds.get(n)
+        assert demold is not None and demold.passed
+    assert PlaneRecord.from_dict(json.loads(json.dumps(applied.to_dict()))).after_merging

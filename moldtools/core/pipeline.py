@@ -40,7 +40,7 @@ from moldtools.core.steps.s06_criticality import ThetaReport, evaluate_theta
 from moldtools.core.steps.s05_cutting_mesh import CuttingMesh, build_cutting_mesh, split_body
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord, apply_cuts, plan_cuts
 from moldtools.core.design_params import DesignParams
-from moldtools.core.geometry.placement import input_origin
+from moldtools.core.geometry.placement import input_origin, point_text
 from moldtools.core.steps.s02_main_plane import fit_main_frame
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.steps.s08_mold_parts import clean_parts, fill_enclosed_islands, split_rims
@@ -161,9 +161,10 @@ def _criticality(cutting_mesh: CutStep, tree: TreeStep, frame, params: DesignPar
 
 
 def _cutting_planes(criticality: ThetaReport, frame, planes: list[PlaneRecord] | None) -> list[PlaneRecord]:
-    """The given plane records, or else one theta plane per run of critical edges (Fig. 13 order)."""
+    """The given plane records (those that split a part as merged after the others: they are
+    applied after the merges), or else one theta plane per run of critical edges (Fig. 13 order)."""
     if planes is not None:
-        return list(planes)
+        return [p for p in planes if not p.after_merging] + [p for p in planes if p.after_merging]
     return [PlaneRecord.from_plane(p, "theta") for p in plan_cuts(criticality.critical, frame)]
 
 
@@ -174,7 +175,7 @@ def _parts(cutting_mesh: CutStep, cutting_planes: list[PlaneRecord], tbt: TBTRes
     previous run of the same case cut from the same planes and parts is taken from it."""
     memo = previous["parts"].memo if previous is not None and "parts" in previous else {}
     theta = [p for p in cutting_planes if p.source == "theta"]
-    extra = [p for p in cutting_planes if p.source != "theta"]
+    extra = [p for p in cutting_planes if p.source != "theta" and not p.after_merging]
     keys = tuple(p.key() for p in theta)
     done = memo.get("theta")
     if done is None or done[0] != keys or done[1] is not cutting_mesh or done[2] is not tbt:
@@ -219,13 +220,18 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
         found_pulls, found_demolds = unlocked.pulls, unlocked.demolds
         records, warnings = records + unlocked.records, warnings + unlocked.warnings
     # merged with the design's planes (given or found): a user's plane is never merged across
-    users = [p for p in (planes or []) if p.source == "user" and p.enabled]
+    users = [p for p in (planes or []) if p.source == "user" and p.enabled and not p.after_merging]
     if merges is None or not params.merge_parts:
         merged = merge_parts(final, found_pulls, found_demolds, planner, users, params)
     else:
         merged = replay_merges(final, found_pulls, found_demolds, merges, planner, users, params)
     unmerged = final
     final, found_pulls, found_demolds = merged.parts, merged.pulls, merged.demolds
+    late = [p for p in (planes or []) if p.after_merging]
+    if late:
+        final, found_pulls, found_demolds, more, notes_late = _cut_merged(final, found_pulls, found_demolds, late,
+                                                                          set(unmerged), params, planner)
+        records, notes = records + more, notes + notes_late
     # checked as they will be written (see moldtools.core.geometry.printable)
     mold = [MoldPart(name, printable(name, mesh), found_pulls[name]) for name, mesh in final.items()]
     tbt = replace(tbt, part=printable("tbt_part", tbt.part))
@@ -234,6 +240,29 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
     demolds = {p.name: found_demolds[p.name] for p in mold if p.mesh is final[p.name] and p.name in found_demolds}
     return PullsStep(mold, tbt, records, demolds, warnings + notes, lumen, cache, merged.report, unmerged,
                      planner.memo)
+
+
+def _cut_merged(parts: dict[str, TriMesh], pulls: dict, demolds: dict, planes: list[PlaneRecord],
+                unmerged: set[str], params: DesignParams, planner: RemovalPlanner
+                ) -> tuple[dict[str, TriMesh], dict, dict, list[PlaneRecord], list[str]]:
+    """The user's planes that split a part as merged (`after_merging`), applied to the merged
+    parts as the extra cuts are (`replay_cuts`; new halves are named apart from the parts as
+    cut, `unmerged`), each part they changed assessed again: (parts, pulls, lumen moves, the
+    records as applied, the report lines). A half that does not come off is said (the
+    checks then fail for it)."""
+    cut, applied, notes = replay_cuts(parts, planes, params, planner.memo.setdefault("merged cuts", {}),
+                                      frozenset(unmerged))
+    pulls = {n: p for n, p in pulls.items() if n in cut and cut[n] is parts.get(n)}
+    demolds = {n: d for n, d in demolds.items() if n in pulls}
+    for n in sorted(set(cut) - set(pulls)):
+        assessed = planner.assess(n, cut[n])
+        pulls[n] = assessed.pull
+        if assessed.demold is not None:
+            demolds[n] = assessed.demold
+        if assessed.failure is not None:
+            notes.append(f"part {n}, made by a plane added on the merged parts, does not come off "
+                         f"(stopped near {point_text(assessed.failure)}): move or delete that plane")
+    return cut, pulls, demolds, applied, notes
 
 
 def _planner(tbt: TBTResult, body, frame, tree: TreeStep, lumen: LumenDistance, params: DesignParams,

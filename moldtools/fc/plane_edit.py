@@ -3,13 +3,15 @@ commands and of the preview shown when a plane drag ends.
 
 - `add_plane(project, point)`: a user CuttingPlane through the design's centerline nearest
   `point`, across it (normal along its tangent), splitting the part of the side that wraps
-  the branch more there (theta of that centerline edge, Eq. 1: below 180 deg B, else A).
+  the branch more there (theta of that centerline edge, Eq. 1: below 180 deg B, else A), as
+  the parts are shown: after the merges (a part merged from pieces is split in all of them).
 - `delete_plane(plane)`: the CuttingPlane goes; a theta or refinement plane deleted is
   listed in the cutting step's `DeletedPlanes`, so the planes as they stand stay the design
   (the automatic plan would bring it back).
 - `split_preview(plane)`: the split the plane as edited makes of the part it splits (that
-  part made again as the union of the current parts that came from it), cut as the design
-  cuts (`s07.split_solid`); what the GUI shows within a second, before the recompute.
+  part made again as the union of the current parts that came from it: as cut, or as merged
+  for a plane added on the merged parts), cut as the design cuts (`s07.split_solid`); what
+  the GUI shows within a second, before the recompute.
 Only the objects after the cutting planes depend on these edits, so `doc.recompute()`
 re-runs the parts and what follows, never the steps before.
 """
@@ -47,16 +49,23 @@ def nearest_edge(tree: CenterlineTree, point) -> tuple[tuple[int, int], np.ndarr
     return best[1], best[2], best[3]
 
 
+def _parts_split(project, after_merging: bool) -> dict[str, TriMesh]:
+    """The parts plane records name, as they now stand: as shown (a plane added on the merged
+    parts cuts one of these, or cut the pieces they are now), or as the cuts made them."""
+    pulls = session.result(project, "pulls")
+    return {p.name: p.mesh for p in pulls.parts} if after_merging else pulls.unmerged
+
+
 def plane_at(project, point) -> PlaneRecord:
     """The record of the user plane `add_plane` adds at `point` (nothing is added);
     InputError where no part of its side lies there."""
     tree = session.result(project, "tree").tree
     edge, foot, tangent = nearest_edge(tree, [point[0], point[1], point[2]])
     theta = session.result(project, "criticality").theta_deg.get(edge, 180.0)
-    # the parts as the cuts made them: a plane record names one of these (merges come after)
-    parts = session.result(project, "pulls").unmerged
+    # the parts as shown: the plane splits one after the merges (all the pieces merged into it)
+    parts = _parts_split(project, True)
     rec = user_plane(foot, tangent, parts, session.result(project, "frame").normal, "B" if theta < 180.0 else "A")
-    rec.edge, rec.covers = edge, [edge]
+    rec.edge, rec.covers, rec.after_merging = edge, [edge], True
     rec.reason += f" (theta {theta:.1f} deg there)"
     return rec
 
@@ -133,8 +142,7 @@ def split_preview(plane) -> SplitPreview | None:
     planes = list(plane_holder(project).Planes)
     if not plane.Splits or len(plane.Into) != 2 or not plane.Enabled:
         return None
-    # the parts as the cuts made them: a plane record names one of these (merges come after)
-    parts = session.result(project, "pulls").unmerged
+    parts = _parts_split(project, edited_record(plane).after_merging)
     members = _members(planes, [p.Name for p in planes].index(plane.Name), set(parts))
     if not members:
         return None

@@ -177,7 +177,22 @@ def plane_commands(doc, project, mw, shot) -> dict:
     Gui.Selection.addSelection(doc.Name, centerline.Name, f"Edge{index + 1}", *map(float, point))
     out["add_active"] = Gui.Command.get("MoldTools_AddPlane").isActive()
     out["delete_active_on_centerline"] = Gui.Command.get("MoldTools_DeletePlane").isActive()
+    def shown() -> dict:  # the parts as merged (before vents, bolts and pins): what a user's plane splits
+        from moldtools.fc import session
+
+        return {p.name: p.mesh for p in session.result(project, "pulls").parts}
+
+    def pieces(name: str) -> int:  # how many parts as cut were merged into the shown part `name`
+        from moldtools.fc import session
+
+        pulls = session.result(project, "pulls")
+        owner = {n: n for n in pulls.unmerged}
+        for taken, into in pulls.merge.pairs():
+            owner = {n: into if o == taken else o for n, o in owner.items()}
+        return sum(o == name for o in owner.values())
+
     before, unpinned_before, pairs_before, pinned_before = parts(), unpinned(), pin_pairs(), pinned()
+    shown_before = shown()
     planes_before = [p.Name for p in holder.Planes]
     watch.names.clear()
     t = time.perf_counter()
@@ -202,6 +217,14 @@ def plane_commands(doc, project, mw, shot) -> dict:
     for taken, into in session.result(project, "pulls").merge.pairs():
         owner = {h: into if o == taken else o for h, o in owner.items()}
     out["add"]["owners"] = owner
+    if added:  # the shown part it split (merged from how many pieces), and its two halves now
+        plane, now = added[0], shown()
+        normal, origin = np.array(list(plane.Normal)), np.array(list(plane.Origin))
+        out["add"]["split"] = {
+            "pieces": pieces(plane.Splits), "whole": shown_before[plane.Splits].volume(),
+            "halves": [now[n].volume() for n in plane.Into],
+            "sides": [[float(((now[n].vertices - origin) @ normal).min()),
+                       float(((now[n].vertices - origin) @ normal).max())] for n in plane.Into]}
     # the plane normal against the centerline's direction there
     d = np.diff(branch.points, axis=0)
     out["add"]["branch_direction"] = (d.sum(axis=0) / np.linalg.norm(d.sum(axis=0))).tolist()

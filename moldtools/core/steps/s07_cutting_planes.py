@@ -208,7 +208,9 @@ class PlaneRecord:
     (`source`, one of SOURCES). `into_part` points from the origin into the part it cuts
     (finds the part, and the strays an infinite plane slices off far away); `side` is "A" or
     "B"; `edge` and `covers` the centerline edges (branch, edge) it was made for. A disabled
-    record is kept and skipped. Applying it fills in `note` (why it was not applied),
+    record is kept and skipped. A record `after_merging` (a plane the user added on the mold
+    as shown) splits a part as the merges left it, after them; the others split parts as
+    the cuts made them, before. Applying it fills in `note` (why it was not applied),
     `pieces` and `strays_given_back` (see `_split`)."""
 
     origin: np.ndarray
@@ -226,6 +228,7 @@ class PlaneRecord:
     note: str | None = None
     pieces: tuple[int, int] | None = None
     strays_given_back: int = 0
+    after_merging: bool = False
 
     def __post_init__(self) -> None:
         self.origin = np.asarray(self.origin, dtype=float).reshape(3)
@@ -255,7 +258,7 @@ class PlaneRecord:
     def key(self) -> tuple:
         """What the cut depends on (not what applying it reported): equal keys, equal cuts."""
         return (tuple(self.origin), tuple(self.normal), self.side, self.source, self.splits, self.into,
-                tuple(self.into_part), self.enabled)
+                tuple(self.into_part), self.enabled, self.after_merging)
 
     def to_dict(self) -> dict:
         """The report's form (JSON); `from_dict` reads it back."""
@@ -273,6 +276,8 @@ class PlaneRecord:
                 d[key] = list(value) if key == "pieces" else value
         if self.into is not None:
             d["strays_given_back"] = self.strays_given_back
+        if self.after_merging:
+            d["after_merging"] = True
         return d
 
     @classmethod
@@ -283,7 +288,7 @@ class PlaneRecord:
                    splits.get("from"), tuple(splits["into"]) if splits.get("into") else None,
                    d.get("into_part"), None if edge is None else (int(edge["branch"]), int(edge["edge"])),
                    [tuple(c) for c in d.get("covers", [])], bool(d.get("enabled", True)), d.get("reason", ""),
-                   d.get("warning"))
+                   d.get("warning"), after_merging=bool(d.get("after_merging", False)))
 
 
 def split_solid(solid, plane: PlaneRecord, name: str = "the part"):

@@ -264,10 +264,12 @@ def merge_into_neighbours(parts: dict[str, TriMesh], islands: dict[str, TriMesh]
 
 
 def replay_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord], params: DesignParams,
-                memo: dict | None = None) -> tuple[dict[str, TriMesh], list[PlaneRecord], list[str]]:
+                memo: dict | None = None, taken: frozenset[str] = frozenset()
+                ) -> tuple[dict[str, TriMesh], list[PlaneRecord], list[str]]:
     """Apply given extra cuts (refinement or user records, in order) as the refinement does:
     each cuts the part it names, its halves are cleaned, and pieces touching neither half go
     to the part they touch. Returns the parts, the records as applied and the report lines.
+    A new half is not given a name of `parts` or of `taken`.
     `memo` keeps each cut by its record and its part's mesh: a later replay in which they are
     the same (a plane edit elsewhere) takes the cut from it instead of cutting again."""
     memo = {} if memo is None else memo
@@ -279,9 +281,10 @@ def replay_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord], params: De
             note = "disabled" if not plane.enabled else f"part {plane.splits} does not exist"
             applied.append(replace(plane, note=note, pieces=None))
             continue
-        key = (plane.key(), AssessmentCache.digest(parts[plane.splits]), tuple(sorted(parts)))
+        names = set(parts) | taken
+        key = (plane.key(), AssessmentCache.digest(parts[plane.splits]), tuple(sorted(names)))
         if key not in memo:
-            memo[key] = cut_part(plane.splits, parts[plane.splits], plane, set(parts), params)
+            memo[key] = cut_part(plane.splits, parts[plane.splits], plane, names, params)
         cut = memo[key]
         if cut is None:
             applied.append(replace(plane, note=f"the plane misses part {plane.splits} or leaves a crumb", pieces=None))
