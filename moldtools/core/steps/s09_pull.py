@@ -40,11 +40,11 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import linprog
 from scipy.spatial import cKDTree
 
 from moldtools.core.steps.s06_criticality import theta_min_deg
 from moldtools.core.geometry.distance import MeshDistance
+from moldtools.core.geometry.lp import linprog_min
 from moldtools.core.errors import InputError
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.params import WallParams, check_numbers
@@ -199,6 +199,11 @@ _NO_ROWS = np.zeros((0, 3))
 RIGID_TOL = 1e-5
 
 
+# the LP's objective (max t), equality's right side and bounds: |d_k| <= 2, t <= 2
+_C, _B_EQ = np.array([0.0, 0.0, 0.0, -1.0]), np.array([1.0])
+_LOWER, _UPPER = np.array([-2.0, -2.0, -2.0, -np.inf]), np.array([2.0, 2.0, 2.0, 2.0])
+
+
 def _solve(q: np.ndarray, centre: np.ndarray, rigid: np.ndarray = _NO_ROWS) -> tuple[np.ndarray | None, int]:
     """max t s.t. q d + t <= 1, rigid d <= 0, centre . d = 1, |d_k| <= 2: the normalised d
     (None if the LP fails, e.g. the rigid rows leave no direction) and the rows used. Rows are
@@ -210,13 +215,11 @@ def _solve(q: np.ndarray, centre: np.ndarray, rigid: np.ndarray = _NO_ROWS) -> t
     a_rigid = np.hstack([rigid, np.zeros((len(rigid), 1))])
     for _ in range(len(q) // 64 + 2):  # each round adds rows, so this bound is never hit
         a_ub = np.vstack([np.hstack([q[rows], np.ones((len(rows), 1))]), a_rigid])
-        res = linprog(c=[0.0, 0.0, 0.0, -1.0], A_ub=a_ub,
-                      b_ub=np.concatenate([np.ones(len(rows)), np.zeros(len(rigid))]),
-                      A_eq=[[*centre, 0.0]], b_eq=[1.0],
-                      bounds=[(-2.0, 2.0)] * 3 + [(None, 2.0)], method="highs")
-        if res.status != 0:
+        x = linprog_min(_C, a_ub, np.concatenate([np.ones(len(rows)), np.zeros(len(rigid))]),
+                        np.array([[*centre, 0.0]]), _B_EQ, _LOWER, _UPPER)
+        if x is None:
             return None, len(rows) + len(rigid)
-        d, t = res.x[:3], res.x[3]
+        d, t = x[:3], x[3]
         # rows violated beyond the solver's own feasibility tolerance and not yet in the LP
         viol = np.setdiff1d(np.flatnonzero(q @ d + t > 1.0 + 1e-7), rows)
         if len(viol) == 0:
