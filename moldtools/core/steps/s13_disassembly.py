@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
 
@@ -62,11 +63,12 @@ class _Trial:
 
 
 def _pull_among(name: str, mesh: TriMesh, cone: PartCone, refined: PullResult, known: DemoldCheck | None,
-                rigid_rows: dict[str, np.ndarray], touching: set[str], lumen: LumenDistance,
-                params: DesignParams) -> _Trial:
+                rigid_rows: dict[str, np.ndarray], touching: set[str], moved: Callable[[np.ndarray], DemoldCheck]
+                ) -> _Trial:
     """The part's pull with the rigid rows of the `touching` neighbours in place (the
     refinement's own, with its lumen move `known`, where it slides along them all) and its lumen
-    move (learning from a failed one, as s10 does); not yet moved past the obstacles."""
+    move along a direction (`moved`), learning from a failed one as s10 does; not yet moved
+    past the obstacles."""
     rigid = np.vstack([rigid_rows[n] for n in sorted(touching)]) if touching else np.zeros((0, 3))
     pull, demold = refined, known
     slides = refined.direction is not None and (not len(rigid) or float((rigid @ refined.direction).max()) <= RIGID_TOL)
@@ -84,7 +86,7 @@ def _pull_among(name: str, mesh: TriMesh, cone: PartCone, refined: PullResult, k
                 if where is None:  # no cavity facet binds it either: the part itself
                     where = mesh.vertices.mean(axis=0)
                 return _Trial(pull, None, held, touching, held_at=where, tried=[lim.point for lim in limits])
-            demold = check_demold(name, mesh, pull.direction, lumen, params.checks, params.wall)
+            demold = moved(pull.direction)
             if demold.passed:
                 break
             limits.append(approach_limit(pull.direction, demold))
@@ -125,6 +127,7 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
     same neighbours."""
     memo = {} if memo is None else memo
     pulls_memo, hits_memo = memo.setdefault("pulls", {}), memo.setdefault("hits", {})
+    moves_memo = memo.setdefault("moves", {})
     contacts = memo.setdefault("contacts", {})
     t0 = time.perf_counter()
     solids = {n: m.to_manifold() for n, m in parts.items()} | {PLATE: plate.to_manifold()}
@@ -170,8 +173,18 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
                 key = None if keys is None else (name, keys[name], frozenset(keys[n] for n in touching))
                 trial = pulls_memo.get(key) if key is not None else None
                 if trial is None:
+                    def moved(d, name=name):
+                        # the same move is asked again among other neighbours (the LP often
+                        # lands on the same direction): recalled by the part and the direction
+                        k = None if keys is None else (name, keys[name], d.tobytes())
+                        if k not in moves_memo:
+                            found = check_demold(name, parts[name], d, lumen, params.checks, params.wall)
+                            if k is None:
+                                return found
+                            moves_memo[k] = found
+                        return moves_memo[k]
                     trial = _pull_among(name, parts[name], cones[name], pulls[name], demolds.get(name), rows[name],
-                                        touching, lumen, params)
+                                        touching, moved)
                     if key is not None:
                         pulls_memo[key] = trial
                 if not trial.blockers:
