@@ -13,7 +13,10 @@ import numpy as np
 
 @dataclass
 class TriMesh:
-    """An indexed triangle mesh in millimetres."""
+    """An indexed triangle mesh in millimetres. Its arrays are not changed in place once made
+    (every step makes new ones): the face normals and areas are computed once, on first use
+    (the assembly's contact search asks for them thousands of times), and forgotten when an
+    array is set."""
 
     vertices: np.ndarray
     faces: np.ndarray
@@ -21,6 +24,12 @@ class TriMesh:
     def __post_init__(self) -> None:
         self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64).reshape(-1, 3)
         self.faces = np.ascontiguousarray(self.faces, dtype=np.int64).reshape(-1, 3)
+
+    def __setattr__(self, name: str, value) -> None:
+        super().__setattr__(name, value)
+        if name in ("vertices", "faces"):
+            self.__dict__.pop("_cross", None)
+            self.__dict__.pop("_unit", None)
 
     @property
     def n_faces(self) -> int:
@@ -32,12 +41,22 @@ class TriMesh:
         return self.vertices[self.faces]
 
     def face_normals(self, normalize: bool = True) -> np.ndarray:
-        t = self.triangles
-        n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
-        if normalize:
-            length = np.linalg.norm(n, axis=1, keepdims=True)
-            n = n / np.where(length > 0, length, 1.0)
-        return n
+        """(m, 3) face normals: unit, or twice the face's area long (read-only arrays)."""
+        cross = self.__dict__.get("_cross")
+        if cross is None:
+            t = self.triangles
+            cross = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+            cross.flags.writeable = False
+            self.__dict__["_cross"] = cross
+        if not normalize:
+            return cross
+        unit = self.__dict__.get("_unit")
+        if unit is None:
+            length = np.linalg.norm(cross, axis=1, keepdims=True)
+            unit = cross / np.where(length > 0, length, 1.0)
+            unit.flags.writeable = False
+            self.__dict__["_unit"] = unit
+        return unit
 
     def face_areas(self) -> np.ndarray:
         return 0.5 * np.linalg.norm(self.face_normals(normalize=False), axis=1)
