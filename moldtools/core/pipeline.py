@@ -52,7 +52,7 @@ from moldtools.core.steps.s12_plate_features import Bolt, drill_parts
 from moldtools.core.steps.s13_assembly import PLATE, AssemblyReport
 from moldtools.core.steps.s13_disassembly import RemovalPlanner, plan_disassembly
 from moldtools.core.steps.s13_merge import MergeReport, merge_parts, replay_merges
-from moldtools.core.steps.s13_unlock import unlock_parts
+from moldtools.core.steps.s13_unlock import Unlocked, unlock_parts
 from moldtools.core.steps.s14_vents import VentReport, vent_mold
 from moldtools.core.steps.s15_pins import PinReport, pin_mold
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
@@ -210,6 +210,7 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
     final, tbt, notes = fill_enclosed_islands(refined.parts, parts.tbt, body, frame)
     found_pulls, found_demolds, records, warnings = refined.pulls, refined.demolds, refined.records, refined.warnings
     planner = _planner(tbt, body, frame, tree, lumen, params, cache, before)
+    unlocked = None
     # the cuts that free parts holding each other, searched like the refinement's, when asked for
     if planes is None and params.max_unlock_cuts > 0:
         unlocked = unlock_parts(final, refined.pulls, refined.demolds, frame, tree.tree, params, planner)
@@ -225,6 +226,8 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
         merged = merge_parts(final, found_pulls, found_demolds, planner, users, params)
     else:
         merged = replay_merges(final, found_pulls, found_demolds, merges, planner, users, params)
+    if unlocked is not None and unlocked.still_locked:
+        warnings.append(_still_locked(unlocked, merged.report))
     unmerged = final
     final, found_pulls, found_demolds = merged.parts, merged.pulls, merged.demolds
     late = [p for p in (planes or []) if p.after_merging]
@@ -240,6 +243,23 @@ def _pulls(parts: PartsStep, frame, tree: TreeStep, body, case: AirwayCase, para
     demolds = {p.name: found_demolds[p.name] for p in mold if p.mesh is final[p.name] and p.name in found_demolds}
     return PullsStep(mold, tbt, records, demolds, warnings + notes, lumen, cache, merged.report, unmerged,
                      planner.memo)
+
+
+def _still_locked(unlocked: Unlocked, merges: MergeReport) -> str:
+    """The line for the parts the unlock search left locked, as it ended: pairs of them that
+    held each other across the cutting mesh may be merged into one part that comes off."""
+    locked = unlocked.report.locked
+    across = [m for m in merges.merges if m.taken[0] != m.into[0] and m.taken in locked and m.into in locked]
+    freed = {n for m in across for n in (m.taken, m.into)}
+    left = [n for n in locked if n not in freed]
+    line = f"assembly: {len(unlocked.records)} extra cut(s) made for the removal order"
+    if across:
+        line += ("; " + ", ".join(f"{m.taken} and {m.into}" for m in across) + " held each other across the "
+                 "cutting mesh (no cut through where they are held freed them) and were merged into one part "
+                 "that comes off")
+    if left:
+        line += f"; {', '.join(left)} still locked: {unlocked.still_locked}"
+    return line
 
 
 def _cut_merged(parts: dict[str, TriMesh], pulls: dict, demolds: dict, planes: list[PlaneRecord],

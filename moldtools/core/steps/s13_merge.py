@@ -7,8 +7,10 @@ cm3 that come off the way their neighbour does (the sample: 16 parts, 6 of them 
 of the cutting mesh that share a parting face are merged when their union comes off the cast
 along one pull (the demolding move is the truth, as in the refinement) and the removal order
 still holds: the plan of the parts with the union in their place leaves no part locked that was
-free (`RemovalPlanner.plan`). The smallest part is merged first (a crumb is the least sturdy),
-into the neighbour it shares most face with; the union keeps the larger part's name.
+free (`RemovalPlanner.plan`). Two locked parts on either side are merged, first, when their
+union comes off and is free in the plan: they held each other and no cut freed them
+(`_across`). Otherwise the smallest part is merged first (a crumb is the least sturdy), into
+the neighbour it shares most face with; the union keeps the larger part's name.
 
 A face that a user's plane made is the user's decision and is never merged across. The search
 is a function of the parts alone (and the user's planes), so a design replayed from its plane
@@ -117,6 +119,15 @@ def _joined(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds: di
     return parts, pulls, demolds
 
 
+def _across(a: str, b: str, plan) -> bool:
+    """Whether parts on either side of the cutting mesh may be merged: both are locked in the
+    removal plan. Two such parts can hold each other where the parting surface is steep beside
+    an out-of-plane branch, in pieces too small for the unlock search to cut again (sample
+    seed 4 at 200k: A11 and B11); their union may come off whole (seed 4's does, seed 7's A7
+    and B7 do not)."""
+    return a in plan.locked and b in plan.locked
+
+
 def merge_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds: dict[str, DemoldCheck],
                 planner: RemovalPlanner, user_planes: list[PlaneRecord], params: DesignParams) -> Merged:
     """Merge neighbouring parts (see the module docstring) until no pair can be. `pulls`,
@@ -138,16 +149,18 @@ def merge_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds
         pairs = []
         for a in sorted(parts):
             for b in sorted(parts):
-                # a and b on the same side (the pull's nominal sense and the names follow it)
-                if a >= b or a[0] != b[0] or (keys[a], keys[b]) in refused:
+                # a and b on the same side (the pull's nominal sense and the names follow it),
+                # or on either side and both locked: a pair that holds each other (`_across`)
+                if a >= b or (keys[a], keys[b]) in refused or (a[0] != b[0] and not _across(a, b, plan)):
                     continue
                 if (keys[a], keys[b]) not in contacts:
                     contacts[(keys[a], keys[b])] = face_contact_mm2(solids[a], solids[b])
                 contact, union = contacts[(keys[a], keys[b])]
                 if union is not None and contact > params.clean.min_contact_mm2:
-                    pairs.append((min(volumes[a], volumes[b]), -contact, a, b))
+                    # a pair that holds each other first: its hold is what the merge can break
+                    pairs.append((a[0] == b[0], min(volumes[a], volumes[b]), -contact, a, b))
         made = None
-        for _, neg_contact, a, b in sorted(pairs):
+        for _, _, neg_contact, a, b in sorted(pairs):
             checkpoint()
             report.tried += 1
             refused.add((keys[a], keys[b]))  # a merged pair is gone; a refused one stays refused
@@ -162,7 +175,8 @@ def merge_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demolds
             new, new_pulls, new_demolds = _joined(parts, pulls, demolds, small, big, mesh, assessed)
             new_plan = planner.plan(new, new_pulls, new_demolds)
             # no part locked that was free: a locked one merged is the union's to answer for
-            allowed = set(plan.locked) - {a, b} | ({big} if {a, b} & set(plan.locked) else set())
+            # (a union across the sides only if it comes off: it was made to break their hold)
+            allowed = set(plan.locked) - {a, b} | ({big} if {a, b} & set(plan.locked) and a[0] == b[0] else set())
             if set(new_plan.locked) <= allowed:
                 made = (small, big, union, mesh, -neg_contact, new, new_pulls, new_demolds, new_plan)
                 break

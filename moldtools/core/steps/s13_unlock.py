@@ -48,6 +48,7 @@ class Unlocked:
     records: list[PlaneRecord]
     warnings: list[str]
     report: AssemblyReport
+    still_locked: str = ""  # why the parts left locked are (the report line is the pipeline's: merging may free them)
 
 
 def _locked_volume(report: AssemblyReport, parts: dict[str, TriMesh]) -> float:
@@ -134,13 +135,12 @@ def unlock_parts(parts: dict[str, TriMesh], pulls: dict[str, PullResult], demold
             found, key=lambda f: (len(f[3].locked), _locked_volume(f[3], f[0])))
         records.append(rec)
         warnings += notes
+    why = ""
     if report.locked:
         why = (f"the {params.max_unlock_cuts} cuts allowed are made (--max-unlock-cuts)"
                if len(records) >= params.max_unlock_cuts else "no cut through where they are held frees more")
-        warnings.append(f"assembly: {len(records)} extra cut(s) made for the removal order; "
-                        f"{', '.join(report.locked)} still locked: {why}")
     elif records:
         warnings.append(f"assembly: {len(records)} extra cut(s) (source \"assembly\") made where parts held "
                         "each other: " + ", ".join(f"{r.splits} at {point_text(r.origin, 1)}" for r in records))
     return Unlocked(parts, {n: pulls[n] for n in parts}, {n: d for n, d in demolds.items() if n in parts},
-                    records, warnings, report)
+                    records, warnings, report, why)
