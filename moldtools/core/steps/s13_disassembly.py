@@ -176,12 +176,11 @@ def plan_disassembly(parts: dict[str, TriMesh], cones: dict[str, PartCone], pull
                     def moved(d, name=name):
                         # the same move is asked again among other neighbours (the LP often
                         # lands on the same direction): recalled by the part and the direction
-                        k = None if keys is None else (name, keys[name], d.tobytes())
+                        if keys is None:
+                            return check_demold(name, parts[name], d, lumen, params.checks, params.wall)
+                        k = (name, keys[name], d.tobytes())
                         if k not in moves_memo:
-                            found = check_demold(name, parts[name], d, lumen, params.checks, params.wall)
-                            if k is None:
-                                return found
-                            moves_memo[k] = found
+                            moves_memo[k] = check_demold(name, parts[name], d, lumen, params.checks, params.wall)
                         return moves_memo[k]
                     trial = _pull_among(name, parts[name], cones[name], pulls[name], demolds.get(name), rows[name],
                                         touching, moved)

@@ -622,7 +622,9 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
     distances: dict[str, MeshDistance] = {}
     solids = _Solids(parts)
     known_faces, known_pairs = memo.setdefault("faces", {}), memo.setdefault("pairs", {})
-    known_sites = memo.setdefault(("sites", param_key), {})
+    # each pair's sites by its parts as cut and its pull: this run's kept for the next (an edit
+    # loop in the workbench must not grow the memo with every plane position tried)
+    known_sites, sites_now = memo.get(("sites", param_key), {}), {}
     # the solids of the last run and this one, by the keys of P and Q as their pairs' pins left them
     mounted, mounted_now = memo.get("mounted", {}), {}
     names = sorted(parts, key=rank.get)
@@ -651,10 +653,9 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
             near = []
             if d is not None:
                 d = np.asarray(d, float)
-                at = known_sites.get((keys[p], keys[q], d.tobytes()))
-                if at is None:
-                    at = known_sites[(keys[p], keys[q], d.tobytes())] = _PairSites.find(face, parts[p], d, cavity,
-                                                                                          params)
+                site_key = (keys[p], keys[q], d.tobytes())
+                at = known_sites.get(site_key) or _PairSites.find(face, parts[p], d, cavity, params)
+                sites_now[site_key] = at
                 line = at.line_meets(d, params.reach_mm)
                 near = [role + f for n, role in ((p, b"P"), (q, b"Q")) for f, box in features[n] if line(box)]
             key = _key(keys[p], keys[q], b"" if d is None else d.tobytes(), param_key, *near)
@@ -703,7 +704,7 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
                 features[p] += made_p
                 features[q] += made_q
                 current[p], current[q] = after
-    memo["mounted"] = mounted_now
+    memo["mounted"], memo[("sites", param_key)] = mounted_now, sites_now
     out = {}
     finals, finals_now = memo.get("finals", {}), {}
     for n, mesh in parts.items():
