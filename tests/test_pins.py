@@ -7,6 +7,8 @@ A block pair (fast) and the sample's real design (seed 0, 50k triangles: slow)."
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import manifold3d as m3d
 import numpy as np
 import pytest
@@ -72,6 +74,10 @@ def test_pins_register_the_block_pair_and_name_why_the_others_have_none(blocks):
                                        "1 no wall); held together in 2 groups, T by nothing")
     # P, Q and S are located together (S by its keys in P, P by its pins on Q); T by nothing
     assert pinned.report.groups == [["P", "Q", "S"], ["T"]] and pinned.report.unheld == ["T"]
+    # a part the plate's bolts enter is held by the plate, and so with every other bolted part
+    assert replace(pinned.report, bolted=["T"]).unheld == []
+    assert replace(pinned.report, bolted=["T"]).groups == [["P", "Q", "S"], ["T"]]
+    assert replace(pinned.report, bolted=["Q", "T"]).groups == [["P", "Q", "S", "T"]]
     # one warning for the two, naming each pair and its reason
     (warning,) = pinned.report.warnings
     assert warning.startswith("pins: 2 of 4 pairs of parts sharing a parting face are not registered")

@@ -30,6 +30,7 @@ from moldtools.core.steps.s12_core import CoreResult
 from moldtools.core.steps.s12_plate_features import Bolt
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s13_merge import MergeReport
+from moldtools.core.steps.s10_trim import Trim
 from moldtools.core.steps.s14_vents import VentReport
 from moldtools.core.steps.s15_pins import PinReport
 from moldtools.core.geometry.placement import input_origin
@@ -67,6 +68,7 @@ class DesignResult:
     # geometry above is in the design's place, the files and the report are moved back by it
     origin_mm: np.ndarray = field(default_factory=lambda: np.zeros(3))
     merge: MergeReport | None = None  # the part counts before and after merging neighbours
+    trims: list[Trim] = field(default_factory=list)  # the knife edges cut off the parts (s10_trim)
 
     def report(self, files: dict[str, str] | None = None) -> dict:
         """The `report.json` content (version 1 keys; later versions only add keys), its
@@ -84,6 +86,7 @@ class DesignResult:
             "tbt_part": {"file": files.get("tbt_part"), "volume_mm3": round(self.tbt.part.volume(), 3),
                          "watertight": self.tbt.part.is_watertight()},
             "cast_changes": list(self.tbt.cast_changes),
+            "knife_edges": [t.to_dict() for t in self.trims],
             "cutting_mesh": {"vertices": len(self.cutting.surface.vertices), "faces": self.cutting.surface.n_faces,
                              "threshold_mm": round(self.cutting.threshold_mm, 4),
                              "centerline_edges": self.cutting.n_centerline_edges},
@@ -179,4 +182,4 @@ def design_result(steps: dict, timings: dict[str, float]) -> DesignResult:
     return DesignResult(params, tree.tree, tree.report, steps["frame"], pulls.tbt, pins.body, cut.mesh,
                         theta.critical, parts.planes + pulls.extra_planes, pins.parts, bolts.core,
                         assembly, bolts.bolts, steps["checks"], warnings, timings, steps, vents.report,
-                        pins.report, steps["case"].origin_mm, pulls.merge)
+                        pins.report, steps["case"].origin_mm, pulls.merge, pins.trims)

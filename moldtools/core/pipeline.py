@@ -56,6 +56,7 @@ from moldtools.core.steps.s13_unlock import Unlocked, unlock_parts
 from moldtools.core.steps.s14_vents import VentReport, vent_mold
 from moldtools.core.steps.s15_pins import PinReport, pin_mold
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
+from moldtools.core.steps.s10_trim import Trim, trim_notes, trim_parts
 from moldtools.core.steps.s03_tbt_part import TBTResult, build_tbt
 from moldtools.core.geometry.tree import CenterlineTree
 
@@ -403,19 +404,27 @@ class PinsStep:
     demolds: dict
     report: PinReport
     memo: dict = field(default_factory=dict, repr=False)
+    trims: list[Trim] = field(default_factory=list)  # the knife edges cut off, part by part
 
 
 def _pins(assembly: AssemblyStep, bolts: BoltsStep, params: DesignParams, previous: dict | None) -> PinsStep:
-    """Pins (or keys) on every shared parting face, along the pull of the part that comes off
-    first (the assembly's order); a pair whose parts did not change keeps its pins."""
+    """The knife edges away from the cast cut off (`s10_trim`: only material is taken, so the
+    removal order holds; before, their faces by a neighbour's would be contact rows), then pins
+    (or keys) on every shared parting face, along the pull of the part that comes off first
+    (the assembly's order); a pair whose parts did not change keeps its pins."""
     memo = previous["pins"].memo if previous is not None and "pins" in previous else {}
-    meshes = {p.name: p.mesh for p in assembly.parts}
+    trimmed = trim_parts({p.name: p.mesh for p in assembly.parts}, assembly.memo["cavity"].distance,
+                         params.checks.min_mold_feature_mm, memo.setdefault("trims", {}))
+    before = {p.name: p.mesh for p in assembly.parts}
+    meshes = {n: m if m is before[n] else printable(n, m) for n, m in trimmed.parts.items()}
     pinned = pin_mold(meshes, {p.name: p.pull.direction for p in assembly.parts}, assembly.report.order,
                       assembly.memo["cavity"].distance, params.pins, params.assembly, memo,
-                      bolts.body.solid("plate_gross"))
+                      bolts.body.solid("plate_gross"), sorted({n for b in bolts.bolts for n in b.parts}))
     parts = [p if pinned.parts[p.name] is p.mesh else replace(p, mesh=pinned.parts[p.name]) for p in assembly.parts]
-    demolds = {n: d for n, d in assembly.demolds.items() if pinned.parts[n] is meshes[n]}
-    return PinsStep(parts, body_without(bolts.body, pinned.clearances), demolds, pinned.report, memo)
+    demolds = {n: d for n, d in assembly.demolds.items() if pinned.parts[n] is before[n]}
+    return PinsStep(parts, body_without(bolts.body, pinned.clearances + trimmed.removed), demolds,
+                    replace(pinned.report, warnings=trim_notes(trimmed.trims) + pinned.report.warnings), memo,
+                    trimmed.trims)
 
 
 def _same_direction(a: np.ndarray | None, b: np.ndarray | None) -> bool:

@@ -3,6 +3,10 @@ analysis of moulding and printing tools). From each face's centroid a ray goes i
 the face's outward normal, to where it leaves the solid; that length is the part's thickness
 there. A thin web, a needle or a knife-edged wedge gives short rays; the corner of a box
 does not (its rays run along the other face), which the inscribed-sphere measure would flag.
+
+The rays start at points spread over the faces (`surface_samples`, about one per
+`SAMPLE_MM` square), not at the centroids: a part's planar faces are a few large triangles, and
+a wedge under one corner of a 600 mm2 triangle has no centroid on it.
 """
 
 from __future__ import annotations
@@ -20,6 +24,9 @@ from moldtools.core.geometry.mesh import TriMesh
 _MIN_T_MM = 1e-6
 # faces smaller than this are the slivers of booleans (a 0.03 mm square), their normals noise
 _MIN_FACE_MM2 = 1e-3
+# ray starts about this far apart: a quarter of the printer's least feature (1 mm), so a
+# wedge's thin band (as wide as the feature over the wedge angle's tangent) gets several
+SAMPLE_MM = 0.25
 
 
 @dataclass
@@ -48,24 +55,66 @@ def ray_thickness(mesh: TriMesh, distance: MeshDistance | None = None) -> np.nda
     return t
 
 
+@dataclass
+class RaySamples:
+    """Ray starts spread over a mesh's faces: point, face, the surface area each stands for,
+    and the ray thickness there (mm, inf where the ray leaves through no face)."""
+
+    points: np.ndarray
+    faces: np.ndarray
+    weights: np.ndarray
+    thickness: np.ndarray
+
+    def normals(self, mesh: TriMesh) -> np.ndarray:
+        return mesh.face_normals()[self.faces]
+
+    def take(self, keep: np.ndarray) -> "RaySamples":
+        return RaySamples(self.points[keep], self.faces[keep], self.weights[keep], self.thickness[keep])
+
+
+def surface_samples(mesh: TriMesh, spacing_mm: float = SAMPLE_MM) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(points, face of each, area each stands for): about one point per `spacing_mm` square
+    of each face of at least `_MIN_FACE_MM2` (at least one each), uniform on the face; the
+    same points for the same mesh (a fixed seed: the design replays)."""
+    area = mesh.face_areas()
+    faces = np.flatnonzero(area >= _MIN_FACE_MM2)
+    n = np.maximum(1, np.ceil(area[faces] / spacing_mm ** 2)).astype(np.int64)
+    face = np.repeat(faces, n)
+    rng = np.random.default_rng(0)
+    u, v = rng.random(len(face)), rng.random(len(face))
+    flip = u + v > 1.0
+    u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
+    tri = mesh.triangles[face]
+    points = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
+    return points, face, np.repeat(area[faces] / n, n)
+
+
+def sampled_thickness(mesh: TriMesh, distance: MeshDistance | None = None, spacing_mm: float = SAMPLE_MM,
+                      t_max: float = np.inf) -> RaySamples:
+    """The ray thickness at `surface_samples` of the closed `mesh` (below `t_max`, else inf)."""
+    distance = distance or MeshDistance(mesh)
+    points, face, weight = surface_samples(mesh, spacing_mm)
+    t, _ = distance.first_hits(points, -mesh.face_normals()[face], t_max=t_max, t_min=_MIN_T_MM, skip=face)
+    return RaySamples(points, face, weight, t)
+
+
 def thinnest_place(name: str, mesh: TriMesh, edge_points: np.ndarray, edge_reach_mm: float, feature_mm: float,
-                   patch_mm2: float) -> Thinnest | None:
+                   patch_mm2: float, samples: RaySamples | None = None) -> Thinnest | None:
     """The thinnest place of `mesh` away from `edge_points`: the least thickness that at
     least `patch_mm2` of its surface has (a single sliver face of a boolean, whose normal is
-    noise, is no place), counting only faces of at least 1e-3 mm2 whose centroid is farther
+    noise, is no place), counting only ray starts (`samples`, else `sampled_thickness`) farther
     than `edge_reach_mm` from every edge point (where a cut meets the cavity it leaves a
     wedge as thin as the cut is oblique: exempt, as the issue has it); None if none counts."""
-    t = ray_thickness(mesh)
-    centroids = mesh.triangles.mean(axis=1)
-    area = 0.5 * np.linalg.norm(mesh.face_normals(normalize=False), axis=1)
-    counted = np.isfinite(t) & (area >= _MIN_FACE_MM2)
+    samples = samples or sampled_thickness(mesh)
+    counted = np.isfinite(samples.thickness)
     if len(edge_points):
-        near, _ = cKDTree(edge_points).query(centroids, distance_upper_bound=edge_reach_mm)
+        near, _ = cKDTree(edge_points).query(samples.points, distance_upper_bound=edge_reach_mm)
         counted &= ~np.isfinite(near)
     idx = np.flatnonzero(counted)
     if not len(idx):
         return None
+    t, weight = samples.thickness, samples.weights
     idx = idx[np.argsort(t[idx], kind="stable")]
-    k = idx[min(int(np.searchsorted(np.cumsum(area[idx]), patch_mm2)), len(idx) - 1)]
-    return Thinnest(name, float(t[k]), np.round(centroids[k], 2).tolist(), float(area[idx][t[idx] < feature_mm].sum()),
-                    feature_mm)
+    k = idx[min(int(np.searchsorted(np.cumsum(weight[idx]), patch_mm2)), len(idx) - 1)]
+    return Thinnest(name, float(t[k]), np.round(samples.points[k], 2).tolist(),
+                    float(weight[idx][t[idx] < feature_mm].sum()), feature_mm)

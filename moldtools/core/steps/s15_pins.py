@@ -36,6 +36,7 @@ import hashlib
 import math
 import time
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import manifold3d as m3d
@@ -261,6 +262,10 @@ class PinReport:
     diameter_mm: float
     time_s: float
     warnings: list[str] = field(default_factory=list)
+    # the parts the core's bolts enter: each is clamped to the plate, so all of them are held
+    # together through it (a bolt's tapped hole locates its part as a pin would, to the plate's
+    # clearance hole), pins or none
+    bolted: list[str] = field(default_factory=list)
 
     @property
     def registered(self) -> list[PairPins]:
@@ -276,17 +281,21 @@ class PinReport:
 
     @property
     def unheld(self) -> list[str]:
-        """The parts no pin or key holds to any neighbour: free to be put in shifted."""
-        held = {n for p in self.registered for n in p.parts}
+        """The parts no pin, key or bolt holds to any neighbour or the plate: free to be put in
+        shifted."""
+        held = {n for p in self.registered for n in p.parts} | set(self.bolted)
         return sorted({n for p in self.pairs for n in p.parts} - held)
 
     @property
     def groups(self) -> list[list[str]]:
-        """The parts held together by pins and keys, each group located as one (parts held by
-        none are groups of their own): one group is a mold that goes together one way."""
-        group = {n: {n} for p in self.pairs for n in p.parts}
-        for pair in self.registered:
-            a, b = group[pair.first], group[pair.then]
+        """The parts held together by pins, keys and the plate's bolts, each group located as
+        one (parts held by none are groups of their own): one group is a mold that goes
+        together one way."""
+        group = {n: {n} for p in self.pairs for n in p.parts} | {n: {n} for n in self.bolted}
+        joined = [(pair.first, pair.then) for pair in self.registered]
+        joined += [(self.bolted[0], n) for n in self.bolted[1:]]  # one body with the plate
+        for first, then in joined:
+            a, b = group[first], group[then]
             if a is not b:
                 a |= b
                 for n in b:
@@ -300,7 +309,7 @@ class PinReport:
     def to_dict(self) -> dict:
         """`report.json["registration"]`: counts, the pairs not registered and why, the moves."""
         return {"passed": not self.failures, "pairs": len(self.pairs), "registered": len(self.registered),
-                "unheld_parts": self.unheld, "groups": self.groups,
+                "unheld_parts": self.unheld, "bolted_parts": list(self.bolted), "groups": self.groups,
                 "pins": sum(len(p.pins) for p in self.pairs), "keys": sum(len(p.keys) for p in self.pairs),
                 "unregistered": [{"parts": p.parts, "face_mm2": round(p.face_mm2, 2), "reason": p.reason}
                                  for p in self.unregistered],
@@ -600,11 +609,11 @@ def _key(*parts: bytes) -> bytes:
 
 def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], order: list[str],
              cavity: MeshDistance, params: PinParams, assembly: AssemblyParams, memo: dict | None = None,
-             plate: m3d.Manifold | None = None) -> PinnedMold:
+             plate: m3d.Manifold | None = None, bolted: Sequence[str] = ()) -> PinnedMold:
     """Pins for every pair of `parts` sharing a parting face (see the module docstring); `order`
     the removal order (parts not in it are locked), `cavity` the TBT gross shape's distance (the
     assembly's, built once per design), `plate` the core's plate (in place while the parts come
-    off). `memo` (kept by the caller between runs) lets a pair whose parts did not change keep
+    off), `bolted` the parts the plate's bolts enter. `memo` (kept by the caller between runs) lets a pair whose parts did not change keep
     its pins (and its keys, where the parts still in place when it comes off did not change)."""
     # here, not at the top: s10_refine imports the design parameters, which hold PinParams
     from moldtools.core.steps.s10_refine import AssessmentCache
@@ -722,7 +731,8 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
                         f"(nothing keeps them from shifting sideways there; report.json registration says why): "
                         + ", ".join(bare))
     moves = check_pin_moves(pairs, out, pulls, order, assembly, plate)
-    report = PinReport(pairs, moves, params.pin_diameter_mm, time.perf_counter() - t0, warnings)
+    report = PinReport(pairs, moves, params.pin_diameter_mm, time.perf_counter() - t0, warnings,
+                       sorted(set(bolted) & set(parts)))
     return PinnedMold(out, clearances, report)
 
 

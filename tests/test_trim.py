@@ -1,0 +1,73 @@
+"""Knife edges cut off the parts away from the cast (s10_trim): a 20 deg wedge, as two cutting
+planes or a plane and the box's side leave one, loses its edge where it is thinner than the
+printer makes, only material is taken, and nothing within the feature of the cast changes."""
+
+from __future__ import annotations
+
+import math
+
+import manifold3d as m3d
+import numpy as np
+import pytest
+
+from moldtools.core.geometry.distance import MeshDistance
+from moldtools.core.geometry.mesh import TriMesh
+from moldtools.core.steps.s10_trim import _thin_places, trim_part, trim_parts
+
+ANGLE = math.radians(20.0)
+LENGTH = 20.0  # along the edge (z)
+FEATURE = 1.0
+
+
+def _wedge() -> TriMesh:
+    """A 20 deg wedge, its edge along z at x = 0: thinner than 1 mm within ~2.7 mm of it."""
+    section = [[0.0, 0.0], [30.0, 0.0], [30.0, 30.0 * math.tan(ANGLE)]]
+    return TriMesh.from_manifold(m3d.Manifold.extrude(m3d.CrossSection([section]), LENGTH))
+
+
+def _cast_at_the_edge_end() -> TriMesh:
+    """A stand-in for the cast: a cube just off the edge, by its last 2 mm (z 18-20)."""
+    return TriMesh.from_manifold(m3d.Manifold.cube((2.0, 2.0, 2.0)).translate((-2.5, -1.0, 18.0)))
+
+
+@pytest.fixture(scope="module")
+def trimmed():
+    wedge, cast = _wedge(), MeshDistance(_cast_at_the_edge_end())
+    return wedge, cast, trim_part("W", wedge, cast, FEATURE)
+
+
+def test_the_knife_edge_is_cut_off_where_thinner_than_the_feature(trimmed):
+    wedge, cast, (part, removed, record) = trimmed
+    _, _, before, _ = _thin_places(wedge, MeshDistance(wedge), cast, FEATURE)
+    left, _, after, _ = _thin_places(part, MeshDistance(part), cast, FEATURE)
+    # both faces are thinner than 1 mm within 1 / tan 20 deg = 2.7 mm of the edge, over ~18 mm
+    assert before > 2 * 2.5 * 15.0 and record.thin_area_mm2 == pytest.approx(before)
+    # what is left thin is by the cast's end of the edge, where cutting would have left the
+    # tip by the cast standing apart (the cut keeps farther from it there); along the rest only
+    # lips where the cut meets the end faces (before: thin all along, 40 % beyond z = 12)
+    assert after < 0.3 * before and np.mean(left[:, 2] > 12.0) > 0.85, (before, after)
+    assert part.is_watertight() and len(part.to_manifold().decompose()) == 1
+    # the tip up to where it is ~1.5 mm thick: ~0.5 * 1.5 * 4.1 mm2 along ~17 mm
+    assert 20.0 < record.volume_mm3 < 120.0 and record.volume_mm3 == pytest.approx(removed.volume(), rel=1e-6)
+    assert wedge.volume() - part.volume() == pytest.approx(record.volume_mm3, rel=1e-6)
+
+
+def test_only_material_is_taken_and_nothing_by_the_cast_changes(trimmed):
+    wedge, cast, (part, _, _) = trimmed
+    assert (part.to_manifold() - wedge.to_manifold()).volume() < 1e-6  # the part lies in the wedge
+    # the edge within the feature of the cast keeps its place: its surface there is the wedge's
+    edge = np.array([[0.0, 0.0, z] for z in np.linspace(18.6, 20.0, 8)])
+    assert np.all(MeshDistance(part).query(edge)[0] < 1e-6)
+    # and the edge away from the cast is gone, to where the wedge is ~1 mm thick
+    away = np.array([[x, 0.0, 10.0] for x in (0.0, 1.0, 2.0)])
+    assert np.all(MeshDistance(part).signed_distance(away + [0.0, 0.05, 0.0]) > 0.0)
+
+
+def test_a_part_without_thin_places_is_the_same_object_and_a_repeat_is_recalled():
+    block = TriMesh.from_manifold(m3d.Manifold.cube((10.0, 10.0, 10.0)))
+    cast = MeshDistance(_cast_at_the_edge_end())
+    memo: dict = {}
+    out = trim_parts({"B": block, "W": _wedge()}, cast, FEATURE, memo)
+    assert out.parts["B"] is block and [t.part for t in out.trims] == ["W"] and len(out.removed) == 1
+    again = trim_parts({"B": block, "W": _wedge()}, cast, FEATURE, memo)
+    assert again.parts["W"] is out.parts["W"]  # the same mesh content: the last run's answer
