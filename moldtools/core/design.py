@@ -30,7 +30,7 @@ from moldtools.core.steps.s12_core import CoreResult
 from moldtools.core.steps.s12_plate_features import Bolt
 from moldtools.core.steps.s13_assembly import AssemblyReport
 from moldtools.core.steps.s13_merge import MergeReport
-from moldtools.core.steps.s10_trim import Trim
+from moldtools.core.steps.s15_knife_edges import Trim
 from moldtools.core.steps.s14_vents import VentReport
 from moldtools.core.steps.s15_pins import PinReport
 from moldtools.core.geometry.placement import input_origin
@@ -68,7 +68,7 @@ class DesignResult:
     # geometry above is in the design's place, the files and the report are moved back by it
     origin_mm: np.ndarray = field(default_factory=lambda: np.zeros(3))
     merge: MergeReport | None = None  # the part counts before and after merging neighbours
-    trims: list[Trim] = field(default_factory=list)  # the knife edges cut off the parts (s10_trim)
+    trims: list[Trim] = field(default_factory=list)  # the knife edges cut off the parts (s15_knife_edges)
 
     def report(self, files: dict[str, str] | None = None) -> dict:
         """The `report.json` content (version 1 keys; later versions only add keys), its

@@ -16,9 +16,9 @@ cuts where one does not come off), core 3.4 (complete lumen and plate, with the 
 and the bolts' holes), vents 3.3.2 (the trapped air while casting, and vent channels cut from
 the parts and the core plate), bolts (their tapped holes in the parts below the plate): from
 here on the parts, the core and the body are the vented and drilled ones, assembly 3.3.2
-(pulls and a removal order found together; reported), pins 3.3.2 (registration pins on the
-shared parting faces, along the pull of the part that comes off first; from here on the parts
-are the pinned ones), checks (watertight, volumes, walls, demolding, the core against the
+(pulls and a removal order found together; reported), pins 3.3.2 and 5 (the knife edges away
+from the cast cut off, then registration pins on the shared parting faces, along the pull of
+the part that comes off first; from here on the parts are the trimmed and pinned ones), checks (watertight, volumes, walls, demolding, the core against the
 parts, the pins' moves).
 """
 
@@ -56,7 +56,7 @@ from moldtools.core.steps.s13_unlock import Unlocked, unlock_parts
 from moldtools.core.steps.s14_vents import VentReport, vent_mold
 from moldtools.core.steps.s15_pins import PinReport, pin_mold
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
-from moldtools.core.steps.s10_trim import Trim, trim_notes, trim_parts
+from moldtools.core.steps.s15_knife_edges import Trim, trim_notes, trim_parts
 from moldtools.core.steps.s03_tbt_part import TBTResult, build_tbt
 from moldtools.core.geometry.tree import CenterlineTree
 
@@ -408,7 +408,7 @@ class PinsStep:
 
 
 def _pins(assembly: AssemblyStep, bolts: BoltsStep, params: DesignParams, previous: dict | None) -> PinsStep:
-    """The knife edges away from the cast cut off (`s10_trim`: only material is taken, so the
+    """The knife edges away from the cast cut off (`s15_knife_edges`: only material is taken, so the
     removal order holds; before, their faces by a neighbour's would be contact rows), then pins
     (or keys) on every shared parting face, along the pull of the part that comes off first
     (the assembly's order); a pair whose parts did not change keeps its pins."""

@@ -1,4 +1,4 @@
-"""Knife edges cut off the parts away from the cast (s10_trim): a 20 deg wedge, as two cutting
+"""Knife edges cut off the parts away from the cast (s15_knife_edges): a 20 deg wedge, as two cutting
 planes or a plane and the box's side leave one, loses its edge where it is thinner than the
 printer makes, only material is taken, and nothing within the feature of the cast changes."""
 
@@ -12,7 +12,7 @@ import pytest
 
 from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.geometry.mesh import TriMesh
-from moldtools.core.steps.s10_trim import _thin_places, trim_part, trim_parts
+from moldtools.core.steps.s15_knife_edges import _thin_places, trim_part, trim_parts
 
 ANGLE = math.radians(20.0)
 LENGTH = 20.0  # along the edge (z)
