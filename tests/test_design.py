@@ -38,11 +38,13 @@ def _cli(*args: str | Path, timeout: int = 1500) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def designed(tmp_path_factory):
     """The sample (seed 0, 60k-triangle lumen) designed through the CLI, with STEP files, without
-    the assembly's cuts (`--max-unlock-cuts 0`): at 60k some parts then hold each other."""
+    the assembly's cuts (`--max-unlock-cuts 0`: at 60k some parts then hold each other), with
+    the knife edges cut off (`--trim-knife-edges`)."""
     root = tmp_path_factory.mktemp("design")
     files = write_sample(root / "sample", SampleParams(seed=0, target_triangles=60_000))
     out = root / "mold"
-    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--step", "--max-unlock-cuts", "0")
+    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--step", "--max-unlock-cuts", "0",
+                "--trim-knife-edges")
     return proc, out, files
 
 
@@ -77,6 +79,11 @@ def test_design_writes_watertight_parts_that_fill_the_body(designed):
     assert 0 < basin["inner_radius_mm"] < basin["outer_radius_mm"] and basin["area_mm2"] > 100.0
     names = {p["name"] for p in report["parts"]}
     assert len(report["bolts"]) >= 2 and all(b["parts"] and set(b["parts"]) <= names for b in report["bolts"])
+    # the knife edges cut off: parts' places thinner than 1 mm away from the cast (the body lost
+    # the same volume: the balance above holds)
+    edges = report["knife_edges"]
+    assert edges and all(e["part"] in names and e["thin_area_mm2"] > 0.0 for e in edges)
+    assert sum(e["volume_mm3"] for e in edges) > 10.0 and "knife edges:" in proc.stdout + proc.stderr
     # the assembly report names every part once: in the removal order, or as locked
     assembly = report["assembly"]
     assert sorted(assembly["order"] + assembly["locked"]) == sorted(p["name"] for p in report["parts"])

@@ -56,7 +56,7 @@ from moldtools.core.steps.s13_unlock import Unlocked, unlock_parts
 from moldtools.core.steps.s14_vents import VentReport, vent_mold
 from moldtools.core.steps.s15_pins import PinReport, pin_mold
 from moldtools.core.steps.s10_refine import AssessmentCache, refine_parts, replay_cuts
-from moldtools.core.steps.s15_knife_edges import Trim, trim_notes, trim_parts
+from moldtools.core.steps.s15_knife_edges import Trim, Trimmed, trim_notes, trim_parts
 from moldtools.core.steps.s03_tbt_part import TBTResult, build_tbt
 from moldtools.core.geometry.tree import CenterlineTree
 
@@ -408,14 +408,14 @@ class PinsStep:
 
 
 def _pins(assembly: AssemblyStep, bolts: BoltsStep, params: DesignParams, previous: dict | None) -> PinsStep:
-    """The knife edges away from the cast cut off (`s15_knife_edges`: only material is taken, so the
+    """The knife edges away from the cast cut off, if asked (`s15_knife_edges`: only material is taken, so the
     removal order holds; before, their faces by a neighbour's would be contact rows), then pins
     (or keys) on every shared parting face, along the pull of the part that comes off first
     (the assembly's order); a pair whose parts did not change keeps its pins."""
     memo = previous["pins"].memo if previous is not None and "pins" in previous else {}
-    trimmed = trim_parts({p.name: p.mesh for p in assembly.parts}, assembly.memo["cavity"].distance,
-                         params.checks.min_mold_feature_mm, memo.setdefault("trims", {}))
     before = {p.name: p.mesh for p in assembly.parts}
+    trimmed = (trim_parts(before, assembly.memo["cavity"].distance, params.checks.min_mold_feature_mm,
+                          memo.setdefault("trims", {})) if params.trim_knife_edges else Trimmed(before, []))
     meshes = {n: m if m is before[n] else printable(n, m) for n, m in trimmed.parts.items()}
     pinned = pin_mold(meshes, {p.name: p.pull.direction for p in assembly.parts}, assembly.report.order,
                       assembly.memo["cavity"].distance, params.pins, params.assembly, memo,

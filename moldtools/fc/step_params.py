@@ -25,7 +25,7 @@ from moldtools.fc.properties import Prop
 OWNERS: dict[str, str] = {
     "simplify_tol_mm": "tree", "wall": "tbt", "tbt": "tbt", "body": "body", "cutting": "cutting_mesh",
     "criticality": "criticality", "clean": "parts", "max_extra_cuts": "parts", "max_unlock_cuts": "parts",
-    "min_extra_part_mm3": "parts", "merge_parts": "pulls",
+    "min_extra_part_mm3": "parts", "merge_parts": "pulls", "trim_knife_edges": "pins",
     "pull": "pulls", "checks": "pulls", "core": "core", "assembly": "pulls", "vents": "vents",
     "pins": "pins",
     # read by no step, only by the report: on the last step, so a change re-runs the least
@@ -84,6 +84,7 @@ TOOLTIPS: dict[str, str] = {
     "max_unlock_cuts": "Most extra cuts made where the parts hold each other (no removal order)",
     "min_extra_part_mm3": "An extra cut must leave both halves at least this big",
     "merge_parts": "Merge neighbouring parts whose union still comes off, keeping the removal order",
+    "trim_knife_edges": "Cut off each part's places thinner than the least mold feature, away from the cast, before the pins",
     "radius_mm": "Branch radius of Eq. 1 for every facet (automatic: the nearest branch's)",
     "facet_tol_mm": "A part face is a cavity facet if it lies this close to the cavity",
     "smoothing_mm": "Normal averaging length of the cavity facets",

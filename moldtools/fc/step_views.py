@@ -207,6 +207,8 @@ def _pins(obj, r, project) -> None:
                       for p in r.report.registered]
     obj.Unregistered = [f"{' '.join(p.parts)}: {p.reason}" for p in r.report.unregistered]
     obj.Unheld = r.report.unheld
+    obj.KnifeEdges = [f"{t.part}: {t.volume_mm3:.1f} mm3 cut ({t.thin_area_mm2:.1f} mm2 thinner before)"
+                      + (f"; {t.note}" if t.note else "") for t in r.trims]
     order = session.result(project, "assembly").report.order
     for part in part_objects(project):
         part.RemovalOrder = order.index(part.PartName) + 1 if part.PartName in order else 0
@@ -278,7 +280,9 @@ VIEWS: dict[str, StepView] = {
         _out("App::PropertyStringList", "Registered",
              "Pairs of parts held by pins (hole in the first) or keys (on the first, in a groove of the second)"),
         _out("App::PropertyStringList", "Unregistered", "Pairs sharing a parting face without a pin or key, and why"),
-        _out("App::PropertyStringList", "Unheld", "Parts no pin or key holds to any neighbour"),
+        _out("App::PropertyStringList", "Unheld", "Parts no pin, key or plate bolt holds to any neighbour"),
+        _out("App::PropertyStringList", "KnifeEdges",
+             "Each part's places thinner than the printer makes, away from the cast, cut off before the pins"),
         _out("App::PropertyStringList", "Written", "Parts whose mesh changed in the last recompute")), _pins,
         "Registration pins (or keys, where it slides along the face) on the shared parting faces, along the pull "
         "of the part that comes off first (paper 3.3.2)"),

@@ -4,9 +4,9 @@ the face's outward normal, to where it leaves the solid; that length is the part
 there. A thin web, a needle or a knife-edged wedge gives short rays; the corner of a box
 does not (its rays run along the other face), which the inscribed-sphere measure would flag.
 
-The rays start at points spread over the faces (`surface_samples`, about one per
-`SAMPLE_MM` square), not at the centroids: a part's planar faces are a few large triangles, and
-a wedge under one corner of a 600 mm2 triangle has no centroid on it.
+`sampled_thickness` starts the rays at points spread over the faces (`surface_samples`, about
+one per `SAMPLE_MM` square), not at the centroids: a part's planar faces are a few large
+triangles, and a wedge under one corner of a 600 mm2 triangle has no centroid on it.
 """
 
 from __future__ import annotations
@@ -99,22 +99,25 @@ def sampled_thickness(mesh: TriMesh, distance: MeshDistance | None = None, spaci
 
 
 def thinnest_place(name: str, mesh: TriMesh, edge_points: np.ndarray, edge_reach_mm: float, feature_mm: float,
-                   patch_mm2: float, samples: RaySamples | None = None) -> Thinnest | None:
+                   patch_mm2: float) -> Thinnest | None:
     """The thinnest place of `mesh` away from `edge_points`: the least thickness that at
     least `patch_mm2` of its surface has (a single sliver face of a boolean, whose normal is
-    noise, is no place), counting only ray starts (`samples`, else `sampled_thickness`) farther
+    noise, is no place), counting only faces of at least 1e-3 mm2 whose centroid is farther
     than `edge_reach_mm` from every edge point (where a cut meets the cavity it leaves a
-    wedge as thin as the cut is oblique: exempt, as the issue has it); None if none counts."""
-    samples = samples or sampled_thickness(mesh)
-    counted = np.isfinite(samples.thickness)
+    wedge as thin as the cut is oblique: exempt, as the issue has it); None if none counts.
+    One ray per face: the checks' measure, cheap on every part of every design; the knife
+    edges' trim (`sampled_thickness`) looks closer, one ray per `SAMPLE_MM` square."""
+    t = ray_thickness(mesh)
+    centroids = mesh.triangles.mean(axis=1)
+    area = 0.5 * np.linalg.norm(mesh.face_normals(normalize=False), axis=1)
+    counted = np.isfinite(t) & (area >= _MIN_FACE_MM2)
     if len(edge_points):
-        near, _ = cKDTree(edge_points).query(samples.points, distance_upper_bound=edge_reach_mm)
+        near, _ = cKDTree(edge_points).query(centroids, distance_upper_bound=edge_reach_mm)
         counted &= ~np.isfinite(near)
     idx = np.flatnonzero(counted)
     if not len(idx):
         return None
-    t, weight = samples.thickness, samples.weights
     idx = idx[np.argsort(t[idx], kind="stable")]
-    k = idx[min(int(np.searchsorted(np.cumsum(weight[idx]), patch_mm2)), len(idx) - 1)]
-    return Thinnest(name, float(t[k]), np.round(samples.points[k], 2).tolist(),
-                    float(weight[idx][t[idx] < feature_mm].sum()), feature_mm)
+    k = idx[min(int(np.searchsorted(np.cumsum(area[idx]), patch_mm2)), len(idx) - 1)]
+    return Thinnest(name, float(t[k]), np.round(centroids[k], 2).tolist(), float(area[idx][t[idx] < feature_mm].sum()),
+                    feature_mm)
