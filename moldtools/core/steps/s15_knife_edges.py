@@ -12,13 +12,15 @@ places through which such a ball cannot roll), only near where a ray across the 
 shorter than the feature (`thickness.sampled_thickness`), and never within the feature of the
 cast's space: the cast stays the TBT part, and silicone cannot reach the trimmed place (it
 is a notch in the mold's outside, or a pocket between two parts that the parting faces around
-it seal from the cavity). After the cut every ray from the new faces crosses a ball at least
+it seal from the cavity). Where the ball rolls, a ray from the new faces crosses it, at least
 the feature wide. Only material is taken away, so a part that came off still comes off and
 no two parts overlap; the main body loses the same volume, so parts and cast still fill it.
 
 The opening is computed on a grid (`_GRID_MM`) in blocks around the thin places only, and
-meshed by marching cubes; a part that the cut would split (a thin neck between two thick
-pieces) is left as it is and stays reported thin.
+meshed by marching cubes. The grid leaves lips a few 0.1 mm thin where the cut meets a face
+tangentially or ends (measured on the sample: 61 of 751 mm2 stay thin away from the cast). A
+block whose cut would split the part (a thin neck between two thick pieces) or come near the
+cast is cut farther from it, then not at all (`trim_part`).
 """
 
 from __future__ import annotations
@@ -34,8 +36,9 @@ from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.thickness import sampled_thickness
 
-# grid of the opening: a fifth of the default feature (1 mm), so the rolled ball's surface is
-# found to ~0.1 mm, the size of a printed layer on the Fortus 450mc (0.127 mm)
+# grid of the opening: a quarter of the default feature (1 mm); the rolled ball's surface is
+# found to about half of it, a printed layer on the Fortus 450mc (0.127 mm). 0.2 mm took 1.6x
+# the time on the sample and left about as much thin
 _GRID_MM = 0.25
 # thin places are grouped into cubes this wide, each opened on a grid of its own: a wedge
 # along a long diagonal edge then costs its length, not the volume of its bounding box
@@ -57,7 +60,7 @@ class Trim:
     volume_mm3: float
     thin_area_mm2: float
     location_mm: list[float]
-    note: str = ""  # why nothing was cut, where a thin place stays
+    note: str = ""  # why a part with thin places was left as it was
 
     def to_dict(self) -> dict:
         return {"part": self.part, "volume_mm3": round(self.volume_mm3, 3), "thin_area_mm2": round(self.thin_area_mm2, 2),
