@@ -69,7 +69,7 @@ def add_design_options(parser: argparse.ArgumentParser) -> list[argparse.Action]
         g.add_argument("--trim-knife-edges", action="store_true",
                        help="cut off each part's places thinner than --min-mold-feature-mm away from the cast "
                             "(wedges where two cuts, or a cut and the box's side, meet at an acute angle), before "
-                            "the pins; off by default: it costs ~30 %% more design time"),
+                            "the pins; off by default: it costs about a quarter more design time"),
         g.add_argument("--allow-failed-checks", action="store_true",
                        help="exit 0 even if a self-check fails (the failures are still printed as errors and in "
                             "report.json); without it such a mold is written and the exit status is 3"),

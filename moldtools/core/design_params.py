@@ -57,7 +57,7 @@ class DesignParams:
     # order kept, are merged (`s13_merge`); off, the parts are those the cuts made
     merge_parts: bool = True
     # the knife edges away from the cast cut off the parts before the pins (`s15_knife_edges`).
-    # Off by default: on the sample at 50k it took 29-33 % of the design's time (each part's
+    # Off by default: on the sample at 50k it added 30.5 s to a 126 s design (each part's
     # opening on a grid, and the booleans) and cut 437 mm3 from 9 parts, their thin area away
     # from the cast (rays shorter than 1 mm, one per 0.25 mm square) from 751 to 61 mm2; what
     # is left are the wedges by the cast and lips of a few 0.1 mm where the cut's grid meets a face

@@ -2,7 +2,7 @@
 
 Where two cutting planes, or a plane and the box's side, meet at an acute angle, the part on
 the acute side ends in a wedge thinner than the printer makes (`min_mold_feature_mm`): on the
-sample, 9 of 10 parts had one, down to 0.04 mm, over up to 200 mm2. A wedge that thin prints
+sample at 50k, all 9 parts had one, down to 0.04 mm, over up to 200 mm2. A wedge that thin prints
 ragged and breaks off when the part is pulled or bolted; a broken-off tip left in the mold is a
 flaw in the next cast. A technician files such edges off; here they are cut off before the
 parts are printed.
