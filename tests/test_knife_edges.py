@@ -38,8 +38,8 @@ def trimmed():
 
 def test_the_knife_edge_is_cut_off_where_thinner_than_the_feature(trimmed):
     wedge, cast, (part, removed, record) = trimmed
-    _, _, before, _ = _thin_places(wedge, MeshDistance(wedge), cast, FEATURE)
-    left, _, after, _ = _thin_places(part, MeshDistance(part), cast, FEATURE)
+    _, before, _ = _thin_places(wedge, MeshDistance(wedge), cast, FEATURE)
+    left, after, _ = _thin_places(part, MeshDistance(part), cast, FEATURE)
     # both faces are thinner than 1 mm within 1 / tan 20 deg = 2.7 mm of the edge, over ~18 mm
     assert before > 2 * 2.5 * 15.0 and record.thin_area_mm2 == pytest.approx(before)
     # what is left thin is by the cast's end of the edge, where cutting would have left the

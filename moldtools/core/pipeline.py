@@ -415,7 +415,7 @@ def _pins(assembly: AssemblyStep, bolts: BoltsStep, params: DesignParams, previo
     memo = previous["pins"].memo if previous is not None and "pins" in previous else {}
     before = {p.name: p.mesh for p in assembly.parts}
     trimmed = (trim_parts(before, assembly.memo["cavity"].distance, params.checks.min_mold_feature_mm,
-                          memo.setdefault("trims", {})) if params.trim_knife_edges else Trimmed(before, []))
+                          memo) if params.trim_knife_edges else Trimmed(before, []))
     meshes = {n: m if m is before[n] else printable(n, m) for n, m in trimmed.parts.items()}
     pinned = pin_mold(meshes, {p.name: p.pull.direction for p in assembly.parts}, assembly.report.order,
                       assembly.memo["cavity"].distance, params.pins, params.assembly, memo,

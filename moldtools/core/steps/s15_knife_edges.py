@@ -35,6 +35,7 @@ from moldtools.core.cancel import checkpoint
 from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.geometry.mesh import TriMesh
 from moldtools.core.geometry.thickness import sampled_thickness
+from moldtools.core.steps.s13_assembly import boxes_near, solid_box
 
 # grid of the opening: a quarter of the default feature (1 mm); the rolled ball's surface is
 # found to about half of it, a printed layer on the Fortus 450mc (0.127 mm). 0.2 mm took 1.6x
@@ -75,9 +76,9 @@ class Trimmed:
 
 
 def _thin_places(mesh: TriMesh, distance: MeshDistance, cavity: MeshDistance, feature_mm: float
-                 ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
-    """(ray starts thinner than the feature, their exits, the area they stand for, the
-    thinnest one's point) farther than the feature from the cast, at both ends."""
+                 ) -> tuple[np.ndarray, float, np.ndarray]:
+    """(ray starts thinner than the feature, the area they stand for, the thinnest one's
+    point) farther than the feature from the cast, at both ends."""
     samples = sampled_thickness(mesh, distance, t_max=feature_mm)
     thin = samples.take(np.isfinite(samples.thickness))
     exits = thin.points - thin.normals(mesh) * thin.thickness[:, None]
@@ -86,7 +87,7 @@ def _thin_places(mesh: TriMesh, distance: MeshDistance, cavity: MeshDistance, fe
         far &= ~np.isfinite(cavity.query(ends, upper_bound=feature_mm)[0])
     thin = thin.take(far)
     where = thin.points[np.argmin(thin.thickness)] if len(thin.points) else np.zeros(3)
-    return thin.points, exits[far], float(thin.weights.sum()), where
+    return thin.points, float(thin.weights.sum()), where
 
 
 def _far_sides(distance: MeshDistance, grid: np.ndarray, shape: tuple[int, int, int], known: np.ndarray,
@@ -150,15 +151,6 @@ def _cutter(points: np.ndarray, distance: MeshDistance, cavity: MeshDistance, fe
     return mesh.to_manifold()
 
 
-def _box(solid: m3d.Manifold) -> tuple[np.ndarray, np.ndarray]:
-    b = solid.bounding_box()
-    return np.array(b[:3]), np.array(b[3:])
-
-
-def _overlap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> bool:
-    return bool(np.all(a[0] <= b[1] + _GRID_MM) and np.all(b[0] <= a[1] + _GRID_MM))
-
-
 def trim_part(name: str, mesh: TriMesh, cavity: MeshDistance, feature_mm: float
               ) -> tuple[TriMesh, m3d.Manifold | None, Trim | None]:
     """`mesh` less its knife edges away from the cast (module docstring): (the part, what was
@@ -171,7 +163,7 @@ def trim_part(name: str, mesh: TriMesh, cavity: MeshDistance, feature_mm: float
     the cast, by the ball's diameter each time, `_TRIES` times, and are then not cut at all."""
     checkpoint()
     distance = MeshDistance(mesh)
-    points, _, area, where = _thin_places(mesh, distance, cavity, feature_mm)
+    points, area, where = _thin_places(mesh, distance, cavity, feature_mm)
     if not len(points):
         return mesh, None, None
     location = np.round(where, 2).tolist()
@@ -198,11 +190,11 @@ def trim_part(name: str, mesh: TriMesh, cavity: MeshDistance, feature_mm: float
         kept = pieces[0]
         removed = solid - kept
         # what was cut off, piece by piece: a piece by the cast, or a part's piece left apart
-        bad = [_box(r) for r in removed.decompose()
+        bad = [solid_box(r) for r in removed.decompose()
                if np.isfinite(cavity.query(TriMesh.from_manifold(r).vertices,
                                            upper_bound=feature_mm - _GRID_MM)[0]).any()]
-        bad += [_box(x) for x in pieces[1:] if x.volume() > _CRUMB_MM3]
-        guilty = [k for k, c in cutters.items() if any(_overlap(_box(c), b) for b in bad)]
+        bad += [solid_box(x) for x in pieces[1:] if x.volume() > _CRUMB_MM3]
+        guilty = [k for k, c in cutters.items() if any(boxes_near(solid_box(c), b, _GRID_MM) for b in bad)]
         if not guilty:
             return TriMesh.from_manifold(kept), removed, Trim(name, solid.volume() - kept.volume(), area, location)
         for k in guilty:
