@@ -220,6 +220,35 @@ def test_upper_bound_and_least(lidc_lumen):
         md.query(pts[:3], upper_bound=-1.0)
 
 
+@pytest.mark.shared_data
+def test_least_of_many_queries_is_exact_wherever_it_lies(lidc_lumen):
+    """A `least` query over thousands first answers every 16th: the least of all stays exact
+    (the same distance, place and face) whether it lies among those or not, and nothing comes
+    back below it."""
+    md = MeshDistance(lidc_lumen)
+    rng = np.random.default_rng(9)
+    for _ in range(12):  # directions: where the traversal's rounding and the reported distance differ
+        vi = rng.integers(0, len(lidc_lumen.vertices), 10_000)
+        pts = lidc_lumen.vertices[vi] + rng.normal(0, 2.0, (10_000, 3))
+        d = rng.normal(size=3)
+        lengths = rng.uniform(0, 6, len(pts))
+        apart = md.segment_query(pts, d, lengths)[0] > 0.3  # no segment through the lumen: no ties at 0
+        pts, lengths = pts[apart], lengths[apart]
+        assert len(pts) > 16 * 256
+        seg = md.segment_query(pts, d, lengths)
+        dist = md.query(pts)
+        for full, ask in ((seg, lambda p, ln: md.segment_query(p, d, ln, least=True)),
+                          (dist, lambda p, ln: md.query(p, least=True))):
+            k = int(np.argmin(full[0]))
+            for at in (0, 5):  # among the first answered (index 0), and not (index 5)
+                order = np.arange(len(pts))
+                order[[at, k]] = order[[k, at]]
+                least = ask(pts[order], lengths[order])
+                assert np.argmin(least[0]) == at and least[0][at] == full[0][k]
+                assert np.array_equal(least[1][at], full[1][k]) and least[-1][at] == full[-1][k]
+                assert np.all(least[0][np.isfinite(least[0])] == full[0][order][np.isfinite(least[0])])
+
+
 def test_segment_distance_exact_on_a_box(box):
     """Segments past a face, an edge and a corner of the box, and through it (analytic)."""
     mesh, half = box

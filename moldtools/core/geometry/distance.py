@@ -25,7 +25,8 @@ so a query farther than that returns inf (face -1) and costs only the few nodes 
 `least`: only the least distance of the set is wanted (and those below `exact_below`); every
 query's bound also drops to the least distance its thread has found so far (never below
 exact_below), so that least distance is exact; which others come back inf depends on the
-threads' shares.
+threads' shares. A large set first answers every 16th of its queries, whose least bounds
+them all (`_seeded_bound`).
 
 Build and traversal are compiled with numba (a dependency of cadquery): per-point tree
 descent in vectorised numpy or a cKDTree needs hundreds of candidate faces per point to
@@ -681,6 +682,29 @@ def across_frame(d: np.ndarray) -> np.ndarray:
     return np.stack([u, np.cross(d, u), d])
 
 
+# a `least` query over more points than this first answers every _SEED_STRIDE-th of them: their
+# least distance bounds the search of all (exact: the least of all is no larger), so the
+# threads start from a bound near the answer instead of from inf (measured on the 200k sample's
+# demolding moves: the segment queries 28 % faster, the same least distances)
+_SEED_STRIDE = 16
+_SEED_MIN = 16 * _SERIAL_MAX
+
+
+def _seeded_bound(upper_bound: float | np.ndarray, n: int, exact_below: float, least_of_some) -> float | np.ndarray:
+    """upper_bound lowered to just above the least distance of every _SEED_STRIDE-th query
+    (`least_of_some(stride_bound)`: that least, inf if none within its bounds), never below
+    exact_below; as given for a query that is not `least` or small."""
+    if n <= _SEED_MIN:
+        return upper_bound
+    some = np.broadcast_to(np.asarray(upper_bound, dtype=np.float64), (n,))[::_SEED_STRIDE]
+    seed = float(least_of_some(some))
+    if not np.isfinite(seed):
+        return upper_bound
+    # faces at the bound are not looked at, and the traversal's squared distance may differ from
+    # the reported one in the last bits: a bound a little above keeps the query that attains it
+    return np.minimum(upper_bound, max(seed * (1.0 + 1e-9) + 1e-12, float(exact_below)))
+
+
 class MeshDistance:
     """Distance queries against one mesh; builds the BVH (and, when first needed, the
     pseudonormals) once, then answers any number of queries exactly."""
@@ -720,6 +744,9 @@ class MeshDistance:
         distance and those below exact_below are sure to be exact (module docstring)."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3) - self._shift
         n = len(p)
+        if least:
+            upper_bound = _seeded_bound(upper_bound, n, exact_below, lambda some: self.query(
+                p[::_SEED_STRIDE] + self._shift, some, True, exact_below)[0].min())
         order = _cell_order(p)
         d2, face, v, w = np.empty(n), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n)
         code = np.empty(n, dtype=np.int8)
@@ -767,6 +794,9 @@ class MeshDistance:
         (n,3), face index (n,)). upper_bound, least and exact_below as for `query`."""
         d, p, lengths, rot, dbox, order = self._segments(starts, direction, lengths)
         n = len(p)
+        if least:
+            upper_bound = _seeded_bound(upper_bound, n, exact_below, lambda some: self.segment_query(
+                p[::_SEED_STRIDE] + self._shift, d, lengths[::_SEED_STRIDE], some, True, exact_below)[0].min())
         d2, face, s, v, w = np.empty(n), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n), np.empty(n)
         _run(_segments_range, _segments_parallel, np.ascontiguousarray(p[order]), np.ascontiguousarray(lengths[order]),
              d, rot, _squared_bounds(upper_bound, n)[order], bool(least), float(exact_below) ** 2, _per_thread(),
