@@ -234,3 +234,14 @@ def test_the_design_does_not_depend_on_where_the_scanner_put_the_patient(moved_a
         assert abs(m1.volume() - m0.volume()) <= m0.area() * 60 * 2 * half_step, a["name"]
         assert np.allclose(m1.bbox()[0] - SCANNER_OFFSET, m0.bbox()[0], atol=1e-3), a["name"]
         assert np.allclose(m1.bbox()[1] - SCANNER_OFFSET, m0.bbox()[1], atol=1e-3), a["name"]
+
+
+def test_a_root_by_hand_is_read_off_the_files_and_sized_with_them(sample):
+    """--root is in the files' coordinates (where a user reads it off the scan), so with
+    --scale 0.6 the same root gives the same tree as found by itself, at 0.6 of the place."""
+    case = load_case(sample["lumen.stl"], sample["centerline.csv"])
+    root_in_file = case.tree.root_point + case.origin_mm
+    small = load_case(sample["lumen.stl"], sample["centerline.csv"], scale=0.6)
+    by_hand = load_case(sample["lumen.stl"], sample["centerline.csv"], scale=0.6, root_mm=tuple(root_in_file))
+    assert by_hand.tree.root_point + by_hand.origin_mm == pytest.approx(0.6 * root_in_file, abs=1e-3)
+    assert by_hand.tree.to_dict() == small.tree.to_dict()

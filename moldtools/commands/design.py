@@ -177,7 +177,8 @@ def add_parser(sub) -> None:
     p.add_argument("--units", choices=["mm", "cm", "m"], default=None, help="units of the input files (default mm)")
     p.add_argument("--scale", type=float, default=1.0,
                    help="size both inputs by this factor about the origin after reading (e.g. 0.6: adult CT to child size)")
-    p.add_argument("--root", default=None, help="override the root (upper trachea end) as X,Y,Z in mm")
+    p.add_argument("--root", default=None, help="override the root (upper trachea end) as X,Y,Z in mm, in the files' coordinates "
+                        "(before --scale)")
     add_centerline_lps(p)
     add_design_options(p)
     p.set_defaults(run=run)

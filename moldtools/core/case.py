@@ -40,7 +40,8 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
     files carry their units. `centerline_lps`: the centerline is in LPS and the lumen in RAS
     (or the reverse, a common mix-up with 3D Slicer): its x and y are negated. `scale` then
     sizes both about the origin (an adult CT made child-sized: about 0.6 for a child of ~110 cm).
-    `root_mm` is in the input's coordinates, as the files are."""
+    `root_mm` is in the input's coordinates, as the files are (read off the scan: it is sized
+    with them)."""
     if not (np.isfinite(scale) and 0.1 <= scale <= 10.0):
         raise InputError(f"scale factor {scale} is outside 0.1-10", path=lumen_path,
                          fix="give --scale 0.6 to make an adult airway child-sized, or leave it out (1)")
@@ -60,7 +61,7 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
     raw = _moved(raw, -origin)
     base = params if params is not None else TreeParams()
     root = root_mm if root_mm is not None else base.root_mm
-    tree_params = TreeParams(base.gap_mm, None if root is None else tuple(np.asarray(root, float) - origin),
+    tree_params = TreeParams(base.gap_mm, None if root is None else tuple(np.asarray(root, float) * scale - origin),
                              base.overlap_factor, base.piece_fraction)
     with input_origin(origin):
         tree = build_tree(raw, lumen, tree_params)
