@@ -14,6 +14,7 @@ from moldtools.gui.view_providers import GENERATION_COLOURS
 
 pytestmark = [pytest.mark.freecad, pytest.mark.gui, pytest.mark.slow]
 ROOT_MM = (-1.3, 171.5, 465.0)  # typed into the panel: near the upper end of the LIDC0066 trachea
+SCALE = 0.6  # typed into the panel: the adult airway made child-sized
 
 
 @pytest.fixture(scope="module")
@@ -23,6 +24,7 @@ def gui(tmp_path_factory):
         "centerline": str(LIDC / "LIDC0066_centerline_mm.vtk"),
         "bad_lumen": str(SHARED / "data" / "bad" / "trachea_patch_open_cm.stl.gz"),
         "root_mm": ROOT_MM,
+        "scale": SCALE,
     }
     return run_freecad("gui_import.py", args, tmp_path_factory.mktemp("fc-gui"), gui=True)
 
@@ -76,8 +78,14 @@ def test_import_through_panel(gui):
     assert (r["objects_after_import"], r["objects_after_undo"]) == (2, 0)  # one undo step; redone after
     v = r["view"]
     assert v["facets"] == 44_316 and v["units"] == "mm"
-    # the root given in the panel (in the file's coordinates; the document holds the design's place)
-    assert np.linalg.norm(np.subtract(v["root"], ROOT_MM)) < 2.0
+    # sized as typed: the lumen's volume by the scale cubed, the root given off the file sized with it
+    # (the root in the file's coordinates times the scale; the document holds the design's place)
+    from moldtools.core.geometry.lumen import load_lumen
+
+    assert v["scale"] == SCALE
+    assert v["volume"] == pytest.approx(SCALE**3 * load_lumen(LIDC / "LIDC0066_airway_gen0-4_mm.stl")[1].volume_mm3,
+                                        rel=1e-6)
+    assert np.linalg.norm(np.subtract(v["root"], np.multiply(ROOT_MM, SCALE))) < 2.0 * SCALE
     assert v["lumen_vp"] == "ViewProviderLumen" and v["centerline_vp"] == "ViewProviderCenterline"
     assert len(v["line_colours"]) == v["edges"]
     expected = {tuple(round(c * 255) for c in GENERATION_COLOURS[g % len(GENERATION_COLOURS)])

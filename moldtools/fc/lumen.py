@@ -1,8 +1,9 @@
 """The Lumen document object: the airway lumen mesh as imported, with its import report.
 
 The mesh is in the design's place (`moldtools.core.geometry.placement`): the file's
-coordinates less `InputOrigin`, as are all MoldTools objects of the project; exports are
-written back at the file's coordinates.
+coordinates (times `Scale`, 1 unless the airway was sized on import) less `InputOrigin`, as are
+all MoldTools objects of the project; exports are written back at the file's coordinates
+(times `Scale`).
 
 A `Mesh::FeaturePython`: the mesh itself is saved in the .FCStd; the properties describe
 it (from `moldtools.core.geometry.lumen.LumenReport`). Module path saved in files: keep it.
@@ -33,12 +34,23 @@ class LumenProxy(StatelessProxy):
              "Where the design's origin lies in the file's coordinates: the objects are shown moved by minus "
              "this (the design does not depend on where the scanner put the patient); exports are written "
              "back at the file's coordinates", read_only=True),
+        Prop("App::PropertyFloat", "Scale", "Lumen",
+             "Size factor applied to the lumen and the centerline about the file's origin on import (0.6: an "
+             "adult CT child-sized); the objects and the exports are the file's coordinates times this",
+             read_only=True),
     )
 
+    def onDocumentRestored(self, obj) -> None:
+        new = "Scale" not in obj.PropertiesList
+        super().onDocumentRestored(obj)
+        if new:  # made now, or a document from before the scale: imported at the file's size
+            obj.Scale = 1.0
 
-def make_lumen(doc, mesh: TriMesh, report, source_file: str, origin_mm=(0.0, 0.0, 0.0), name: str = "Lumen"):
-    """Add a Lumen object holding `mesh` (mm, in the design's place: the file's coordinates
-    less `origin_mm`) and `report` (a `LumenReport`) to `doc`."""
+
+def make_lumen(doc, mesh: TriMesh, report, source_file: str, origin_mm=(0.0, 0.0, 0.0), name: str = "Lumen",
+               scale: float = 1.0):
+    """Add a Lumen object holding `mesh` (mm, in the design's place: the file's coordinates,
+    times `scale`, less `origin_mm`) and `report` (a `LumenReport`) to `doc`."""
     import FreeCAD
 
     obj = doc.addObject("Mesh::FeaturePython", name)
@@ -52,5 +64,6 @@ def make_lumen(doc, mesh: TriMesh, report, source_file: str, origin_mm=(0.0, 0.0
     obj.Watertight = bool(report.watertight)
     obj.Report = json.dumps(report.to_dict())
     obj.InputOrigin = FreeCAD.Vector(*(float(c) for c in origin_mm))
+    obj.Scale = float(scale)
     obj.purgeTouched()
     return obj

@@ -75,12 +75,12 @@ def add_project(doc, lumen, centerline, name: str = "MoldProject", **params):
 
 def make_project(doc, lumen_path: str, centerline_path: str, units: str | None = None,
                  root_mm: tuple[float, float, float] | None = None, name: str = "MoldProject",
-                 centerline_lps: bool = False, **params):
+                 centerline_lps: bool = False, scale: float = 1.0, **params):
     """Import the airway and add its MoldProject (see `add_project`); `doc.recompute()` runs it.
     Bad files or parameters: InputError before anything is added."""
     _checked(params)
     lumen, centerline = make_airway(doc, lumen_path, centerline_path, units=units, root_mm=root_mm,
-                                    centerline_lps=centerline_lps)
+                                    centerline_lps=centerline_lps, scale=scale)
     return add_project(doc, lumen, centerline, name=name, **params)
 
 

@@ -1,5 +1,6 @@
 """Task panel of MoldTools_ImportAirway: the two files, their units, whether the centerline is
-in LPS (x and y negated against an RAS lumen), an optional root point.
+in LPS (x and y negated against an RAS lumen), a size factor (an adult CT made child-sized),
+an optional root point.
 
 OK imports inside one undo transaction through `Gui.doCommand` (so the Python console and
 macros record the call of `moldtools.fc.airway.make_airway`); bad input keeps the panel open
@@ -36,8 +37,19 @@ class ImportAirwayPanel:
         for text, _ in UNIT_CHOICES:
             self.units_combo.addItem(text)
         self.units_combo.setToolTip("Unit of the lumen file; a CSV or VTK centerline (no unit of its own) follows it")
+        self.scale_spin = QtGui.QDoubleSpinBox()
+        self.scale_spin.setObjectName("MoldTools_Scale")
+        # the range load_case accepts; 0.6 sizes an adult CT for a child of ~110 cm
+        self.scale_spin.setRange(0.1, 10.0)
+        self.scale_spin.setDecimals(3)
+        self.scale_spin.setSingleStep(0.05)
+        self.scale_spin.setValue(1.0)
+        self.scale_spin.setToolTip("Size both files by this factor about their origin (0.6: an adult CT "
+                                   "made child-sized; 1: as scanned). The root below is read off the files, "
+                                   "before the scale")
         units = QtGui.QFormLayout()
         units.addRow("Units", self.units_combo)
+        units.addRow("Scale", self.scale_spin)
         layout.addLayout(units)
         self.lps_check = QtGui.QCheckBox("Centerline in LPS (negate x, y)")
         self.lps_check.setObjectName("MoldTools_CenterlineLPS")
@@ -85,19 +97,19 @@ class ImportAirwayPanel:
         return edit
 
     # --- values -------------------------------------------------------------------------
-    def values(self) -> tuple[str, str, str | None, tuple[float, float, float] | None, bool]:
-        """(lumen path, centerline path, units, root_mm, centerline_lps) as entered."""
+    def values(self) -> tuple[str, str, str | None, tuple[float, float, float] | None, bool, float]:
+        """(lumen path, centerline path, units, root_mm, centerline_lps, scale) as entered."""
         units = UNIT_CHOICES[self.units_combo.currentIndex()][1]
         root = tuple(s.value() for s in self.root_spins) if self.root_check.isChecked() else None
         return (self.lumen_edit.text().strip(), self.centerline_edit.text().strip(), units, root,
-                self.lps_check.isChecked())
+                self.lps_check.isChecked(), self.scale_spin.value())
 
     # --- task panel protocol ------------------------------------------------------------
     def getStandardButtons(self):
         return QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Cancel
 
     def accept(self) -> bool:
-        lumen, centerline, units, root, lps = self.values()
+        lumen, centerline, units, root, lps, scale = self.values()
         try:
             if not lumen or not centerline:
                 raise InputError("both files are needed", fix="choose the lumen mesh and the centerline file")
@@ -105,7 +117,7 @@ class ImportAirwayPanel:
             Gui.getMainWindow().statusBar().showMessage("MoldTools: reading and checking the airway ...")
             Gui.updateGui()
             try:
-                import_airway(lumen, centerline, units, root, lps)
+                import_airway(lumen, centerline, units, root, lps, scale)
             finally:
                 QtGui.QApplication.restoreOverrideCursor()
         except (InputError, GeometryError) as exc:
@@ -121,7 +133,8 @@ class ImportAirwayPanel:
 
 
 def import_airway(lumen: str, centerline: str, units: str | None,
-                  root_mm: tuple[float, float, float] | None, centerline_lps: bool = False) -> None:
+                  root_mm: tuple[float, float, float] | None, centerline_lps: bool = False,
+                  scale: float = 1.0) -> None:
     """Create the Lumen and Centerline objects in the active document (a new one if none)
     in one transaction; on any error nothing is left behind and the error propagates."""
     created = App.ActiveDocument is None
@@ -133,7 +146,8 @@ def import_airway(lumen: str, centerline: str, units: str | None,
         Gui.doCommand("import moldtools.fc.airway, moldtools.gui.view_providers")
         Gui.doCommand(
             "_lumen, _centerline = moldtools.fc.airway.make_airway(App.ActiveDocument, "
-            f"{lumen!r}, {centerline!r}, units={units!r}, root_mm={root_mm!r}, centerline_lps={centerline_lps!r})"
+            f"{lumen!r}, {centerline!r}, units={units!r}, root_mm={root_mm!r}, centerline_lps={centerline_lps!r}, "
+            f"scale={scale!r})"
         )
     except Exception:
         doc.abortTransaction()

@@ -76,6 +76,7 @@ def main(args: dict) -> dict:
     mw.findChild(QtGui.QCheckBox, "MoldTools_RootByHand").setChecked(True)
     for axis, value in zip("XYZ", args["root_mm"]):
         mw.findChild(QtGui.QDoubleSpinBox, f"MoldTools_Root{axis}").setValue(value)
+    mw.findChild(QtGui.QDoubleSpinBox, "MoldTools_Scale").setValue(args["scale"])
     t = time.perf_counter()
     out["good_messages"] = click_ok_answering_message_box()
     out["import_seconds"] = time.perf_counter() - t
@@ -100,7 +101,7 @@ def main(args: dict) -> dict:
                 "generations": sorted({b["generation"] for b in json.loads(centerline.TreeJson)["branches"]}),
                 "branch_count": centerline.BranchCount, "tree_json": centerline.TreeJson,
                 "root": list(centerline.Root + lumen.InputOrigin), "units": lumen.Units,
-                "facets": lumen.Mesh.CountFacets}
+                "facets": lumen.Mesh.CountFacets, "scale": lumen.Scale, "volume": lumen.Volume.Value}
 
     out["view"] = view_state(lumen, centerline)
     names = lumen.Name, centerline.Name
