@@ -1,5 +1,5 @@
 """The MoldProject in real freecadcmd, on the sample (60k triangles): build and recompute,
-move one cutting plane, save/close/reopen/recompute, change the wall, export; what each
+move and turn one cutting plane, save/close/reopen/recompute, change the wall, export; what each
 recompute ran, and the parts against the headless design (run_design)."""
 
 from __future__ import annotations
@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fc.freecad_process import run_freecad
@@ -14,6 +15,7 @@ from moldtools.core.io.mesh_io import read_mesh
 
 pytestmark = [pytest.mark.freecad, pytest.mark.slow]
 OFFSET_MM = 1.5
+TILT_DEG = 2.0
 WALL_MM = 2.5
 # objects before the cutting planes: an edit of a plane must not recompute them
 UPSTREAM = {"Lumen", "Centerline", "SimplifiedCenterline", "MainPlane", "TBTPart", "MainBody", "CuttingMesh",
@@ -26,7 +28,7 @@ def fc_run(tmp_path_factory):
 
     files = write_sample(tmp_path_factory.mktemp("sample"), SampleParams(target_triangles=60_000))
     args = {"lumen": str(files["lumen.stl"]), "centerline": str(files["centerline.csv"]),
-            "offset_mm": OFFSET_MM, "wall_mm": WALL_MM}
+            "offset_mm": OFFSET_MM, "tilt_deg": TILT_DEG, "wall_mm": WALL_MM}
     return run_freecad("app_project.py", args, tmp_path_factory.mktemp("fc-project"), timeout_s=900)
 
 
@@ -134,8 +136,15 @@ def test_plane_edit_changes_only_its_side(run):
     assert sum(p["volume"] for p in after.values()) == pytest.approx(run["edited"]["final_body_volume"], rel=1e-3)
     moved = next(p for p in run["edited"]["planes"] if p["name"] == run["moved_plane"]["name"])
     base = next(p for p in run["built"]["planes"] if p["name"] == run["moved_plane"]["name"])
-    shift = sum((a - b) * n for a, b, n in zip(moved["origin"], base["origin"], base["normal"]))
-    assert shift == pytest.approx(OFFSET_MM, abs=1e-9)
+    # turned by the tilt about its critical edge (projected into the plane), then moved by the offset
+    n0, n1 = np.asarray(base["normal"]), np.asarray(moved["normal"])
+    assert np.degrees(np.arccos(np.clip(n0 @ n1, -1.0, 1.0))) == pytest.approx(TILT_DEG, abs=1e-6)
+    edge = np.subtract(base["edge_end"], base["edge_start"])
+    axis = edge - (edge @ n0) * n0
+    assert abs(axis @ n1) < 1e-9 * np.linalg.norm(axis)  # the axis lies in both planes
+    mid = 0.5 * (np.asarray(base["edge_start"]) + np.asarray(base["edge_end"]))
+    axis_point = mid - ((mid - np.asarray(base["origin"])) @ n0) * n0
+    assert (np.asarray(moved["origin"]) - axis_point) @ n1 == pytest.approx(OFFSET_MM, abs=1e-9)
 
 
 def test_save_reopen_recompute_same_parts(run):

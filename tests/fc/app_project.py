@@ -137,11 +137,12 @@ def main(args: dict) -> dict:
     out["build"] = recompute(doc, watch)
     out["built"] = state(doc, project)
 
-    # one theta plane moved 1.5 mm along its normal
+    # one theta plane moved 1.5 mm along its normal and turned 2 deg about its critical edge
     steps = session.step_objects(project)
     plane = next(p for p in steps["parts"].Planes if p.Source == "theta" and p.Splits)
     out["moved_plane"] = {"name": plane.Name, "side": plane.Side, "splits": plane.Splits, "into": list(plane.Into)}
     plane.Offset = args["offset_mm"]
+    plane.Tilt = args["tilt_deg"]
     out["edit"] = recompute(doc, watch)
     out["edited"] = state(doc, project)
 
