@@ -98,6 +98,17 @@ class TriMesh:
         faces = self.faces if np.linalg.det(m[:3, :3]) > 0 else self.faces[:, ::-1]
         return TriMesh(v, faces.copy())
 
+    def derived(self, key, make):
+        """`make()`, computed once per `key` while the mesh's arrays are the ones it was made
+        from (for data read many times and never changed)."""
+        memo = self.__dict__.setdefault("_derived", {})
+        cached = memo.get(key)
+        if cached is not None and cached[0] is self.vertices and cached[1] is self.faces:
+            return cached[2]
+        value = make()
+        memo[key] = (self.vertices, self.faces, value)
+        return value
+
     # --- manifold3d bridge -------------------------------------------------------------
     def to_manifold(self):
         """A `manifold3d.Manifold` in double precision; ValueError if not a valid manifold.

@@ -414,7 +414,9 @@ def check_demold(name: str, part: TriMesh, direction: np.ndarray, lumen: LumenDi
     limit = wall.squeezed_wall_mm - params.demold_tol_mm
     # points that pass beside the cast within limit + report band, moved until they are past it
     reach = limit + params.report_band_mm + lumen.sample_cover_mm
-    x = np.vstack(surface_samples(part, params.sample_mm))
+    # a part is moved along many pulls in the searches; the samples are not changed here (numba
+    # types a read-only array apart, so it is not marked one)
+    x = part.derived(("demold samples", params.sample_mm), lambda: np.vstack(surface_samples(part, params.sample_mm)))
     n_samples = len(x)
     s_end = _ray_ends(lumen.samples, x, across_frame(d), reach)
     keep = s_end > 0
