@@ -685,7 +685,7 @@ def across_frame(d: np.ndarray) -> np.ndarray:
 # a `least` query over more points than this first answers every _SEED_STRIDE-th of them: their
 # least distance bounds the search of all (exact: the least of all is no larger), so the
 # threads start from a bound near the answer instead of from inf (measured on the 200k sample's
-# demolding moves: the segment queries 28 % faster, the same least distances)
+# demolding moves: the segment queries 1.3-1.75x faster, the same least distances)
 _SEED_STRIDE = 16
 _SEED_MIN = 16 * _SERIAL_MAX
 
