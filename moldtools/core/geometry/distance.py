@@ -693,7 +693,7 @@ _SEED_MIN = 16 * _SERIAL_MAX
 def _seeded_bound(upper_bound: float | np.ndarray, n: int, exact_below: float, least_of_some) -> float | np.ndarray:
     """upper_bound lowered to just above the least distance of every _SEED_STRIDE-th query
     (`least_of_some(stride_bound)`: that least, inf if none within its bounds), never below
-    exact_below; as given for a query that is not `least` or small."""
+    exact_below; as given for a small one (the caller's `least` query)."""
     if n <= _SEED_MIN:
         return upper_bound
     some = np.broadcast_to(np.asarray(upper_bound, dtype=np.float64), (n,))[::_SEED_STRIDE]

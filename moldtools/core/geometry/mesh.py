@@ -11,12 +11,17 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
 @dataclass
 class TriMesh:
     """An indexed triangle mesh in millimetres. Its arrays are not changed in place once made
-    (every step makes new ones): the face normals and areas are computed once, on first use
-    (the assembly's contact search asks for them thousands of times), and forgotten when an
-    array is set."""
+    (every step makes new ones): the face normals, the solid and other data made from them are
+    computed once, on first use (the assembly's contact search asks for the normals thousands
+    of times), and made again when an array is set (`derived`)."""
 
     vertices: np.ndarray
     faces: np.ndarray
@@ -24,12 +29,6 @@ class TriMesh:
     def __post_init__(self) -> None:
         self.vertices = np.ascontiguousarray(self.vertices, dtype=np.float64).reshape(-1, 3)
         self.faces = np.ascontiguousarray(self.faces, dtype=np.int64).reshape(-1, 3)
-
-    def __setattr__(self, name: str, value) -> None:
-        super().__setattr__(name, value)
-        if name in ("vertices", "faces"):
-            self.__dict__.pop("_cross", None)
-            self.__dict__.pop("_unit", None)
 
     @property
     def n_faces(self) -> int:
@@ -42,21 +41,13 @@ class TriMesh:
 
     def face_normals(self, normalize: bool = True) -> np.ndarray:
         """(m, 3) face normals: unit, or twice the face's area long (read-only arrays)."""
-        cross = self.__dict__.get("_cross")
-        if cross is None:
-            t = self.triangles
-            cross = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
-            cross.flags.writeable = False
-            self.__dict__["_cross"] = cross
-        if not normalize:
-            return cross
-        unit = self.__dict__.get("_unit")
-        if unit is None:
-            length = np.linalg.norm(cross, axis=1, keepdims=True)
-            unit = cross / np.where(length > 0, length, 1.0)
-            unit.flags.writeable = False
-            self.__dict__["_unit"] = unit
-        return unit
+        cross = self.derived("cross", self._cross)
+        return self.derived("unit", lambda: _read_only(cross / np.maximum(np.linalg.norm(cross, axis=1, keepdims=True),
+                                                                          1e-300))) if normalize else cross
+
+    def _cross(self) -> np.ndarray:
+        t = self.triangles
+        return _read_only(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]))
 
     def face_areas(self) -> np.ndarray:
         return 0.5 * np.linalg.norm(self.face_normals(normalize=False), axis=1)
@@ -100,13 +91,14 @@ class TriMesh:
 
     def derived(self, key, make):
         """`make()`, computed once per `key` while the mesh's arrays are the ones it was made
-        from (for data read many times and never changed)."""
-        memo = self.__dict__.setdefault("_derived", {})
-        cached = memo.get(key)
+        from (for data read many times and never changed; not pickled)."""
+        cached = self.__dict__.get("_derived", {}).get(key)
         if cached is not None and cached[0] is self.vertices and cached[1] is self.faces:
             return cached[2]
-        value = make()
-        memo[key] = (self.vertices, self.faces, value)
+        return self._keep(key, make())
+
+    def _keep(self, key, value):
+        self.__dict__.setdefault("_derived", {})[key] = (self.vertices, self.faces, value)
         return value
 
     # --- manifold3d bridge -------------------------------------------------------------
@@ -119,9 +111,9 @@ class TriMesh:
         arrays are the ones it was made from: building it checks and merges every edge
         (0.1 s at 300k faces), and a design converts each part back and forth many times.
         """
-        cached = self.__dict__.get("_solid")
-        if cached is not None and cached[0] is self.vertices and cached[1] is self.faces:
-            return cached[2]
+        return self.derived("solid", self._solid)
+
+    def _solid(self):
         import manifold3d as m3d
 
         # nanobind wants writable, C-ordered arrays of exactly these dtypes
@@ -133,18 +125,17 @@ class TriMesh:
             solid = m3d.Manifold(mesh)
         except m3d.ManifoldError as exc:  # manifold3d 4 raises where 3.x set a status
             raise ValueError(f"mesh is not a valid manifold: {exc.code}") from exc
-        self.__dict__["_solid"] = (self.vertices, self.faces, solid)
         return solid
 
     @staticmethod
     def from_manifold(solid) -> "TriMesh":
         mesh = solid.to_mesh64()
         out = TriMesh(np.array(mesh.vert_properties[:, :3]), np.array(mesh.tri_verts, dtype=np.int64))
-        out.__dict__["_solid"] = (out.vertices, out.faces, solid)
+        out._keep("solid", solid)
         return out
 
     def __getstate__(self) -> dict:
-        return {"vertices": self.vertices, "faces": self.faces}  # the solid is a cache, not state
+        return {"vertices": self.vertices, "faces": self.faces}  # the solid and `derived` are caches, not state
 
 
 def box_centre(solid) -> np.ndarray:
