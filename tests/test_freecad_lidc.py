@@ -36,8 +36,9 @@ def test_no_traceback(fc_run):
 def test_imported_child_sized(run):
     lumen = run["lumen"]
     assert lumen["scale"] == 0.6
+    # the mesh FreeCAD holds (float32) and the reported volume: the file's, sized by 0.6 cubed
+    assert lumen["mesh_volume"] == pytest.approx(0.6**3 * lumen["file_volume"], rel=1e-4)
     assert lumen["volume"] == pytest.approx(0.6**3 * lumen["file_volume"], rel=1e-6)
-    assert lumen["mesh_volume"] == pytest.approx(lumen["volume"], rel=1e-4)  # FreeCAD's mesh, float32
 
 
 def test_every_part_comes_off_the_cast_and_the_parts_fill_the_body(run):
