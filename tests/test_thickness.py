@@ -36,7 +36,7 @@ def test_rays_leave_a_box_where_its_walls_are(n):
 
 def test_a_thin_slab_is_as_thin_as_it_is_and_a_block_is_not_thin_at_its_edges():
     slab = TriMesh.from_manifold(_box((20.0, 20.0, 0.4)))
-    t = ray_thickness(slab)
+    t = ray_thickness(slab)[0]
     big = np.abs(slab.face_normals()[:, 2]) > 0.99
     assert np.allclose(t[big], 0.4, atol=1e-9) and np.allclose(t[~big], 20.0, atol=1e-9)
     thin = thinnest_place("slab", slab, np.zeros((0, 3)), 1.0, 1.0, 0.25)
@@ -57,3 +57,29 @@ def test_a_fin_is_found_unless_it_stands_by_the_cavity_edge():
     edge = np.array([[x, y, z] for x in (-0.15, 0.15) for y in np.linspace(-4, 4, 33) for z in np.linspace(5, 10, 21)])
     exempt = thinnest_place("part", part, edge, 1.0, 1.0, 0.25)
     assert exempt.thickness_mm > 4.0 and exempt.thinner_area_mm2 == 0.0
+
+
+def _prism(angle_deg: float, length: float = 20.0) -> TriMesh:
+    """A bar 10 mm x 3 mm ending in one corner of `angle_deg` (its others 90 deg and obtuse),
+    extruded `length` along z, its faces cut into triangles of ~0.1 mm (the checks shoot one
+    ray per face)."""
+    tan = np.tan(np.radians(angle_deg))
+    outline = [(0.0, 0.0), (10.0, 0.0), (10.0, 3.0), (3.0 / tan, 3.0)]
+    return TriMesh.from_manifold(m3d.Manifold.extrude(m3d.CrossSection([outline]), length).refine_to_length(0.1))
+
+
+@pytest.mark.parametrize("angle,thin", [(80.0, False), (70.0, False), (45.0, True), (20.0, True)])
+def test_a_corner_is_thin_only_if_sharper_than_its_road_allows(angle, thin):
+    """A corner's rays within one road (half the 1 mm feature) of its edge are the corner's own
+    tip; past it a wedge is thinner than the feature only if its angle is under atan(2) = 63.4
+    deg: a 45 deg wedge is under 1 mm over 1 mm from its edge, a 20 deg one over 2.7 mm."""
+    wedge = _prism(angle)
+    place = thinnest_place("wedge", wedge, np.zeros((0, 3)), 1.0, 1.0, 0.25)
+    tan = np.tan(np.radians(angle))
+    if thin:
+        # the band past the road, on both faces of the corner: between 0.5 mm and 1 / tan(a)
+        band = 2 * 20.0 * (1.0 / tan - 0.5)
+        assert 0.5 * tan <= place.thickness_mm < 1.0
+        assert place.thinner_area_mm2 == pytest.approx(band, rel=0.25)
+    else:
+        assert place.thinner_area_mm2 == 0.0 and place.thickness_mm >= 1.0

@@ -9,8 +9,8 @@ parts are printed.
 
 What is cut is the part less its opening by a ball of the feature's diameter (the part's
 places through which such a ball cannot roll), only near where a ray across the part is
-shorter than the feature (`thickness.sampled_thickness`), and never within the feature of the
-cast's space: the cast stays the TBT part, and silicone cannot reach the trimmed place (it
+shorter than the feature farther than a road from a corner (`thickness.beyond_corner`), and
+never within the feature of the cast's space: the cast stays the TBT part, and silicone cannot reach the trimmed place (it
 is a notch in the mold's outside, or a pocket between two parts that the parting faces around
 it seal from the cavity). Where the ball rolls, a ray from the new faces crosses it, at least
 the feature wide. Only material is taken away, so a part that came off still comes off and
@@ -77,10 +77,9 @@ class Trimmed:
 
 def _thin_places(mesh: TriMesh, distance: MeshDistance, cavity: MeshDistance, feature_mm: float
                  ) -> tuple[np.ndarray, float, np.ndarray]:
-    """(ray starts thinner than the feature, the area they stand for, the thinnest one's
-    point) farther than the feature from the cast, at both ends."""
-    samples = sampled_thickness(mesh, distance, t_max=feature_mm)
-    thin = samples.take(np.isfinite(samples.thickness))
+    """(ray starts thinner than the feature past a corner's road, the area they stand for, the
+    thinnest one's point) farther than the feature from the cast, at both ends."""
+    thin = sampled_thickness(mesh, distance, t_max=feature_mm).thin(mesh, feature_mm)
     exits = thin.points - thin.normals(mesh) * thin.thickness[:, None]
     far = np.ones(len(thin.points), dtype=bool)
     for ends in (thin.points, exits):
