@@ -71,6 +71,15 @@ def test_bad_input_message_box(gui):
 
 
 @pytest.mark.shared_data
+def test_import_cancelled_while_reading(gui):
+    """OK shows a progress dialog while the files are read and checked; its Cancel imports
+    nothing (no document made) and leaves the panel open with the files as typed."""
+    c = gui.result["import_cancel"]
+    assert c["label"] and "reading and checking the files" in c["label"]
+    assert c["documents"] == [] and c["dialog_open"] and "import cancelled" in c["status"]
+
+
+@pytest.mark.shared_data
 def test_import_through_panel(gui):
     r = gui.result
     assert r["good_messages"] == [] and not r["dialog_open_after_good"]

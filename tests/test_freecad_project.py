@@ -203,3 +203,17 @@ def test_core_plate_and_disk_are_part_shapes(run):
         assert plate["volume"] == pytest.approx(shapes["plate_mesh_volume"], rel=1e-3)
         assert disk["volume"] == pytest.approx(shapes["disk_mesh_volume"], rel=1e-3)
         assert plate["faces"] > 6 + 4  # the box, the basin's faces, the holes' walls
+
+
+def test_pins_and_bolt_holes_are_part_shapes(run):
+    """The registration pins and keys, and the bolts' holes (tapped in the parts, clear through
+    the plate), are exact Part cylinders of the project, one solid each, of the design's
+    sizes; kept through save and reopen."""
+    for stage in ("built", "reopened"):
+        shapes = run[stage]["core_shapes"]
+        pins, bolts = shapes["MoldTools::Pins"], shapes["MoldTools::BoltHoles"]
+        for s in (pins, bolts):
+            assert s["type"] == "Part::Feature" and s["valid"] and not s["touched"]
+        assert shapes["pin_volumes"] and len(shapes["bolt_hole_volumes"]) >= 2
+        assert pins["volumes"] == pytest.approx(shapes["pin_volumes"], rel=1e-6)
+        assert bolts["volumes"] == pytest.approx(shapes["bolt_hole_volumes"], rel=1e-6)

@@ -39,8 +39,16 @@ def test_toolbar_in_procedure_order(gui):
                                  "Cutting planes", "Mold parts", "Core", "Finishing", "Assembly check",
                                  "Export"][:len(r["toolbar"][:10])]
     assert {"Run all steps", "Explode", "Export"} <= set(r["toolbar"])
+    assert r["toolbar_shown"] == len(r["toolbar"])  # on a row of its own, every button (the README's picture)
     assert all(r["toolbar_icons"])
     assert all(len(t) > 20 for t in r["tooltips"].values())
+
+
+def test_the_inputs_cannot_be_moved_away_from_each_other(gui):
+    """FreeCAD's Transform edit is refused on the lumen and the centerline, and their
+    placements are read-only: the centerline cannot drift off its lumen."""
+    for label, state in gui.result["inputs_locked"].items():
+        assert not state["edit"] and "ReadOnly" in state["placement"], label
 
 
 def test_commands_greyed_out_until_inputs_exist(gui):
@@ -58,6 +66,17 @@ def test_panels_open_cancel_accept(gui):
         assert s["opened"] and s["closed_on_cancel"] and s["unchanged_on_cancel"], s["command"]
         assert s["closed_on_ok"] and all(s["results"].values()), s["command"]
         assert s["undo"] and s["undo"][0] != "", s["command"]  # one undo step named for it
+
+
+def test_a_step_shows_its_results_and_apply_previews_them(gui):
+    """OK shows what the step made (the main plane, the box, the cutting mesh are hidden
+    until their step runs); Apply runs the step with the panel open, Cancel then undoes it."""
+    for s in gui.result["steps"]:
+        assert all(s["shown"].values()), (s["command"], s["shown"])
+    a, c = gui.result["apply"], gui.result["apply_cancelled"]
+    assert a["open"] and a["restamped"] and a["status"] == "" and a["shown"]
+    assert c["closed"] and c["same"] and c["stamp_back"] and c["disk"] == pytest.approx(a["disk"] - 1.0)
+    assert c["touched"] == []
 
 
 def test_panels_fit_the_combo_view(gui):
@@ -104,14 +123,27 @@ def test_explode_moves_parts_along_their_pulls(gui):
         if np.linalg.norm(pull) > 0:
             assert np.linalg.norm(off) > 1.0
             assert off @ pull / np.linalg.norm(off) == pytest.approx(1.0, abs=1e-5)  # along the pull
+    # farther the later the part comes off in the assembly check's order (1, 2, ...)
+    order = r["removal_order"]
+    assert sorted(order.values()) == list(range(1, len(order) + 1))
+    by_order = sorted(order, key=order.get)
+    distances = [np.linalg.norm(r["exploded"][n]) for n in by_order if np.linalg.norm(r["pulls"][n]) > 0]
+    assert distances == sorted(distances) and distances[0] < distances[-1]
     assert all(np.allclose(v, 0) for v in r["unexploded"].values())
     assert r["parts_unchanged_by_explode"]
 
 
 def test_export_files(gui):
-    files = gui.result["export_files"]
-    assert {"mold.3mf", "report.json", "core.stl", "tbt_part.stl"} <= set(files)
-    assert {f"part_{n}.stl" for n in gui.result["parts"]} <= set(files)
+    """Export with the first part unticked and tessellated STEP chosen: every other part's
+    STL and STEP, the core's, the assembly's, the 3MF and the report; nothing of the part
+    left out."""
+    r = gui.result
+    files, out = set(r["export_files"]), r["export_left_out"]
+    assert r["export_listed"] == list(r["parts"]) + ["core"] and r["export_panel_width"] <= COMBO_VIEW_PX
+    assert {"mold.3mf", "report.json", "core.stl", "tbt_part.stl", "core.step", "assembly.step"} <= files
+    kept = set(r["parts"]) - {out}
+    assert {f"part_{n}.stl" for n in kept} | {f"part_{n}.step" for n in kept} <= files
+    assert f"part_{out}.stl" not in files and f"part_{out}.step" not in files
 
 
 def _pixels(path: str) -> np.ndarray:
@@ -130,7 +162,7 @@ def test_plane_dragged_in_the_view(gui):
     """A press, moves and a release on the plane's dragger (the viewer's own event path):
     the plane turns about its critical edge and the parts it cuts are made again."""
     r = gui.result
-    assert r["drag_editor"] == "PlaneDragger" and r["drag_editor_after"]
+    assert r["drag_editor"] == "PlaneDragger"
     offset, tilt = r["drag_values"]
     assert abs(tilt) > 0.5 or abs(offset) > 0.1
     before, after = (np.array(v) for v in r["drag_normals"])
@@ -139,6 +171,34 @@ def test_plane_dragged_in_the_view(gui):
         assert angle == pytest.approx(abs(tilt), abs=1e-6)  # the normal turned by the tilt
     assert r["drag_changed"]  # the parts it cuts were made again
     assert r["drag_undo"] == ["Move cutting plane"] and r["drag_touched"] == []
+
+
+def test_the_plane_edit_panel(gui):
+    """The plane in edit has its task panel: what it splits, the dragged values shown; an
+    offset typed and applied moves it; disabled it cuts nothing (its halves are one), enabled
+    again the parts are those it made before; Close ends the edit, the draggers gone."""
+    r = gui.result
+    at_open, after = r["panel_at_open"], r["panel_after_drag"]
+    assert at_open is not None and at_open["width"] <= COMBO_VIEW_PX
+    assert "splits " in at_open["splits"] and " into " in at_open["splits"]
+    assert at_open["enabled"] and after["enabled"]
+    # shown as FreeCAD shows quantities (2 decimals by default)
+    assert [after["offset"], after["tilt"]] == pytest.approx(r["plane_after_drag"], abs=0.006)
+    typed = r["typed"]
+    assert typed["offset"] == pytest.approx(typed["target"], abs=1e-9) and typed["fields"]["offset"] == typed["offset"]
+    assert typed["tilt"] == r["plane_after_drag"][1]  # not typed: kept to the bit, not as shown
+    assert typed["changed"] and typed["undo"] == ["Move cutting plane"] and typed["splits"]
+    off = r["disabled"]
+    # it cuts nothing: the two halves it made are not both there
+    assert not off["enabled"] and len(off["into_before"]) == 2
+    cut_before, cut_after = off["cut"]
+    assert set(off["into_before"]) <= set(cut_before) and not set(off["into_before"]) <= set(cut_after)
+    assert off["fields"]["splits"].endswith("disabled: it cuts nothing") and off["undo"] == ["Move cutting plane"]
+    again = r["enabled_again"]
+    typed_volumes, again_volumes = again["volumes"]
+    assert again["enabled"] and sorted(again_volumes) == sorted(typed_volumes)  # the parts it made before
+    assert all(again_volumes[n] == pytest.approx(v, rel=1e-6) for n, v in typed_volumes.items())
+    assert r["panel_closed"] and r["drag_editor_after"] and r["plane_touched"] == []
 
 
 def test_drag_preview_is_the_split_of_the_part_it_splits(gui):

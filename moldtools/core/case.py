@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from moldtools.core.cancel import checkpoint
 from moldtools.core.steps.s01_centerline_tree import TreeParams, build_tree
 from moldtools.core.errors import InputError
 from moldtools.core.io.centerline_io import RawCenterline, read_centerline
@@ -46,7 +47,9 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
         raise InputError(f"scale factor {scale} is outside 0.1-10", path=lumen_path,
                          fix="give --scale 0.6 to make an adult airway child-sized, or leave it out (1)")
     lumen, report = load_lumen(lumen_path, units)
+    checkpoint()  # a Cancel while the files are read (the workbench's import) stops here
     raw = read_centerline(centerline_path)
+    checkpoint()
     if report.scale != 1.0 and Path(centerline_path).name.lower().endswith(_UNITLESS):
         raw = _scaled(raw, report.scale)
     if centerline_lps:
@@ -63,6 +66,7 @@ def load_case(lumen_path: str | Path, centerline_path: str | Path, units: str | 
     root = root_mm if root_mm is not None else base.root_mm
     tree_params = TreeParams(base.gap_mm, None if root is None else tuple(np.asarray(root, float) * scale - origin),
                              base.overlap_factor, base.piece_fraction)
+    checkpoint()
     with input_origin(origin):
         tree = build_tree(raw, lumen, tree_params)
     # the tree as its JSON form holds it (points to 1e-6 mm), as FreeCAD's Centerline object

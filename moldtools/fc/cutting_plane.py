@@ -20,7 +20,7 @@ import numpy as np
 
 from moldtools.core.steps.s06_criticality import CriticalEdge
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord
-from moldtools.fc.properties import Prop, StatelessProxy
+from moldtools.fc.properties import Prop, StatelessProxy, fresh_name
 from moldtools.fc.shapes import square
 from moldtools.fc.view_hooks import attach_view
 
@@ -156,7 +156,7 @@ def set_base(obj, rec: PlaneRecord, edge: CriticalEdge | None, main_normal: np.n
 
 def new_plane(doc, project):
     """A new CuttingPlane object of `project` (its record set with `set_base`)."""
-    obj = doc.addObject("Part::FeaturePython", "CuttingPlane")
+    obj = doc.addObject("Part::FeaturePython", fresh_name(doc, "CuttingPlane"))
     CuttingPlaneProxy(obj)
     attach_view(obj)
     project.addObject(obj)
@@ -171,6 +171,7 @@ def sync_planes(holder, project, records: list[PlaneRecord], edges: list[Critica
     (a user's plane survives a new plan). The objects are recomputed here and left
     untouched, so this may run during the document's recompute."""
     doc = holder.Document
+    project_touched = "Touched" in project.State  # see mold_part.sync_parts
     by_edge = {(e.branch, e.edge): e for e in edges}
     existing = list(holder.Planes)
     kept = [p for p in existing[len(records):] if p.Source in keep]
@@ -192,6 +193,8 @@ def sync_planes(holder, project, records: list[PlaneRecord], edges: list[Critica
     for obj in gone:
         project.removeObject(obj)
         doc.removeObject(obj.Name)
+    if not project_touched:
+        project.purgeTouched()
 
 
 def plane_label(i: int, rec: PlaneRecord) -> str:

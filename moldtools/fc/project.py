@@ -101,14 +101,17 @@ def project_result(project) -> DesignResult:
     return design_result(steps, dict(session.seconds(project)))
 
 
-def export_project(project, outdir: str | Path, picture: bool = True) -> dict[str, Path]:
+def export_project(project, outdir: str | Path, picture: bool = True, step: str | None = None,
+                   only: list[str] | None = None) -> dict[str, Path]:
     """Write the project's design to `outdir` exactly as `moldtools design` does (STL per
-    part, core, TBT part, mold.3mf, report.json, picture); returns the files written. A
-    project with a step in error raises InputError naming it."""
+    part, core, TBT part, mold.3mf, report.json, picture; `step` "tessellated" or "brep": the
+    STEP files too, as its --step and --step-brep); `only`: the parts (and "core") to write,
+    None for all; returns the files written. A project with a step in error raises
+    InputError naming it."""
     from moldtools.core.io.design_output import write_design
 
     failed = [o for o in session.step_objects(project).values() if o.Status]
     if failed:
         raise InputError(f"step {failed[0].Label} failed: {failed[0].Status}",
                          fix="correct its parameters and recompute before exporting")
-    return write_design(outdir, project_result(project), picture=picture)
+    return write_design(outdir, project_result(project), picture=picture, step=step, only=only)

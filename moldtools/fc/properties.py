@@ -72,3 +72,19 @@ class StatelessProxy(Stateless):
         ensure_properties(obj, self.PROPERTIES)
         if "Placement" in obj.PropertiesList:
             obj.setEditorMode("Placement", 1)
+
+
+# per document: the highest number given to a name of each base in this session
+_NUMBERED: dict[tuple[str, str], int] = {}
+
+
+def fresh_name(doc, base: str) -> str:
+    """A name `base`NNN never used in `doc` this session: FreeCAD removes an object removed
+    during a recompute only later, by its name, and then takes a new object given that name
+    with it (measured on 0.20: a part made again after its plane was disabled and enabled
+    vanished with the recompute that made it)."""
+    key = (doc.Name, base)
+    used = [int(o.Name[len(base):]) for o in doc.Objects if o.Name.startswith(base) and o.Name[len(base):].isdigit()]
+    n = max(used + [_NUMBERED.get(key, 0)]) + 1
+    _NUMBERED[key] = n
+    return f"{base}{n:03d}"

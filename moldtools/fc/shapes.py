@@ -1,4 +1,4 @@
-"""Small Part shapes drawn for the steps: a square of a plane, line segments."""
+"""Small Part shapes drawn for the steps: a square of a plane, line segments, cylinders."""
 
 from __future__ import annotations
 
@@ -41,3 +41,19 @@ def segments(pairs: list[tuple[np.ndarray, np.ndarray]]):
     edges = [Part.makeLine(FreeCAD.Vector(*np.asarray(a, float).tolist()), FreeCAD.Vector(*np.asarray(b, float).tolist()))
              for a, b in pairs if np.linalg.norm(np.subtract(b, a)) > 1e-9]
     return Part.makeCompound(edges) if edges else Part.Shape()
+
+
+def cylinders(axes: list[tuple[np.ndarray, np.ndarray, float]]):
+    """A compound of solid cylinders, each (start, end, radius) of its axis (a null shape when
+    there are none): pins, keys, bolt holes as exact solids."""
+    import FreeCAD
+    import Part
+
+    solids = []
+    for start, end, radius in axes:
+        axis = np.subtract(end, start)
+        length = float(np.linalg.norm(axis))
+        if length > 1e-9 and radius > 0:
+            solids.append(Part.makeCylinder(float(radius), length, FreeCAD.Vector(*np.asarray(start, float).tolist()),
+                                            FreeCAD.Vector(*(axis / length).tolist())))
+    return Part.makeCompound(solids) if solids else Part.Shape()

@@ -13,6 +13,8 @@ keep it.
 
 from __future__ import annotations
 
+import time
+
 from moldtools.core.errors import GeometryError, InputError
 from moldtools.fc import session
 from moldtools.fc.properties import Prop, Stateless, ensure_properties
@@ -96,11 +98,34 @@ class StepProxy(Stateless):
             obj.ResultStamp = ""  # no result: later steps wait, none uses an old one
             FreeCAD.Console.PrintError(f"MoldTools {obj.Label}: {obj.Status}\n")
             return
+        except Exception as exc:  # noqa: BLE001 - a fault of ours (or of memory): one message, the details in a file
+            obj.Status = f"internal error ({type(exc).__name__}: {exc}); {error_log(obj.Label)}"
+            obj.ResultStamp = ""
+            FreeCAD.Console.PrintError(f"MoldTools {obj.Label}: {obj.Status}\n")
+            return
         obj.ResultStamp = stamp
         obj.Seconds = entry.seconds
         FreeCAD.Console.PrintMessage(f"MoldTools: {obj.Label} done in {entry.seconds:.1f} s\n")
         obj.Status = ""
         obj.Warnings = _warnings(entry.result)
+
+
+def error_log(what: str) -> str:
+    """The traceback of the exception being handled appended to MoldTools-errors.log in
+    FreeCAD's user folder (not to the Report view: a user is shown one message); returns the
+    sentence that points there."""
+    import traceback
+    from pathlib import Path
+
+    import FreeCAD
+
+    path = Path(FreeCAD.getUserAppDataDir()) / "MoldTools-errors.log"
+    try:
+        with path.open("a", encoding="utf-8") as log:
+            log.write(f"--- {time.strftime('%Y-%m-%d %H:%M:%S')} {what}\n{traceback.format_exc()}\n")
+    except OSError:
+        return "its details could not be written: please report the message"
+    return f"the details are in {path}: please report them"
 
 
 def make_step(doc, project, step_name: str, inputs: list):

@@ -163,11 +163,14 @@ def _shape_object(project, kind: str, label: str, shape):
     """The project's Part::Feature of `kind` (its ObjectType; made if missing) set to `shape`."""
     obj = next((o for o in project.Group if getattr(o, "ObjectType", "") == kind), None)
     if obj is None:
+        touched = "Touched" in project.State  # made during the recompute: the group left as it was
         obj = project.Document.addObject("Part::Feature", label)
         obj.addProperty("App::PropertyString", "ObjectType", "Base", "MoldTools object type")
         obj.setEditorMode("ObjectType", 2)
         obj.ObjectType, obj.Label = kind, label
         project.addObject(obj)
+        if not touched:
+            project.purgeTouched()
     obj.Shape = shape
     obj.purgeTouched()
     return obj
@@ -201,6 +204,7 @@ def _pins(obj, r, project) -> None:
     are the MoldPart objects, written here, where they are final."""
     from moldtools.fc import session
     from moldtools.fc.mold_part import part_objects, sync_parts
+    from moldtools.fc.shapes import cylinders
 
     obj.Written = sync_parts(obj, project, r.parts)
     obj.Registered = [" ".join(p.parts) + (f": {len(p.pins)} pins" if p.pins else f": {len(p.keys)} keys")
@@ -209,9 +213,30 @@ def _pins(obj, r, project) -> None:
     obj.Unheld = r.report.unheld
     obj.KnifeEdges = [f"{t.part}: {t.volume_mm3:.1f} mm3 cut ({t.thin_area_mm2:.1f} mm2 thinner before)"
                       + (f"; {t.note}" if t.note else "") for t in r.trims]
+    # the pins on their parts and the keys, as exact solids (their holes and grooves are in the parts)
+    pins = [(pin.point + pin.base_mm * pin.axis, pin.point + pin.tip_mm * pin.axis, pin.radius_mm)
+            for pair in r.report.pairs for pin in pair.pins + pair.keys]
+    _shape_object(project, "MoldTools::Pins", "RegistrationPins", cylinders(pins))
     order = session.result(project, "assembly").report.order
     for part in part_objects(project):
         part.RemovalOrder = order.index(part.PartName) + 1 if part.PartName in order else 0
+
+
+def _bolts(obj, r, project) -> None:
+    """The bolts' holes as exact solids: the clearance hole through the core's plate and the
+    tapped hole below it into the parts, along the plate's normal (the main frame's z)."""
+    from moldtools.fc import session
+    from moldtools.fc.shapes import cylinders
+    from moldtools.fc.step_params import params_from_objects
+
+    obj.Summary = _summary(r)
+    frame = session.result(project, "frame")
+    up = frame.to_world(np.array([0.0, 0.0, 1.0])) - frame.to_world(np.zeros(3))
+    params = params_from_objects(session.step_objects(project))
+    core, plate = params.core, params.body.plate_thickness_mm
+    holes = [axis for bolt in r.bolts for axis in ((bolt.at - bolt.depth_mm * up, bolt.at, core.bolt_tap_mm / 2),
+                                                     (bolt.at, bolt.at + plate * up, core.bolt_clearance_mm / 2))]
+    _shape_object(project, "MoldTools::BoltHoles", "BoltHoles", cylinders(holes))
 
 
 def _checks(obj, r, project) -> None:
@@ -286,6 +311,9 @@ VIEWS: dict[str, StepView] = {
         _out("App::PropertyStringList", "Written", "Parts whose mesh changed in the last recompute")), _pins,
         "Registration pins (or keys, where it slides along the face) on the shared parting faces, along the pull "
         "of the part that comes off first (paper 3.3.2)"),
+    "bolts": StepView("Bolts", "App::FeaturePython", (
+        _out("App::PropertyString", "Summary", "Result (JSON)"),), _bolts,
+        "The bolts' tapped holes in the parts under the core plate (paper 3.4); BoltHoles draws them"),
     "checks": StepView("Checks", "App::FeaturePython", (
         _out("App::PropertyBool", "Passed", "Every check passed"),
         _out("App::PropertyStringList", "Failures", "Checks that failed")), _checks,

@@ -2,18 +2,23 @@
 in LPS (x and y negated against an RAS lumen), a size factor (an adult CT made child-sized),
 an optional root point.
 
-OK imports inside one undo transaction through `Gui.doCommand` (so the Python console and
-macros record the call of `moldtools.fc.airway.make_airway`); bad input keeps the panel open
-and shows the InputError's message (which file, what is wrong, how to fix it).
+OK first reads and checks the files in a worker thread, with a progress dialog and Cancel
+(`moldtools.gui.progress`; cancelled, nothing is imported and the panel stays), then imports
+inside one undo transaction through `Gui.doCommand` (so the Python console and macros record
+the call of `moldtools.fc.airway.make_airway`, which takes the files as read); bad input
+keeps the panel open and shows the InputError's message (which file, what is wrong, how to
+fix it).
 """
 
 from __future__ import annotations
 
 import FreeCAD as App
 import FreeCADGui as Gui
-from PySide import QtCore, QtGui
+from PySide import QtGui
 
 from moldtools.core.errors import GeometryError, InputError
+from moldtools.fc.airway import preload
+from moldtools.gui.progress import cancellable
 
 LUMEN_FILTER = "Lumen meshes (*.stl *.obj *.ply *.stl.gz *.obj.gz *.ply.gz);;All files (*)"
 PANEL_WIDTH = 250  # FreeCAD's default combo view is 264 px wide, margins included
@@ -113,13 +118,18 @@ class ImportAirwayPanel:
         try:
             if not lumen or not centerline:
                 raise InputError("both files are needed", fix="choose the lumen mesh and the centerline file")
-            QtGui.QApplication.setOverrideCursor(QtCore.Qt.WaitCursor)  # the import takes seconds
             Gui.getMainWindow().statusBar().showMessage("MoldTools: reading and checking the airway ...")
-            Gui.updateGui()
-            try:
-                import_airway(lumen, centerline, units, root, lps, scale)
-            finally:
-                QtGui.QApplication.restoreOverrideCursor()
+            # the files are read and checked in a worker thread (seconds for a big scan), with
+            # a progress dialog and Cancel; the objects are then made from what it read
+            with cancellable("Import airway") as run:
+                try:
+                    run("reading and checking the files", lambda: preload(lumen, centerline, units, root, lps, scale))
+                except KeyboardInterrupt:
+                    pass  # run.cancelled says so
+            if run.cancelled:
+                Gui.getMainWindow().statusBar().showMessage("MoldTools: import cancelled; nothing imported", 10000)
+                return False  # the panel stays, its fields as typed
+            import_airway(lumen, centerline, units, root, lps, scale)
         except (InputError, GeometryError) as exc:
             text = exc.message() if isinstance(exc, InputError) else str(exc)
             QtGui.QMessageBox.critical(self.form, "MoldTools: cannot import", text)

@@ -36,31 +36,42 @@ class PlaneDragger:
 
     def __init__(self, obj, view) -> None:
         self.obj, self.view = obj, view
-        rec = edited_record(obj)
-        point, axis = tilt_axis(obj, base_record(obj))
         # drawn a tenth of the plane's size: big enough to grab, small beside the airway
         self.scale = max(obj.Size.Value / 10.0, 1.0)
-        self.start = (obj.Offset.Value, obj.Tilt.Value)
         self.open = False
         self.preview, self.timings = None, {}
+        self.panel = None  # the PlaneEditPanel showing this edit, told of each commit
         self.root = coin.SoSeparator()
         self.root.setName(NODE_NAME)  # findable in the scene (a test checks it is gone after)
         self.move = coin.SoTranslate1Dragger()  # along its local x
         self.turn = coin.SoRotateDiscDragger()  # about its local z
-        for dragger, at, frm, to in ((self.move, rec.origin, (1, 0, 0), rec.normal), (self.turn, point, (0, 0, 1), axis)):
+        self.places = []
+        for dragger in (self.move, self.turn):
             sep = coin.SoSeparator()
             place = coin.SoTransform()
-            place.translation = tuple(map(float, at))
-            place.rotation = _rotation(frm, to)
             place.scaleFactor = (self.scale,) * 3
             sep.addChild(place)
             sep.addChild(dragger)
             self.root.addChild(sep)
+            self.places.append(place)
+        self.place()
         self.handles = []
         for dragger in (self.move, self.turn):
             for kind, call in (("addMotionCallback", self.moved), ("addFinishCallback", self.finished)):
                 self.handles.append((dragger, kind, view.addDraggerCallback(dragger, kind, call)))
         view.getSceneGraph().addChild(self.root)
+
+    def place(self) -> None:
+        """The draggers where the plane now stands, at rest: the arrow at its origin along its
+        normal, the disc on its tilt axis; their moves count from its Offset and Tilt."""
+        rec = edited_record(self.obj)
+        point, axis = tilt_axis(self.obj, base_record(self.obj))
+        self.start = (self.obj.Offset.Value, self.obj.Tilt.Value)
+        for place, at, frm, to in zip(self.places, (rec.origin, point), ((1, 0, 0), (0, 0, 1)), (rec.normal, axis)):
+            place.translation = tuple(map(float, at))
+            place.rotation = _rotation(frm, to)
+        self.move.translation = (0.0, 0.0, 0.0)
+        self.turn.rotation = coin.SbRotation()
 
     def values(self) -> tuple[float, float]:
         """(Offset mm, Tilt deg) the draggers stand for."""
@@ -71,26 +82,39 @@ class PlaneDragger:
 
     def moved(self, dragger=None) -> None:
         """Preview: the plane alone follows (the parts wait for the finish)."""
-        if not self.open:
-            open_edit(self.obj.Document, "Move cutting plane")
-            self.open = True
+        self._open()
         self.obj.Offset, self.obj.Tilt = self.values()
         self.obj.recompute()
 
+    def _open(self) -> None:
+        if not self.open:
+            open_edit(self.obj.Document, "Move cutting plane")
+            self.open = True
+
     def finished(self, dragger=None) -> None:
-        """Commit: first the preview of the split the plane now makes of the part it splits
-        (drawn at once), then the parts it cuts made again and checked (one undo step);
-        the status bar says which is on. `timings` (s from the release): preview shown,
-        parts updated; `preview`: the SplitPreview shown (None if the plane split nothing)."""
+        """The drag's release: the plane where the draggers stand, committed (`commit`)."""
+        offset, tilt = self.values()
+        self.commit(offset, tilt, bool(self.obj.Enabled))
+
+    def commit(self, offset: float, tilt: float, enabled: bool) -> bool:
+        """The plane at `offset` mm and `tilt` deg, cutting or not (`enabled`), set through
+        Gui.doCommand (a macro replays it); first the preview of the split it now makes of
+        the part it splits (drawn at once), then the parts it cuts made again and checked
+        (one undo step); the status bar says which is on. `timings` (s from the start):
+        preview shown, parts updated; `preview`: the SplitPreview shown (None if the plane
+        split nothing). False if the recompute was cancelled (the plane back as it was)."""
         start = time.perf_counter()
-        self.moved()
+        self._open()
+        Gui.doCommand(f"_plane = App.ActiveDocument.getObject({self.obj.Name!r})")
+        Gui.doCommand(f"_plane.Offset, _plane.Tilt, _plane.Enabled = '{offset!r} mm', '{tilt!r} deg', {enabled!r}")
+        Gui.doCommand("_plane.recompute()")
         doc = self.obj.Document
         bar = Gui.getMainWindow().statusBar()
         project = project_of(self.obj)
-        self.preview = split_preview(self.obj)
+        self.preview = split_preview(self.obj) if enabled else None
         shown = SplitPreviewView(self.view, self.preview, project) if self.preview is not None else None
         what = (f"preview of {self.preview.part} split by {self.obj.Label}" if shown is not None
-                else f"{self.obj.Label} moved (it split no part)")
+                else f"{self.obj.Label} {'moved' if enabled else 'disabled'} (it splits no part)")
         bar.showMessage(f"MoldTools: {what}; recomputing the parts and the checks ...")
         self.view.redraw()
         Gui.updateGui()
@@ -104,13 +128,17 @@ class PlaneDragger:
             if shown is not None:
                 shown.remove()
         self.open = False
+        self.place()
+        if self.panel is not None:
+            self.panel.refresh()
         if not done:
-            return
+            return False
         doc.commitTransaction()
         self.timings["parts_s"] = time.perf_counter() - start
         checks = step_objects(project).get("checks")
         verdict = "" if checks is None else "; checks passed" if checks.Passed else "; checks FAILED"
         bar.showMessage(f"MoldTools: parts updated in {self.timings['parts_s']:.1f} s{verdict}", 10000)
+        return True
 
     def remove(self) -> None:
         """Callbacks first, then the nodes (see the module docstring)."""

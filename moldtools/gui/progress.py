@@ -116,17 +116,24 @@ def recompute(doc, title: str, command: str = "App.ActiveDocument.recompute()") 
     and return False (the caller's edit is undone with it). The touched states the abort
     leaves are cleared but for the objects touched when the edit began (`open_edit`; without
     it, those touched when this recompute began): nothing is recomputed after a Cancel."""
-    before = _TOUCHED_AT_OPEN.get(doc.Name)
-    if before is None:
-        before = touched_names(doc)
+    if doc.Name not in _TOUCHED_AT_OPEN:
+        _TOUCHED_AT_OPEN[doc.Name] = touched_names(doc)
     with cancellable(title) as run:
         Gui.doCommand(command)
     if run.cancelled:
-        doc.abortTransaction()
-        _TOUCHED_AT_OPEN.pop(doc.Name, None)
-        for obj in doc.Objects:
-            if obj.Name not in before and ("Touched" in obj.State or "Invalid" in obj.State):
-                obj.purgeTouched()
+        abort_edit(doc)
         Gui.getMainWindow().statusBar().showMessage(f"MoldTools: {title} cancelled; the document is as it was",
                                                     10000)
     return not run.cancelled
+
+
+def abort_edit(doc) -> None:
+    """`doc.abortTransaction()`, and the touched states it leaves cleared but for the objects
+    touched when the edit began (`open_edit`): nothing is recomputed after a Cancel."""
+    before = _TOUCHED_AT_OPEN.pop(doc.Name, None)
+    doc.abortTransaction()
+    if before is None:
+        return
+    for obj in doc.Objects:
+        if obj.Name not in before and ("Touched" in obj.State or "Invalid" in obj.State):
+            obj.purgeTouched()

@@ -1,12 +1,13 @@
 """Task panel of a procedure step: its parameters as quantity spin boxes, OK runs it.
 
 The panel opens an undo transaction (the MoldProject is made in it if the document has
-none); OK writes the changed parameters and recomputes the step's objects (and what they
-need) through `Gui.doCommand`, so it replays as a macro, then commits: one undo step. The
-recompute shows a progress dialog with Cancel (`moldtools.gui.progress`): cancelled, the
-transaction is aborted and the panel closes.
-Cancel aborts the transaction: the document is as it was. A step that fails keeps the
-panel open with its one-line message (also in the Report view).
+none). Apply writes the changed parameters and recomputes the step's objects (and what they
+need) through `Gui.doCommand`, so it replays as a macro, and shows the step's results in the
+3D view: the preview, the panel still open to change a parameter and Apply again. OK does
+the same and commits: one undo step. The recompute shows a progress dialog with Cancel
+(`moldtools.gui.progress`): cancelled, the transaction is aborted and the panel closes.
+Cancel aborts the transaction: the document is as it was, previews and all. A step that
+fails keeps the panel open with its one-line message (also in the Report view).
 """
 
 from __future__ import annotations
@@ -17,13 +18,16 @@ from PySide import QtGui
 
 from moldtools.fc.session import step_objects
 from moldtools.fc.step_params import ParamField, fields_of
-from moldtools.gui.progress import open_edit, recompute
+from moldtools.gui.progress import abort_edit, open_edit, recompute
 from moldtools.gui.step_commands import ProcedureStep, active_project, airway_objects
 
 # Gui::QuantitySpinBox unit of a property type (the value is shown and typed with it)
 UNITS = {"App::PropertyLength": "mm", "App::PropertyAngle": "deg", "App::PropertyVolume": "mm^3",
          "App::PropertyArea": "mm^2"}
 PANEL_WIDTH = 250  # fits FreeCAD's default 264 px combo view with its margins
+# steps whose results stand around the airway (the main plane, the box, the cutting mesh):
+# shown while their own step is looked at, hidden when another's is, not to hide it
+_CONTEXT = ("frame", "body", "cutting_mesh")
 
 
 def ensure_project_command(doc) -> None:
@@ -92,6 +96,7 @@ class StepPanel:
     def __init__(self, step: ProcedureStep) -> None:
         self.step = step
         self.doc = App.ActiveDocument
+        self.cancelled = False  # a recompute of this panel was cancelled (the panel closed)
         open_edit(self.doc, step.text)
         ensure_project_command(self.doc)
         self.project = active_project(self.doc)
@@ -134,9 +139,13 @@ class StepPanel:
         self.form.setMaximumWidth(PANEL_WIDTH)
 
     def getStandardButtons(self):
-        return QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Cancel
+        return QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Apply | QtGui.QDialogButtonBox.Cancel
 
-    def accept(self) -> bool:
+    def clicked(self, button) -> None:
+        if int(button) == int(QtGui.QDialogButtonBox.Apply):  # FreeCAD passes the button as a number
+            self.apply()
+
+    def _write_parameters(self) -> None:
         for field, obj, spin, auto in self.widgets:
             if auto is not None and auto.isChecked() != getattr(obj, field.auto_prop):
                 Gui.doCommand(f"App.ActiveDocument.getObject({obj.Name!r}).{field.auto_prop} = {auto.isChecked()!r}")
@@ -146,23 +155,40 @@ class StepPanel:
             if value != _current(obj, field):
                 text = f"'{value} {UNITS[field.type]}'" if field.type in UNITS else repr(value)
                 Gui.doCommand(f"App.ActiveDocument.getObject({obj.Name!r}).{field.prop} = {text}")
+
+    def apply(self) -> bool:
+        """Preview: the parameters written and the step run, its results shown in the view,
+        the panel left open (all in its transaction: Cancel undoes it). False if it failed
+        (its message in the panel) or was cancelled (the panel closes, nothing changed)."""
+        self._write_parameters()
         targets = [self.objects[s] for s in self.step.steps if s in self.objects]
         Gui.getMainWindow().statusBar().showMessage(f"MoldTools: running {self.step.text} ...")
         names = ", ".join(f"App.ActiveDocument.getObject({o.Name!r})" for o in targets)
         if not recompute(self.doc, self.step.text, f"App.ActiveDocument.recompute([{names}])"):
+            self.cancelled = True
             Gui.Control.closeDialog()  # cancelled: the transaction is aborted, edits and all
-            return True
+            return False
         errors = report_errors(self.project)
         if errors:
             self.error.setText(errors[0])  # the panel stays open: correct the parameter, OK again
             Gui.getMainWindow().statusBar().showMessage(f"MoldTools: {errors[0]}")
             return False
+        self.error.setText("")
+        for name, obj in self.objects.items():  # the step's results are what to look at now
+            if obj.ViewObject is not None and (obj in targets or name in _CONTEXT):
+                obj.ViewObject.Visibility = obj in targets
         Gui.getMainWindow().statusBar().showMessage(f"MoldTools: {self.step.text} done", 5000)
+        return True
+
+    def accept(self) -> bool:
+        """Apply, then one undo step; the panel stays open on an error."""
+        if not self.apply():
+            return self.cancelled
         self.doc.commitTransaction()
         Gui.Control.closeDialog()
         return True
 
     def reject(self) -> bool:
-        self.doc.abortTransaction()
+        abort_edit(self.doc)  # what OK or Apply ran, and what the parameters touched, undone
         Gui.Control.closeDialog()
         return True

@@ -200,15 +200,26 @@ class ViewProviderCuttingPlane(_StatelessViewProvider):
 
         from moldtools.gui.plane_dragger import PlaneDragger
 
+        from moldtools.gui.plane_panel import PlaneEditPanel
+
+        if Gui.Control.activeDialog():  # another step's panel is open: finish that first
+            Gui.getMainWindow().statusBar().showMessage(
+                "MoldTools: close the open task panel (OK or Cancel) before editing a cutting plane", 10000)
+            return False
         self.editor = PlaneDragger(vobj.Object, Gui.ActiveDocument.ActiveView)
         vobj.Selectable = False  # the face lies on the draggers: let them be picked
+        Gui.Control.showDialog(PlaneEditPanel(vobj.Object, self.editor))
         return True
 
     def unsetEdit(self, vobj, mode: int = 0) -> bool:
+        import FreeCADGui as Gui
+
         if getattr(self, "editor", None) is not None:
             self.editor.remove()
             self.editor = None
             vobj.Selectable = True
+            if Gui.Control.activeDialog():
+                Gui.Control.closeDialog()  # the edit ended elsewhere (another object's edit, a script)
         return True
 
 

@@ -5,6 +5,7 @@ recompute ran (a document observer) and what the parts are after each stage."""
 from __future__ import annotations
 
 import json
+import math
 import time
 
 import harness
@@ -99,6 +100,20 @@ def core_shapes(project) -> dict:
             out[kind] = {"type": o.TypeId, "volume": o.Shape.Volume, "valid": o.Shape.isValid(),
                          "solids": len(o.Shape.Solids), "faces": len(o.Shape.Faces),
                          "touched": "Touched" in o.State}
+        if kind in ("MoldTools::Pins", "MoldTools::BoltHoles"):
+            out[kind] = {"type": o.TypeId, "volumes": sorted(x.Volume for x in o.Shape.Solids),
+                         "valid": o.Shape.isNull() or o.Shape.isValid(), "touched": "Touched" in o.State}
+    # the pins' and the bolt holes' cylinders as the design has them: volumes pi r^2 length
+    pins = session.result(project, "pins").report.pairs
+    out["pin_volumes"] = sorted(math.pi * p.radius_mm**2 * (p.tip_mm - p.base_mm)
+                                for pair in pins for p in pair.pins + pair.keys)
+    from moldtools.fc.step_params import params_from_objects
+
+    params = params_from_objects(session.step_objects(project))
+    out["bolt_hole_volumes"] = sorted(
+        v for b in session.result(project, "bolts").bolts
+        for v in (math.pi * (params.core.bolt_tap_mm / 2) ** 2 * b.depth_mm,
+                  math.pi * (params.core.bolt_clearance_mm / 2) ** 2 * params.body.plate_thickness_mm))
     features = session.result(project, "core").features
     plate = session.result(project, "body").plate_gross.to_manifold()
     out["plate_mesh_volume"] = (plate - features.basin - features.plate_holes).volume()

@@ -71,7 +71,28 @@ def main(args: dict) -> dict:
     out["dialog_open_after_bad"] = bool(Gui.Control.activeDialog())
     out["documents_after_bad"] = sorted(App.listDocuments())
 
+    # Cancel in the progress dialog while the files are read: nothing imported, the panel stays
     lumen_edit.setText(args["lumen"])
+    cancelled: dict = {}
+
+    def cancel_progress() -> None:
+        shown = [d for d in mw.findChildren(QtGui.QProgressDialog)
+                 if d.objectName() == "MoldTools_Progress" and d.isVisible()]
+        if shown:
+            cancelled["label"] = shown[0].labelText()
+            shown[0].cancel()
+        elif len(cancelled.setdefault("polls", [])) < 500:
+            cancelled["polls"].append(1)
+            QtCore.QTimer.singleShot(10, cancel_progress)
+
+    QtCore.QTimer.singleShot(10, cancel_progress)
+    t = time.perf_counter()
+    ok_button.click()
+    Gui.updateGui()
+    out["import_cancel"] = {"label": cancelled.get("label"), "seconds": time.perf_counter() - t,
+                            "documents": sorted(App.listDocuments()), "dialog_open": bool(Gui.Control.activeDialog()),
+                            "status": mw.statusBar().currentMessage()}
+
     mw.findChild(QtGui.QComboBox, "MoldTools_Units").setCurrentIndex(1)  # explicit "mm"
     mw.findChild(QtGui.QCheckBox, "MoldTools_RootByHand").setChecked(True)
     for axis, value in zip("XYZ", args["root_mm"]):

@@ -50,6 +50,7 @@ def drag_plane(doc, project, view, shot, lumen) -> dict:
     Gui.updateGui()
     nodes_in_edit = edit_nodes()
     editor = plane.ViewObject.Proxy.editor
+    panel_at_open = _plane_panel_fields()
     out["drag_editor"] = type(editor).__name__
     o, n = np.array(list(plane.Origin)), np.array(list(plane.Normal))
     # from the rotate disc (around the edge, beside the plane) half a dragger away
@@ -64,9 +65,6 @@ def drag_plane(doc, project, view, shot, lumen) -> dict:
     lumen.ViewObject.Visibility = True  # the plane in its airway, the draggers still on
     out["edit_shot"] = shot("plane_edited")
     lumen.ViewObject.Visibility = False
-    Gui.ActiveDocument.resetEdit()
-    Gui.updateGui()
-    out["drag_editor_after"] = plane.ViewObject.Proxy.editor is None
     parts = part_objects(project)
     out["drag_changed"] = sorted(p.PartName for p in parts if digests.get(p.PartName) != p.Digest)
     out["drag_undo"] = list(doc.UndoNames)[:1]
@@ -85,9 +83,87 @@ def drag_plane(doc, project, view, shot, lumen) -> dict:
             # signed distances of each half's vertices to the plane as dragged: (min, max)
             "sides": [[float(d.min()), float(d.max())] for d in (rec.signed_distance(h.vertices)
                                                                  for h in preview.halves)]}
-    out["preview_timings"] = editor.timings
+    out["preview_timings"] = dict(editor.timings)
+    out.update(plane_panel(doc, project, plane, panel_at_open))
+    Gui.updateGui()
+    out["drag_editor_after"] = plane.ViewObject.Proxy.editor is None
     out["scene_nodes"] = [nodes_before_edit, nodes_in_edit, edit_nodes()]  # preview and draggers gone after
 
+    return out
+
+
+def _plane_panel_fields() -> dict | None:
+    """The open plane panel's fields (None if no plane panel is open)."""
+    import FreeCADGui as Gui
+    from PySide import QtGui
+
+    panel = Gui.getMainWindow().findChild(QtGui.QWidget, "MoldTools_PlanePanel")
+    if panel is None or not panel.isVisible() or not Gui.Control.activeDialog():
+        return None
+    return {"splits": panel.findChild(QtGui.QLabel, "MoldTools_PlaneSplits").text(),
+            "offset": float(panel.findChild(QtGui.QWidget, "MoldTools_PlaneOffset").property("rawValue")),
+            "tilt": float(panel.findChild(QtGui.QWidget, "MoldTools_PlaneTilt").property("rawValue")),
+            "enabled": panel.findChild(QtGui.QCheckBox, "MoldTools_PlaneEnabled").isChecked(),
+            "width": panel.minimumSizeHint().width()}
+
+
+def _panel_button(which):
+    import FreeCADGui as Gui
+    from PySide import QtGui
+
+    box = next(b for b in Gui.getMainWindow().findChildren(QtGui.QDialogButtonBox)
+               if b.isVisible() and b.button(QtGui.QDialogButtonBox.Apply) is not None)
+    return box.button(which)
+
+
+def plane_panel(doc, project, plane, at_open) -> dict:
+    """The plane's edit panel, as a user uses it after the drag: it shows the dragged values;
+    an offset typed and applied moves the plane (the parts made again, one undo step); the
+    plane disabled and applied cuts nothing (a part fewer), enabled again gives the parts
+    it had; Close ends the edit."""
+    import FreeCADGui as Gui
+    from PySide import QtGui
+
+    from moldtools.fc.mold_part import part_objects
+
+    def parts() -> dict:
+        return {p.PartName: p.Digest for p in part_objects(project)}
+
+    def apply() -> None:
+        _panel_button(QtGui.QDialogButtonBox.Apply).click()
+        Gui.updateGui()
+
+    panel = Gui.getMainWindow().findChild(QtGui.QWidget, "MoldTools_PlanePanel")
+    out: dict = {"panel_at_open": at_open, "panel_after_drag": _plane_panel_fields(),
+                 "plane_after_drag": [plane.Offset.Value, plane.Tilt.Value]}
+    before = parts()
+    target = plane.Offset.Value + 0.7
+    panel.findChild(QtGui.QWidget, "MoldTools_PlaneOffset").setProperty("rawValue", target)
+    apply()
+    typed = parts()
+    volumes = {p.PartName: p.Volume.Value for p in part_objects(project)}
+    out["typed"] = {"target": target, "offset": plane.Offset.Value, "tilt": plane.Tilt.Value, "undo": list(doc.UndoNames)[:1],
+                    "changed": sorted(n for n in typed if before.get(n) != typed[n]), "splits": plane.Splits,
+                    "fields": _plane_panel_fields()}
+    from moldtools.fc import session
+
+    def as_cut() -> list[str]:  # the parts as the planes cut them, before any merge
+        return sorted(session.result(project, "pulls").unmerged)
+
+    into, cut_before = list(plane.Into), as_cut()
+    panel.findChild(QtGui.QCheckBox, "MoldTools_PlaneEnabled").setChecked(False)
+    apply()
+    out["disabled"] = {"enabled": plane.Enabled, "parts": [len(typed), len(parts())], "fields": _plane_panel_fields(),
+                       "undo": list(doc.UndoNames)[:1], "into_before": into, "splits": plane.Splits,
+                       "cut": [cut_before, as_cut()]}
+    panel.findChild(QtGui.QCheckBox, "MoldTools_PlaneEnabled").setChecked(True)
+    apply()
+    out["enabled_again"] = {"enabled": plane.Enabled, "volumes": [volumes, {p.PartName: p.Volume.Value
+                                                                           for p in part_objects(project)}]}
+    _panel_button(QtGui.QDialogButtonBox.Close).click()
+    Gui.updateGui()
+    out["panel_closed"] = _plane_panel_fields() is None and not Gui.Control.activeDialog()
+    out["plane_touched"] = [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]
     return out
 
 

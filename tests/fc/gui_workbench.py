@@ -14,7 +14,7 @@ import harness
 def main(args: dict) -> dict:
     import FreeCAD as App
     import FreeCADGui as Gui
-    from PySide import QtGui
+    from PySide import QtCore, QtGui
 
     out: dict = {"freecad_version": App.Version()[:3], "steps": []}
     mw = Gui.getMainWindow()
@@ -60,6 +60,12 @@ def main(args: dict) -> dict:
     out["active_after_import"] = {n: Gui.Command.get(n).isActive() for n in names}
     lumen = doc.Objects[0]
     lumen.ViewObject.Transparency = 80  # see through it in the screenshots
+    # the inputs stay where they are: no Transform dragger on the centerline or the lumen, their
+    # placements read-only in the property view
+    centerline = next(o for o in doc.Objects if getattr(o, "ObjectType", "") == "MoldTools::Centerline")
+    out["inputs_locked"] = {o.Label: {"edit": bool(Gui.ActiveDocument.setEdit(o, 1)) or bool(Gui.ActiveDocument.getInEdit()),
+                                      "placement": list(o.getEditorMode("Placement"))} for o in (lumen, centerline)}
+    Gui.ActiveDocument.resetEdit()
 
     for step in procedure():
         entry = {"command": step.command, "active_before": Gui.Command.get(step.command).isActive()}
@@ -88,6 +94,7 @@ def main(args: dict) -> dict:
         objs = step_objects(project)
         entry["results"] = {s: bool(objs[s].ResultStamp) and not objs[s].Status for s in step.steps}
         entry["later_results"] = [s for s, o in objs.items() if o.ResultStamp and s not in step.steps]
+        entry["shown"] = {s: objs[s].ViewObject.Visibility for s in step.steps}
         entry["undo"] = list(doc.UndoNames)[:1]
         entry["shot"] = shot(f"step_{step.name}")
         out["steps"].append(entry)
@@ -109,6 +116,28 @@ def main(args: dict) -> dict:
     out["after_bad"] = {"squeezed": objs["tbt"].SqueezedWall.Value, "status": [o.Status for o in objs.values()],
                         "touched": [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]}
 
+    # Apply: the step run and shown with the panel open; Cancel then undoes it
+    tbt = objs["tbt"]
+    before = state(doc)
+    stamp = tbt.ResultStamp
+    Gui.runCommand("MoldTools_TBTPart")
+    Gui.updateGui()
+    panel = mw.findChild(QtGui.QWidget, "MoldTools_TBTPartPanel")
+    panel.findChild(QtGui.QWidget, "MoldTools_DiskThickness").setProperty("rawValue", tbt.DiskThickness.Value + 1.0)
+    box = next(b for b in mw.findChildren(QtGui.QDialogButtonBox)
+               if b.isVisible() and b.button(QtGui.QDialogButtonBox.Apply) is not None)
+    box.button(QtGui.QDialogButtonBox.Apply).click()
+    Gui.updateGui()
+    out["apply"] = {"open": bool(Gui.Control.activeDialog()), "restamped": tbt.ResultStamp != stamp,
+                    "status": tbt.Status, "shown": tbt.ViewObject.Visibility,
+                    "disk": tbt.DiskThickness.Value}
+    buttons()[1].click()  # Cancel
+    Gui.updateGui()
+    doc.recompute()
+    out["apply_cancelled"] = {"closed": not Gui.Control.activeDialog(), "same": state(doc) == before,
+                              "stamp_back": tbt.ResultStamp == stamp, "disk": tbt.DiskThickness.Value,
+                              "touched": [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]}
+
     t = time.perf_counter()
     Gui.runCommand("MoldTools_RunAll")
     Gui.updateGui()
@@ -125,7 +154,14 @@ def main(args: dict) -> dict:
             o.ViewObject.Visibility = o.Name in shown
     out["shot_critical"] = shot("critical_edges")
     out["shot_toolbar"] = f"{args['tmp']}/toolbar.png"
+    # on a row of its own, so every button shows (beside other toolbars it ends in a chevron)
+    mw.addToolBarBreak(QtCore.Qt.TopToolBarArea)
+    mw.addToolBar(QtCore.Qt.TopToolBarArea, toolbar)
+    toolbar.show()
+    Gui.updateGui()
     toolbar.grab().save(out["shot_toolbar"])
+    out["toolbar_shown"] = sum(1 for a in toolbar.actions() if toolbar.widgetForAction(a) is not None
+                               and toolbar.widgetForAction(a).isVisible())
 
     parts = part_objects(project)
     out["part_vps"] = sorted({type(p.ViewObject.Proxy).__name__ for p in parts})
@@ -138,6 +174,7 @@ def main(args: dict) -> dict:
     Gui.updateGui()
     out["exploded"] = {p.PartName: list(p.ViewObject.Proxy.exploded()) for p in parts}
     out["pulls"] = {p.PartName: list(p.PullDirection) for p in parts}
+    out["removal_order"] = {p.PartName: p.RemovalOrder for p in parts}
     out["shot_exploded"] = shot("exploded")
     Gui.runCommand("MoldTools_Explode")
     out["unexploded"] = {p.PartName: list(p.ViewObject.Proxy.exploded()) for p in parts}
@@ -147,6 +184,13 @@ def main(args: dict) -> dict:
     Gui.updateGui()
     folder = f"{args['tmp']}/export"
     mw.findChild(QtGui.QLineEdit, "MoldTools_ExportFolder").setText(folder)
+    listed = mw.findChild(QtGui.QListWidget, "MoldTools_ExportParts")
+    out["export_listed"] = [listed.item(i).text() for i in range(listed.count())]
+    listed.item(0).setCheckState(QtCore.Qt.Unchecked)  # the first part left out
+    out["export_left_out"] = listed.item(0).text()
+    combo = mw.findChild(QtGui.QComboBox, "MoldTools_ExportStep")
+    combo.setCurrentIndex(1)  # tessellated STEP
+    out["export_panel_width"] = combo.parent().minimumSizeHint().width()
     buttons()[0].click()
     Gui.updateGui()
     out["export_files"] = sorted(os.listdir(folder)) if os.path.isdir(folder) else []

@@ -4,11 +4,11 @@ report.json, the pictures and report.html."""
 from __future__ import annotations
 
 import json
+from collections.abc import Collection
 from pathlib import Path
 
-
 from moldtools.core.design import DesignResult
-from moldtools.core.errors import GeometryError
+from moldtools.core.errors import GeometryError, InputError
 from moldtools.core.geometry.exploded import assembled_view, exploded_view, planes_view
 from moldtools.core.io.mesh_io import read_mesh, write_stl
 from moldtools.core.io.report_html import write_report_html
@@ -22,7 +22,7 @@ from moldtools.core.geometry.render import write_png
 
 
 def write_design(outdir: str | Path, result: DesignResult, picture: bool = True,
-                 step: str | None = None) -> dict[str, Path]:
+                 step: str | None = None, only: Collection[str] | None = None) -> dict[str, Path]:
     """Write one binary STL per part (`part_<name>.stl`), `core.stl`, `tbt_part.stl`, one
     `mold.3mf` with every part and the core (named, mm), `report.json`, the pictures
     (`exploded.png`, `assembled.png`, `cutting_planes.png`; not with picture=False) and
@@ -32,9 +32,20 @@ def write_design(outdir: str | Path, result: DesignResult, picture: bool = True,
     Every solid is checked watertight before anything is written, and read back and checked
     again after (watertight, same volume); the folder is replaced all-or-nothing. A design
     that failed its checks is written too (for inspection), with the failures in report.json:
-    callers must look at `result.checks.passed`.
+    callers must look at `result.checks.passed`. `only`: the parts (and "core") to write, the
+    others left out of the files and the 3MF (the report still has them all, without a file);
+    InputError for a name the design does not have.
     """
-    made = {p.name: p.mesh for p in result.parts} | {"core": result.core.core, "tbt_part": result.tbt.part}
+    made = {p.name: p.mesh for p in result.parts} | {"core": result.core.core}
+    if only is not None:
+        unknown = sorted(set(only) - set(made))
+        if unknown:
+            raise InputError(f"no part named {', '.join(unknown)} in the design (it has {', '.join(made)})",
+                             fix="choose among the design's parts and core")
+        made = {n: m for n, m in made.items() if n in only}
+        if not made:
+            raise InputError("no part chosen to write", fix="choose at least one part or the core")
+    made["tbt_part"] = result.tbt.part  # the cast: what every part is made for
     # back where the input has the airway, and float32-exact there (a float32 step at the
     # scanner's coordinates may be coarser than at the design's, where the steps made them so);
     # printable checks each is watertight as its STL reads (GeometryError, nothing written)
