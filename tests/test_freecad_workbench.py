@@ -108,6 +108,16 @@ def test_bad_parameter_one_message(gui):
     assert not any(r["after_bad"]["status"]) and r["after_bad"]["touched"] == []
 
 
+def test_critical_edges_red_and_labelled(gui):
+    """The critical edges are drawn red, one label each in the view, giving its theta and
+    threshold (Eq. 1) as the Criticality object holds them."""
+    c = gui.result["critical"]
+    assert c["colour"] == pytest.approx([1.0, 0.0, 0.0]) and c["count"] > 0 and c["edges"] == c["count"]
+    assert len(c["labels"]) == c["count"]
+    for label, theta, low in zip(c["labels"], c["thetas"], c["mins"]):
+        assert f"{theta:.1f}" in label and f"{low:.1f}" in label, label
+
+
 def test_run_all_and_parts(gui):
     r = gui.result
     assert all(r["run_all"].values()) and r["run_all_touched"] == []

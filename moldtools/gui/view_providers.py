@@ -148,7 +148,8 @@ class ViewProviderCriticality(_Overlaid, ViewProviderStep):
 
     def updateData(self, obj, prop: str) -> None:
         labels = getattr(self, "_labels", None)
-        if prop != "Shape" or labels is None or obj.ViewObject is None:
+        # the step writes its Shape before the labels: drawn again when either changes
+        if prop not in ("Shape", "EdgeLabels") or labels is None or obj.ViewObject is None:
             return
         from pivy import coin
 

@@ -153,6 +153,11 @@ def main(args: dict) -> dict:
         if o.ViewObject is not None and o is not project:
             o.ViewObject.Visibility = o.Name in shown
     out["shot_critical"] = shot("critical_edges")
+    crit = objs["criticality"]
+    labels = crit.ViewObject.Proxy._labels
+    out["critical"] = {"colour": list(crit.ViewObject.LineColor)[:3], "edges": len(crit.Shape.Edges),
+                       "count": crit.CriticalEdges, "thetas": list(crit.EdgeThetas), "mins": list(crit.EdgeThetaMins),
+                       "labels": [_text(labels.getChild(i).getChild(1)) for i in range(1, labels.getNumChildren())]}
     out["shot_toolbar"] = f"{args['tmp']}/toolbar.png"
     # on a row of its own, so every button shows (beside other toolbars it ends in a chevron)
     mw.addToolBarBreak(QtCore.Qt.TopToolBarArea)
@@ -206,6 +211,12 @@ def main(args: dict) -> dict:
     report = mw.findChild(QtGui.QTextEdit, "Report view")
     out["report_view"] = report.toPlainText() if report is not None else None
     return out
+
+
+def _text(node) -> str:
+    """The first string of a coin SoText2 (pivy gives SbString or str, by version)."""
+    value = node.string.getValues()[0]
+    return value.getString() if hasattr(value, "getString") else str(value)
 
 
 harness.run(main, gui=True)
