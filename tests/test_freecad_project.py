@@ -217,3 +217,11 @@ def test_pins_and_bolt_holes_are_part_shapes(run):
         assert shapes["pin_volumes"] and len(shapes["bolt_hole_volumes"]) >= 2
         assert pins["volumes"] == pytest.approx(shapes["pin_volumes"], rel=1e-6)
         assert bolts["volumes"] == pytest.approx(shapes["bolt_hole_volumes"], rel=1e-6)
+        # per bolt, one hole through the 5 mm plate (its middle 2.5 mm above the underside) and
+        # the tapped one below it, into the parts (its middle half its depth down)
+        heights = shapes["bolt_hole_heights"]
+        above = [h for h, _ in heights if h > 0]
+        below = [(h, depth) for h, depth in heights if h < 0]
+        assert len(above) == len(below) == len(heights) // 2
+        assert above == pytest.approx([2.5] * len(above), abs=1e-6)
+        assert all(h == pytest.approx(-depth / 2, abs=1e-6) for h, depth in below)

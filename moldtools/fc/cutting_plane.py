@@ -20,7 +20,7 @@ import numpy as np
 
 from moldtools.core.steps.s06_criticality import CriticalEdge
 from moldtools.core.steps.s07_cutting_planes import PlaneRecord
-from moldtools.fc.properties import Prop, StatelessProxy, fresh_name
+from moldtools.fc.properties import Prop, StatelessProxy, fresh_name, group_edit
 from moldtools.fc.shapes import square
 from moldtools.fc.view_hooks import attach_view
 
@@ -171,30 +171,28 @@ def sync_planes(holder, project, records: list[PlaneRecord], edges: list[Critica
     (a user's plane survives a new plan). The objects are recomputed here and left
     untouched, so this may run during the document's recompute."""
     doc = holder.Document
-    project_touched = "Touched" in project.State  # see mold_part.sync_parts
     by_edge = {(e.branch, e.edge): e for e in edges}
     existing = list(holder.Planes)
     kept = [p for p in existing[len(records):] if p.Source in keep]
-    objs = []
-    for i, rec in enumerate(records):
-        if i < len(existing) and existing[i].Source not in keep:
-            obj = existing[i]
-        else:
-            obj = new_plane(doc, project)
-        edge = by_edge.get(tuple(rec.edge)) if rec.edge is not None else None
-        set_base(obj, rec, edge, main_normal, size_mm)
-        obj.Label = plane_label(i, rec)
-        objs.append(obj)
-    gone = [p for p in existing if p not in objs and p not in kept]
-    holder.Planes = objs + kept
-    for obj in objs + kept:
-        obj.recompute()
-        obj.purgeTouched()
-    for obj in gone:
-        project.removeObject(obj)
-        doc.removeObject(obj.Name)
-    if not project_touched:
-        project.purgeTouched()
+    with group_edit(project):  # planes made and removed here leave the group as it was
+        objs = []
+        for i, rec in enumerate(records):
+            if i < len(existing) and existing[i].Source not in keep:
+                obj = existing[i]
+            else:
+                obj = new_plane(doc, project)
+            edge = by_edge.get(tuple(rec.edge)) if rec.edge is not None else None
+            set_base(obj, rec, edge, main_normal, size_mm)
+            obj.Label = plane_label(i, rec)
+            objs.append(obj)
+        gone = [p for p in existing if p not in objs and p not in kept]
+        holder.Planes = objs + kept
+        for obj in objs + kept:
+            obj.recompute()
+            obj.purgeTouched()
+        for obj in gone:
+            project.removeObject(obj)
+            doc.removeObject(obj.Name)
 
 
 def plane_label(i: int, rec: PlaneRecord) -> str:

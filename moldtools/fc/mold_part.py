@@ -11,7 +11,7 @@ from __future__ import annotations
 from moldtools.core.pipeline import MoldPart
 from moldtools.core.steps.s10_refine import AssessmentCache
 from moldtools.fc.mesh_bridge import to_fc_mesh
-from moldtools.fc.properties import Prop, StatelessProxy, fresh_name
+from moldtools.fc.properties import Prop, StatelessProxy, fresh_name, group_edit
 from moldtools.fc.view_hooks import attach_view
 
 GROUP = "Mold part"
@@ -55,32 +55,29 @@ def sync_parts(holder, project, parts: list[MoldPart]) -> list[str]:
     import FreeCAD
 
     doc = holder.Document
-    # the group is changed here, during its document's recompute: it is left as touched as it was
-    project_touched = "Touched" in project.State
-    existing = {o.PartName: o for o in project.Group if getattr(o, "ObjectType", "") == MoldPartProxy.TYPE}
-    written = []
-    for part in parts:
-        obj = existing.pop(part.name, None)
-        if obj is None:
-            obj = doc.addObject("Mesh::FeaturePython", fresh_name(doc, "MoldPart"))
-            MoldPartProxy(obj)
-            obj.PartName = obj.Label = part.name
-            attach_view(obj)
-            project.addObject(obj)
-        digest = AssessmentCache.digest(part.mesh).hex()
-        if obj.Digest != digest:
-            _write(obj, part, digest)
-            written.append(part.name)
-        d = part.pull.direction
-        obj.HasPull = d is not None
-        obj.PullDirection = FreeCAD.Vector(*(map(float, d) if d is not None else (0.0, 0.0, 0.0)))
-        obj.purgeTouched()
-    for obj in existing.values():
-        project.removeObject(obj)
-        doc.removeObject(obj.Name)
-    if not project_touched:
-        project.purgeTouched()
-    return written
+    with group_edit(project):
+        existing = {o.PartName: o for o in project.Group if getattr(o, "ObjectType", "") == MoldPartProxy.TYPE}
+        written = []
+        for part in parts:
+            obj = existing.pop(part.name, None)
+            if obj is None:
+                obj = doc.addObject("Mesh::FeaturePython", fresh_name(doc, "MoldPart"))
+                MoldPartProxy(obj)
+                obj.PartName = obj.Label = part.name
+                attach_view(obj)
+                project.addObject(obj)
+            digest = AssessmentCache.digest(part.mesh).hex()
+            if obj.Digest != digest:
+                _write(obj, part, digest)
+                written.append(part.name)
+            d = part.pull.direction
+            obj.HasPull = d is not None
+            obj.PullDirection = FreeCAD.Vector(*(map(float, d) if d is not None else (0.0, 0.0, 0.0)))
+            obj.purgeTouched()
+        for obj in existing.values():
+            project.removeObject(obj)
+            doc.removeObject(obj.Name)
+        return written
 
 
 def part_objects(project) -> list:

@@ -6,6 +6,8 @@ re-applied in `onDocumentRestored`, so files saved by an older version gain new 
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 # App::PropertyType bits (App/PropertyContainer.h), the same in FreeCAD 0.20 and 1.0.
@@ -88,3 +90,14 @@ def fresh_name(doc, base: str) -> str:
     n = max(used + [_NUMBERED.get(key, 0)]) + 1
     _NUMBERED[key] = n
     return f"{base}{n:03d}"
+
+
+@contextmanager
+def group_edit(group) -> Iterator[None]:
+    """Objects added to or removed from `group` in the block, during its document's
+    recompute: the group is left as touched as it was (an untouched one stays untouched, so
+    nothing is recomputed again after the recompute that changed it)."""
+    touched = "Touched" in group.State
+    yield
+    if not touched:
+        group.purgeTouched()

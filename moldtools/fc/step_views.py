@@ -16,7 +16,7 @@ from typing import Any, Callable
 import numpy as np
 
 from moldtools.fc.mesh_bridge import to_fc_mesh
-from moldtools.fc.properties import Prop
+from moldtools.fc.properties import Prop, group_edit
 
 OUT = "Result"
 
@@ -163,14 +163,12 @@ def _shape_object(project, kind: str, label: str, shape):
     """The project's Part::Feature of `kind` (its ObjectType; made if missing) set to `shape`."""
     obj = next((o for o in project.Group if getattr(o, "ObjectType", "") == kind), None)
     if obj is None:
-        touched = "Touched" in project.State  # made during the recompute: the group left as it was
-        obj = project.Document.addObject("Part::Feature", label)
-        obj.addProperty("App::PropertyString", "ObjectType", "Base", "MoldTools object type")
-        obj.setEditorMode("ObjectType", 2)
-        obj.ObjectType, obj.Label = kind, label
-        project.addObject(obj)
-        if not touched:
-            project.purgeTouched()
+        with group_edit(project):  # made during the recompute
+            obj = project.Document.addObject("Part::Feature", label)
+            obj.addProperty("App::PropertyString", "ObjectType", "Base", "MoldTools object type")
+            obj.setEditorMode("ObjectType", 2)
+            obj.ObjectType, obj.Label = kind, label
+            project.addObject(obj)
     obj.Shape = shape
     obj.purgeTouched()
     return obj

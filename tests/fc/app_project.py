@@ -102,7 +102,20 @@ def core_shapes(project) -> dict:
                          "touched": "Touched" in o.State}
         if kind in ("MoldTools::Pins", "MoldTools::BoltHoles"):
             out[kind] = {"type": o.TypeId, "volumes": sorted(x.Volume for x in o.Shape.Solids),
-                         "valid": o.Shape.isNull() or o.Shape.isValid(), "touched": "Touched" in o.State}
+                         "valid": o.Shape.isNull() or o.Shape.isValid(), "touched": "Touched" in o.State,
+                         "centres": [list(x.CenterOfMass) for x in o.Shape.Solids]}
+    # where each bolt hole's solid stands along the plate's normal, from its bolt's point on the
+    # plate's underside: half the plate above (the clearance hole), half the depth below (tapped)
+    import numpy as np
+
+    frame = session.result(project, "frame")
+    up = frame.to_world(np.array([0.0, 0.0, 1.0])) - frame.to_world(np.zeros(3))
+    bolts = session.result(project, "bolts").bolts
+    heights = []
+    for c in out["MoldTools::BoltHoles"]["centres"]:
+        bolt = min(bolts, key=lambda b: np.linalg.norm(np.cross(np.subtract(c, b.at), up)))
+        heights.append([float(np.subtract(c, bolt.at) @ up), bolt.depth_mm])
+    out["bolt_hole_heights"] = heights
     # the pins' and the bolt holes' cylinders as the design has them: volumes pi r^2 length
     pins = session.result(project, "pins").report.pairs
     out["pin_volumes"] = sorted(math.pi * p.radius_mm**2 * (p.tip_mm - p.base_mm)
