@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import manifold3d as m3d
 import numpy as np
 import pytest
@@ -82,3 +84,20 @@ def test_a_knife_thin_part_far_from_the_origin_is_given_as_the_file_holds_it(tmp
     back = read_mesh(tmp_path / "w.stl")
     assert back.is_watertight() and back.volume() == pytest.approx(out.volume(), rel=1e-9)
     assert out.volume() == pytest.approx(mesh.volume(), rel=0.05)  # the same wedge, to float32
+
+
+def test_a_knot_of_slivers_that_snaps_into_a_closed_pocket_is_printable(tmp_path):
+    """A corner of part A2 of sample seed 9 at 100k triangles (cut out of it with a 2 mm cube,
+    tests/data/printable): a knot of sliver faces (edges down to 3e-9 mm) whose float32 corners
+    close four faces into a pocket glued to the surface; moving the fused corners apart did
+    not part them, and the design wrote nothing. Collapsing the short edges does."""
+    data = np.load(Path(__file__).parent / "data" / "printable" / "sample_seed9_A2_corner.npz")
+    mesh = TriMesh(data["vertices"], data["faces"].astype(np.int64))
+    assert mesh.is_watertight() and not as_written(mesh).is_watertight()  # the case is real
+    out = printable("A2", mesh)
+    write_stl(tmp_path / "a2.stl", out)
+    back = read_mesh(tmp_path / "a2.stl")
+    assert back.is_watertight()
+    assert back.volume() == pytest.approx(mesh.volume(), rel=1e-5)
+    # no corner moved by more than 64 float32 steps at these coordinates (~17 mm: 1.9e-6 mm each)
+    assert cKDTree(mesh.vertices).query(back.vertices)[0].max() < 64 * 2e-6

@@ -12,7 +12,11 @@ dropped, and pairs of faces that became the same triangle in opposite directions
 membrane) dropped; what is left is checked edge by edge. Where two sheets still fuse (a
 self-touching edge or corner, which no collapse can resolve), the corners there are moved
 apart into their own faces by a few float32 steps at their own coordinates, and the snap is
-tried again. The result is the snapped mesh itself, so what is checked is what is written.
+tried again. Where that does not part them either (a knot of sliver faces a boolean left,
+whose corners snap into a closed pocket glued to the surface: sample seed 9 at 100k), the
+solid's edges shorter than a few float32 steps are collapsed (manifold3d's `simplify`, which
+keeps the solid manifold) and the snap is tried on that. The result is the snapped mesh
+itself, so what is checked is what is written.
 """
 
 from __future__ import annotations
@@ -31,6 +35,9 @@ READ_BACK_REL = 1e-5
 # below the 0.05 mm the walls and offset are held to
 _SEPARATE_ROUNDS = 4
 _STEPS_ULP = 4.0
+# the tolerances of the last resort, collapsing short edges, in float32 steps at the solid's
+# largest coordinate: the same 4..64 steps as the rounds above (a corner moves less than that)
+_SIMPLIFY_ULP = (4.0, 16.0, 64.0)
 
 
 def as_written(mesh: TriMesh) -> TriMesh:
@@ -93,7 +100,7 @@ def _separate(mesh: TriMesh, fused: np.ndarray, steps_ulp: float) -> TriMesh:
 
 def printable(name: str, mesh: TriMesh) -> TriMesh:
     """`mesh` if its STL reads back watertight, else its float32-snapped form (see the module
-    docstring; moves no corner by more than 60 float32 steps at its coordinates); GeometryError if no such form
+    docstring; moves no corner by more than 64 float32 steps at its coordinates); GeometryError if no such form
     is found or the mesh was not a closed solid to begin with."""
     written = as_written(mesh)
     if written.is_watertight():
@@ -116,6 +123,12 @@ def printable(name: str, mesh: TriMesh) -> TriMesh:
         group, _ = equal_point_groups(np.vstack([v32, snapped.vertices[_bad_vertices(snapped)]]))
         fused = np.flatnonzero(np.isin(group[: len(v32)], group[len(v32):]))
         current = _separate(current, fused, _STEPS_ULP * 2.0**k)
+    ulp = float(np.spacing(np.float32(np.abs(mesh.vertices).max())))
+    for steps in _SIMPLIFY_ULP:
+        snapped = _snapped(TriMesh.from_manifold(mesh.to_manifold().simplify(steps * ulp)))
+        if (snapped.n_faces and snapped.is_watertight()
+                and abs(snapped.volume() - mesh.volume()) <= READ_BACK_REL * abs(mesh.volume())):
+            return snapped
     raise GeometryError(f"{name} is not watertight once written as STL (float32), even after moving its "
                         "fused corners apart; nothing written")
 
