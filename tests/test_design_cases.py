@@ -41,3 +41,25 @@ def test_seed_2_comes_apart_and_the_parts_fill_the_body(tmp_path):
     # extra cuts leave no crumbs
     made = {c for r in extra for c in r.into}
     assert all(p.mesh.volume() >= DesignParams().min_extra_part_mm3 for p in result.parts if p.name in made)
+
+
+@pytest.mark.slow
+def test_seed_9_two_parts_holding_each_other_are_parted_anew_and_the_records_replay(tmp_path):
+    """Sample seed 9 at 100k triangles (a seed no other test uses): two parts on either side of
+    the cutting mesh held each other along their shared face, which no cut of either one alone
+    moved (the design ended with A10 and B10 locked and exited 3). Their union is cut through
+    where they are held (a record that joins B10 to the A10 it splits), and the mold comes
+    apart; the design replays from its records to the same parts."""
+    files = write_sample(tmp_path, SampleParams(seed=9, target_triangles=100_000))
+    case = load_case(files["lumen.stl"], files["centerline.csv"])
+    result = run_design(case, DesignParams())
+    assert result.checks.passed and result.assembly.locked == [], result.checks.failures
+    joined = [r for r in result.cutting_planes if r.joins is not None]
+    assert joined and all(r.source == "assembly" and r.into is not None for r in joined)
+    assert sorted(result.assembly.order) == sorted(p.name for p in result.parts)
+    again = run_design(case, DesignParams(), planes=result.cutting_planes)
+    assert sorted(p.name for p in again.parts) == sorted(p.name for p in result.parts)
+    volumes = {p.name: p.mesh.volume() for p in result.parts}
+    for p in again.parts:
+        assert p.mesh.volume() == pytest.approx(volumes[p.name], rel=1e-6), p.name
+    assert again.checks.passed

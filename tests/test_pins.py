@@ -19,7 +19,7 @@ from moldtools.core.geometry.printable import as_written
 from moldtools.core.geometry.solids import cylinder
 from moldtools.core.steps.s11_checks import check_demold
 from moldtools.core.steps.s13_assembly import AssemblyParams, apart_travel, solid_box
-from moldtools.core.steps.s15_pins import PinParams, pin_mold
+from moldtools.core.steps.s15_pins import PinParams, pin_mold, sweep_past
 
 PARAMS = PinParams()
 Z, X = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])
@@ -220,6 +220,44 @@ def test_a_key_that_would_run_into_a_part_in_place_is_not_made():
     after = pin_mold(parts, pulls, ["M", "K", "L"], distance, PARAMS, AssemblyParams(), memo)
     assert len(_pairs(after.report)[("K", "L")].keys) == PARAMS.pins_per_pair
     assert after.parts["K"].volume() > parts["K"].volume() and after.parts["L"].volume() < parts["L"].volume()
+
+
+def test_no_pin_stands_where_a_part_that_comes_off_before_its_own_part_passes():
+    """P lies on Q and comes off first (+z); X, beside P on Q, then slides off along -x over
+    Q's top, through where P was: a pin on Q in P's hole would stand in its way, so none is
+    made there, and the pins' moves (the check) find nothing."""
+    cavity = _box((15, 15, 5), (25, 25, 15))
+    solids = {"P": _box((0, 0, 10), (40, 40, 20)) - cavity, "Q": _box((0, 0, 0), (60, 40, 10)) - cavity,
+              "X": _box((40, 0, 10), (60, 40, 20))}
+    parts = {n: TriMesh.from_manifold(s) for n, s in solids.items()}
+    pulls = {"P": Z, "X": -X, "Q": -Z}
+    pinned = pin_mold(parts, pulls, ["P", "X", "Q"], MeshDistance(TriMesh.from_manifold(cavity)), PARAMS,
+                      AssemblyParams(), {})
+    pq = _pairs(pinned.report)[("P", "Q")]
+    assert not pq.pins and pq.why == "crossed"
+    assert "P-Q (crossed by a part)" in pinned.report.warnings[0]
+    assert not pinned.report.failures
+    # without X the same face takes its pins
+    alone = pin_mold({n: parts[n] for n in ("P", "Q")}, pulls, ["P", "Q"],
+                     MeshDistance(TriMesh.from_manifold(cavity)), PARAMS, AssemblyParams(), {})
+    assert len(_pairs(alone.report)[("P", "Q")].pins) == PARAMS.pins_per_pair
+
+
+def test_a_pin_is_not_carried_into_the_cast_by_the_part_it_stands_on():
+    """Q comes off sideways (+x) once P is off (+z); a slab of the cast stands in Q's and P's
+    middle third: a pin on Q left of it would be carried into it, so the pins stand right of it,
+    where most of the face is not."""
+    cast = _box((30, 2, 5), (35, 38, 15))
+    solids = {"P": _box((0, 0, 10), (50, 40, 20)) - cast, "Q": _box((0, 0, 0), (50, 40, 10)) - cast}
+    parts = {n: TriMesh.from_manifold(s) for n, s in solids.items()}
+    pulls = {"P": Z, "Q": X}
+    pinned = pin_mold(parts, pulls, ["P", "Q"], MeshDistance(TriMesh.from_manifold(cast)), PARAMS,
+                      AssemblyParams(), {})
+    pq = _pairs(pinned.report)[("P", "Q")]
+    assert len(pq.pins) == PARAMS.pins_per_pair
+    for pin in pq.pins:
+        assert pin.point[0] > 35.0 + PARAMS.reach_mm - 1e-6  # right of the slab, with its wall
+        assert sweep_past(pin.solid(), -X, cast, AssemblyParams())[1:] == (0.0, False)
 
 
 def test_a_pair_whose_parts_did_not_change_keeps_its_pins(blocks):

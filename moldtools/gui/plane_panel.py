@@ -9,6 +9,7 @@ from __future__ import annotations
 import FreeCADGui as Gui
 from PySide import QtGui
 
+from moldtools.fc.cutting_plane import base_record
 from moldtools.gui.step_panel import PANEL_WIDTH
 
 # the tilt about the critical edge as the disc dragger turns it: a turn either way (a tilt
@@ -34,7 +35,8 @@ def splits_text(obj) -> str:
         return "disabled: it cuts nothing"
     if obj.Splits:
         into = " and ".join(obj.Into) if obj.Into else "two"
-        return f"splits {obj.Splits} into {into}"
+        joins = base_record(obj).joins  # two parts that held each other, parted anew
+        return f"splits {obj.Splits}{f' joined with {joins}' if joins else ''} into {into}"
     return f"splits no part{': ' + obj.Note if obj.Note else ''}"
 
 

@@ -210,7 +210,9 @@ class PlaneRecord:
     "B"; `edge` and `covers` the centerline edges (branch, edge) it was made for. A disabled
     record is kept and skipped. A record `after_merging` (a plane the user added on the mold
     as shown) splits a part as the merges left it, after them; the others split parts as
-    the cuts made them, before. Applying it fills in `note` (why it was not applied),
+    the cuts made them, before. A record that `joins` a part splits the union of `splits`
+    and that part (two parts holding each other, parted anew: `s13_unlock`). Applying it
+    fills in `note` (why it was not applied),
     `pieces` and `strays_given_back` (see `_split`)."""
 
     origin: np.ndarray
@@ -229,6 +231,7 @@ class PlaneRecord:
     pieces: tuple[int, int] | None = None
     strays_given_back: int = 0
     after_merging: bool = False
+    joins: str | None = None
 
     def __post_init__(self) -> None:
         self.origin = np.asarray(self.origin, dtype=float).reshape(3)
@@ -258,7 +261,7 @@ class PlaneRecord:
     def key(self) -> tuple:
         """What the cut depends on (not what applying it reported): equal keys, equal cuts."""
         return (tuple(self.origin), tuple(self.normal), self.side, self.source, self.splits, self.into,
-                tuple(self.into_part), self.enabled, self.after_merging)
+                tuple(self.into_part), self.enabled, self.after_merging, self.joins)
 
     def to_dict(self) -> dict:
         """The report's form (JSON); `from_dict` reads it back."""
@@ -266,7 +269,8 @@ class PlaneRecord:
              "source": self.source, "enabled": self.enabled,
              # a user's plane names the part it splits before it is applied ("into": [] till then)
              "splits": (None if self.splits is None and self.into is None else
-                        {"from": self.splits, "into": list(self.into or ())}),
+                        {"from": self.splits, "into": list(self.into or ())}
+                        | ({"joins": self.joins} if self.joins is not None else {})),
              "into_part": self.into_part.tolist(),
              "edge": None if self.edge is None else {"branch": self.edge[0], "edge": self.edge[1], "cut": self.side},
              "covers": [list(c) for c in self.covers]}
@@ -288,7 +292,7 @@ class PlaneRecord:
                    splits.get("from"), tuple(splits["into"]) if splits.get("into") else None,
                    d.get("into_part"), None if edge is None else (int(edge["branch"]), int(edge["edge"])),
                    [tuple(c) for c in d.get("covers", [])], bool(d.get("enabled", True)), d.get("reason", ""),
-                   d.get("warning"), after_merging=bool(d.get("after_merging", False)))
+                   d.get("warning"), after_merging=bool(d.get("after_merging", False)), joins=splits.get("joins"))
 
 
 def split_solid(solid, plane: PlaneRecord, name: str = "the part"):

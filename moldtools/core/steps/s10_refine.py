@@ -24,7 +24,7 @@ from moldtools.core.steps.s07_cutting_planes import CuttingPlane, PlaneRecord, a
 from moldtools.core.errors import GeometryError
 from moldtools.core.steps.s02_main_plane import MainFrame
 from moldtools.core.geometry.mesh import TriMesh
-from moldtools.core.steps.s08_mold_parts import boxes_touch, clean_parts, merge_islands
+from moldtools.core.steps.s08_mold_parts import boxes_touch, clean_parts, face_contact_mm2, merge_islands
 from moldtools.core.steps.s09_pull import ApproachLimit, CavitySurface, PullResult, part_pull_cone
 from moldtools.core.steps.s03_tbt_part import TBTResult
 from moldtools.core.geometry.tree import CenterlineTree
@@ -236,6 +236,14 @@ def cut_part(name: str, part: TriMesh, plane: PlaneRecord, names: set[str], para
     return kept, {n: m for n, m in cleaned.items() if n not in halves}, rec, notes
 
 
+def joined_part(parts: dict[str, TriMesh], a: str, b: str) -> TriMesh | None:
+    """The union of parts `a` and `b` if they share a face (one solid), else None; the operands
+    in name order, so a replay makes the union the search made, to the bit."""
+    first, second = sorted((a, b))
+    contact, union = face_contact_mm2(parts[first].to_manifold(), parts[second].to_manifold())
+    return TriMesh.from_manifold(union) if union is not None and contact > 0.0 else None
+
+
 def merge_into_neighbours(parts: dict[str, TriMesh], islands: dict[str, TriMesh],
                            params: DesignParams) -> tuple[list[str], list[str]]:
     """Merge pieces a cut left touching neither half into the part they touch most (in place
@@ -267,7 +275,8 @@ def replay_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord], params: De
                 memo: dict | None = None, taken: frozenset[str] = frozenset()
                 ) -> tuple[dict[str, TriMesh], list[PlaneRecord], list[str]]:
     """Apply given extra cuts (refinement or user records, in order) as the refinement does:
-    each cuts the part it names, its halves are cleaned, and pieces touching neither half go
+    each cuts the part it names (with the part it `joins`: their union), its halves are
+    cleaned, and pieces touching neither half go
     to the part they touch. Returns the parts, the records as applied and the report lines.
     A new half is not given a name of `parts` or of `taken`.
     `memo` keeps each cut by its record and its part's mesh: a later replay in which they are
@@ -277,21 +286,26 @@ def replay_cuts(parts: dict[str, TriMesh], planes: list[PlaneRecord], params: De
     applied: list[PlaneRecord] = []
     warnings: list[str] = []
     for plane in planes:
-        if not plane.enabled or plane.splits not in parts:
-            note = "disabled" if not plane.enabled else f"part {plane.splits} does not exist"
+        missing = [n for n in (plane.splits, plane.joins) if n is not None and n not in parts]
+        if not plane.enabled or plane.splits is None or missing:
+            note = "disabled" if not plane.enabled else f"part {(missing or [plane.splits])[0]} does not exist"
             applied.append(replace(plane, note=note, pieces=None))
             continue
         names = set(parts) | taken
-        key = (plane.key(), AssessmentCache.digest(parts[plane.splits]), tuple(sorted(names)))
+        members = [plane.splits] + ([plane.joins] if plane.joins is not None else [])
+        key = (plane.key(), tuple(AssessmentCache.digest(parts[n]) for n in members), tuple(sorted(names)))
         if key not in memo:
-            memo[key] = cut_part(plane.splits, parts[plane.splits], plane, names, params)
+            whole = parts[plane.splits] if plane.joins is None else joined_part(parts, plane.splits, plane.joins)
+            memo[key] = None if whole is None else cut_part(plane.splits, whole, plane, names, params)
         cut = memo[key]
         if cut is None:
-            applied.append(replace(plane, note=f"the plane misses part {plane.splits} or leaves a crumb", pieces=None))
+            what = " and ".join(members)
+            applied.append(replace(plane, note=f"the plane misses part {what} or leaves a crumb", pieces=None))
             continue
         halves, islands, rec, notes = cut
         applied.append(rec)
-        del parts[plane.splits]
+        for n in members:
+            del parts[n]
         parts.update(halves)
         warnings += notes + merge_into_neighbours(parts, islands, params)[1]
     return parts, applied, warnings

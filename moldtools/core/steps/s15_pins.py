@@ -63,6 +63,13 @@ _PROUD_MM = 0.5
 _TRIES = 12
 # reasons `_fit` finds with one ray through P (microseconds): they do not count as tries
 _BY_RAY = ("exit", "thin")
+# rays along a move from this many points round each end of a pin (and its axis' ends): a
+# quick look before the exact sweep, one point every 1.2 mm round the default pin
+_RIM_POINTS = 8
+
+
+class _ByRay(str):
+    """A reason found by rays alone (microseconds): like `_BY_RAY`'s, it does not count as a try."""
 # P slides off its pins cleanly: what its hole's wall shares with a pin's sweep stays below
 # this (mm3; the booleans' rounding is ~1e-9), not only below the assembly's tolerance for
 # folds of the parting face
@@ -77,6 +84,9 @@ _WHY = {  # key: (for the summary line, for the report: said of P, the part the 
     "exit": ("grazing exit", "the hole would leave it through a grazing face"),
     "wall": ("no wall", "the hole's wall would reach the cavity, another part, a vent, a bolt hole or the outside"),
     "slide": ("face not flat", "the face is not flat under the pin: it would run into the pin as it comes off"),
+    "cast": ("pin runs into the cast", "the pin would run into the cast as the part it stands on comes off"),
+    "crossed": ("crossed by a part", "a part that comes off while the pin stands (after P, before Q) would run into "
+                "it"),
     "room": ("no room", "no room for another pin with the walls apart"),
     "blocked": ("key blocked", "a key along its pull would leave the parts into the cavity, a part still in place or "
                 "the core's plate"),
@@ -341,8 +351,11 @@ class PinnedMold:
 
 
 def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, far: float, params: PinParams,
-         assembly: AssemblyParams) -> Pin | str:
-    """The pin at `site` if it fits P (`p_solid`) and P with Q (`both`), else why not; `far`
+         assembly: AssemblyParams, crossing: Sequence[tuple[m3d.Manifold, np.ndarray]] = (),
+         leaves: tuple[m3d.Manifold, np.ndarray] | None = None) -> Pin | str:
+    """The pin at `site` if it fits P (`p_solid`) and P with Q (`both`), none of the parts
+    `crossing` (solid, pull: the others that come off before Q) runs into it, and it clears
+    the cast as Q comes off (`leaves`: the cast's solid and Q's pull), else why not; `far`
     bounds any path through P (its box's diagonal and more)."""
     r, rh, reach = params.radius_mm, params.hole_radius_mm, params.reach_mm
     tan = math.sqrt(max(1.0 - site.cos_tilt**2, 0.0)) / site.cos_tilt
@@ -360,6 +373,20 @@ def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, f
     wall_to = t_exit - reach * tan_exit  # the wall's whole circle is still in P there
     if wall_to < tip + params.allowance_mm:
         return "thin"
+    pin = Pin(site.point, d, -(r * tan + _PROUD_MM), tip, -(rh * tan + _PROUD_MM), t_exit + rh * tan_exit + _PROUD_MM,
+              r, rh)
+    # once P is off, the pin stands where P was: a part that comes off later through that
+    # place would run into it (the pins' moves check each part removed before Q); and Q
+    # carries the pin off along its own pull, through where P was: not into the cast (the
+    # demolding check moves Q with its pins past the lumen; sample seed 8 at 100k: a pin came
+    # 0.74 mm from it). Rays first, before any boolean: most sites of a face in the way are
+    # ruled out by them; the exact sweeps last.
+    moves = [("crossed", solid, -dx) for solid, dx in crossing]
+    if leaves is not None:
+        moves.append(("cast", leaves[0], np.asarray(leaves[1], float)))
+    for why, solid, along in moves:
+        if _rays_meet(pin, along, solid):
+            return _ByRay(why)
     sunk = reach * tan + _PROUD_MM
     fat = cylinder(site.point - sunk * d, d, wall_to + sunk, reach)
     if interference(fat - both, assembly):
@@ -367,13 +394,31 @@ def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, f
     shaft_from = reach * tan  # past the face all round: the wall is P's own
     if interference(cylinder(site.point + shaft_from * d, d, wall_to - shaft_from, reach) - p_solid, assembly):
         return "wall"
-    pin = Pin(site.point, d, -(r * tan + _PROUD_MM), tip, -(rh * tan + _PROUD_MM), t_exit + rh * tan_exit + _PROUD_MM,
-              r, rh)
     # P slides off it: where the face is not flat under the pin (a ridge of Q), P's own
     # material beside the pin's base would run into it
     if sweep_past(pin.solid(), d, p_solid - pin.hole(), assembly)[1] > _SLIDE_MM3:
         return "slide"
+    for why, solid, along in moves:
+        if sweep_past(pin.solid(), -along, solid, assembly)[2]:
+            return why
     return pin
+
+
+def _rays_meet(pin: Pin, d: np.ndarray, solid: m3d.Manifold) -> bool:
+    """Whether rays along unit d from the pin's axis ends and `_RIM_POINTS` round each end
+    meet `solid` before the pin's box has left the solid's."""
+    lo, hi = pin.box()
+    travel = apart_travel(lo, hi, d, [solid_box(solid)])
+    if travel <= 0.0:
+        return False
+    u = np.cross(pin.axis, [1.0, 0.0, 0.0] if abs(pin.axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(pin.axis, u)
+    turn = np.linspace(0.0, 2.0 * np.pi, _RIM_POINTS, endpoint=False)
+    rim = pin.radius_mm * (np.outer(np.cos(turn), u) + np.outer(np.sin(turn), v))
+    ends = [pin.point + t * pin.axis for t in (pin.base_mm, pin.tip_mm)]
+    starts = np.vstack([np.vstack([e, e + rim]) for e in ends])
+    return any(solid.ray_cast(tuple(map(float, a)), tuple(map(float, a + travel * d))) for a in starts)
 
 
 def _fit_key(site: Site, q_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, far: float, params: PinParams,
@@ -468,7 +513,7 @@ def _place(sites: list[Site], fit, p_solid: m3d.Manifold, q_solid: m3d.Manifold,
                 pin = fitted
                 break
             why[fitted] += 1
-            tries += fitted not in _BY_RAY
+            tries += fitted not in _BY_RAY and not isinstance(fitted, _ByRay)
             if tries == _TRIES:
                 break
         if pin is None:
@@ -540,16 +585,18 @@ class _PairSites:
 
 
 def _pin_pair(at: _PairSites, p_solid: m3d.Manifold, q_solid: m3d.Manifold, d: np.ndarray,
-              cavity: MeshDistance, in_place, far: float, params: PinParams, assembly: AssemblyParams
+              cavity: MeshDistance, in_place, far: float, params: PinParams, assembly: AssemblyParams,
+              crossing: Sequence[tuple[m3d.Manifold, np.ndarray]] = (), leaves: tuple | None = None
               ) -> tuple[list[Pin], list[Pin], str, m3d.Manifold, m3d.Manifold, list[m3d.Manifold], set[str]]:
     """Pins for one pair at its sites, or keys where P slides along the face: (pins, keys, why
     fewer than asked (a key of `_WHY`), P with them, Q with them, the clearances, the obstacles
     the keys tried came near); `in_place()` the solids a key must not run into, by name
-    (`_fit_key`); `far` bounds any path through P and Q."""
+    (`_fit_key`); `crossing` the parts a pin must not be run into by and `leaves` the cast
+    and Q's pull (`_fit`); `far` bounds any path through P and Q."""
     sites, ruled_out = at.pins, at.pins_out
     pins, why, p_after, q_after, clearances = _place(
-        sites, lambda site, p, q, both: _fit(site, p, both, d, far, params, assembly), p_solid, q_solid, params,
-        _with_pin)
+        sites, lambda site, p, q, both: _fit(site, p, both, d, far, params, assembly, crossing, leaves), p_solid, q_solid,
+        params, _with_pin)
     keys: list[Pin] = []
     consulted: set[str] = set()
     if not pins:
@@ -667,7 +714,14 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
                 sites_now[site_key] = at
                 line = at.line_meets(d, params.reach_mm)
                 near = [role + f for n, role in ((p, b"P"), (q, b"Q")) for f, box in features[n] if line(box)]
-            key = _key(keys[p], keys[q], b"" if d is None else d.tobytes(), param_key, *near)
+            # the parts that come off after P and before Q (or before P: the check is
+            # conservative) whose move along their pull could reach the pair's place
+            crossing = [n for n in names if n not in (p, q) and rank[n] < rank[q] and n in order
+                        and pulls.get(n) is not None and d is not None
+                        and sweep_meets(*boxes[n], np.asarray(pulls[n], float), (lo, hi), stand_out_mm)]
+            key = _key(keys[p], keys[q], b"" if d is None else d.tobytes(), param_key, *near,
+                       *(b"crossing" + current[n] + np.asarray(pulls[n], float).tobytes() for n in crossing),
+                       b"" if pulls.get(q) is None else b"leaves" + np.asarray(pulls[q], float).tobytes())
             # a key must also miss what is in place when P comes off: those parts as they are
             # now, where P and Q moved along P's pull could meet them at all (their boxes as
             # cut: a pin stands out of its part's by less than `reach`, a tilted pin's
@@ -692,7 +746,8 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
                         at, solids[p], solids[q], d, cavity,
                         lambda: {n: (solids[n], solid_box(solids[n])) for n in others}
                         | ({PLATE: (plate, solid_box(plate))} if plate is not None else {}),
-                        far, params, assembly)
+                        far, params, assembly, [(solids[n], np.asarray(pulls[n], float)) for n in crossing],
+                        None if pulls.get(q) is None else (cavity.mesh.to_manifold(), np.asarray(pulls[q], float)))
                     # keys were tried (none of the pins fitted): the answer holds for these parts in place
                     done = (pins, pair_keys, reason,
                             None if pins else (others, {n: current[n] for n in consulted if n != PLATE}))
