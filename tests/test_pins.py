@@ -102,12 +102,17 @@ def _check_pinned_pair(before: dict[str, TriMesh], after: dict[str, TriMesh], pa
         assert (peg - q1).volume() < 1e-6 and (peg ^ p1).volume() < 1e-9  # the pin is Q's, clear of P
         assert (peg ^ p0).volume() > 0.5 * np.pi * pin.radius_mm**2 * params.pin_length_mm  # it stands in P's place
         assert (hole ^ p0).volume() > 0.0 and (hole ^ p1).volume() < 1e-9  # the hole is cut from P
-        # through: nothing of P along the axis, and both ends open (outside P as it was)
+        # nothing of P along the axis; through: both ends open (outside P as it was); blind:
+        # the bottom the allowance past the pin's tip, with the wall of P beyond it
         line = cylinder(pin.point + pin.hole_from_mm * d, d, pin.hole_to_mm - pin.hole_from_mm, 0.05, 16)
         assert (line ^ p0).volume() > 0.0 and (line ^ p1).volume() < 1e-12
-        for t in (pin.hole_from_mm, pin.hole_to_mm):
+        for t in (pin.hole_from_mm,) + (() if pin.blind else (pin.hole_to_mm,)):
             end = _box(pin.point + t * d - 0.02, pin.point + t * d + 0.02)
             assert (end ^ p0).volume() < 1e-12
+        if pin.blind:
+            assert pin.hole_to_mm == pytest.approx(pin.tip_mm + params.allowance_mm)
+            beyond = cylinder(pin.point + pin.hole_to_mm * d, d, params.pin_wall_mm, pin.radius_mm, 16)
+            assert (beyond - p1).volume() < 1e-6  # P's own, all of it
         # the wall to the cavity (up to the assembly's 0.1 mm layer tolerance of the hole's wall)
         assert peg.min_gap(cavity, 5.0) >= params.pin_wall_mm
         assert (hole ^ p0).min_gap(cavity, 5.0) >= params.pin_wall_mm - 0.1
@@ -258,6 +263,24 @@ def test_a_pin_is_not_carried_into_the_cast_by_the_part_it_stands_on():
     for pin in pq.pins:
         assert pin.point[0] > 35.0 + PARAMS.reach_mm - 1e-6  # right of the slab, with its wall
         assert sweep_past(pin.solid(), -X, cast, AssemblyParams())[1:] == (0.0, False)
+
+
+def test_where_a_through_hole_would_leave_p_grazing_the_hole_is_blind():
+    """P's top is a roof 70 deg steep over the whole face (a hole along P's pull would leave it
+    at a grazing angle, where its lip breaks): the pins stand in blind holes, the allowance past
+    their tips with P's wall beyond, and register the pair as through holes do."""
+    cavity = _box((15, 15, 5), (25, 25, 15))
+    a = np.radians(70.0)  # the part of the box below z = 20 + tan(a) x
+    p_solid = _box((0, 0, 10), (40, 40, 130)).trim_by_plane((np.sin(a), 0.0, -np.cos(a)), -20.0 * np.cos(a))
+    solids = {"P": p_solid - cavity, "Q": _box((0, 0, 0), (40, 40, 10)) - cavity}
+    parts = {n: TriMesh.from_manifold(s) for n, s in solids.items()}
+    pulls = {"P": Z, "Q": -Z}
+    distance = MeshDistance(TriMesh.from_manifold(cavity))
+    pinned = pin_mold(parts, pulls, ["P", "Q"], distance, PARAMS, AssemblyParams(), {})
+    pq = _pairs(pinned.report)[("P", "Q")]
+    assert len(pq.pins) == PARAMS.pins_per_pair and all(pin.blind for pin in pq.pins)
+    _check_pinned_pair(parts, pinned.parts, pq, pulls, cavity, PARAMS)
+    assert all(pin.to_dict()["blind"] for pin in pq.pins)
 
 
 def test_a_pair_whose_parts_did_not_change_keeps_its_pins(blocks):

@@ -7,7 +7,8 @@ after every part in it, by name), the pin's axis is P's pull d: P slides off a p
 on Q, so the pins never lock the mold. The pin (`pin_diameter_mm`, reaching `pin_length_mm`
 into P all round) is unioned onto Q, its base sunk into Q; the hole (the pin's radius plus
 `allowance_mm`) runs from the face along d through P to P's outside (a through hole: the
-support material comes out of it). A site on the face (`s15_pin_sites`) is kept when, on the
+support material comes out of it), or, where that would break out of P or leave it grazing,
+ends blind `allowance_mm` past the pin's tip with `pin_wall_mm` of P beyond. A site on the face (`s15_pin_sites`) is kept when, on the
 solids, the hole with `pin_wall_mm` around it lies in P (past the face's tilt) and in P or Q
 near the face: so the wall holds from the cavity, the other parts, the plate, the bolts'
 holes, the vents and the outside. Up to `pins_per_pair` pins a pair, the first where it has
@@ -37,7 +38,7 @@ import math
 import time
 from collections import Counter
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import manifold3d as m3d
 import numpy as np
@@ -167,6 +168,7 @@ class Pin:
     hole_to_mm: float
     radius_mm: float
     hole_radius_mm: float
+    blind: bool = False  # the hole ends in P (else it runs through P to its outside)
 
     def solid(self) -> m3d.Manifold:
         return cylinder(self.point + self.base_mm * self.axis, self.axis, self.tip_mm - self.base_mm, self.radius_mm)
@@ -178,7 +180,8 @@ class Pin:
     def digest(self) -> bytes:
         """The pin and its hole, to the bit."""
         return np.concatenate([self.point, self.axis, [self.base_mm, self.tip_mm, self.hole_from_mm, self.hole_to_mm,
-                                                       self.radius_mm, self.hole_radius_mm]]).astype(float).tobytes()
+                                                       self.radius_mm, self.hole_radius_mm,
+                                                       float(self.blind)]]).astype(float).tobytes()
 
     def box(self) -> tuple[np.ndarray, np.ndarray]:
         """A box around the pin and its hole (their axis' ends, widened by the larger radius)."""
@@ -189,7 +192,8 @@ class Pin:
     def to_dict(self) -> dict:
         return {"point_mm": [round(float(c), 4) for c in self.point],
                 "pin_mm": [round(self.base_mm, 3), round(self.tip_mm, 3)],
-                "hole_mm": [round(self.hole_from_mm, 3), round(self.hole_to_mm, 3)]}
+                "hole_mm": [round(self.hole_from_mm, 3), round(self.hole_to_mm, 3)]} | (
+                    {"blind": True} if self.blind else {})
 
 
 @dataclass
@@ -356,7 +360,10 @@ def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, f
     """The pin at `site` if it fits P (`p_solid`) and P with Q (`both`), none of the parts
     `crossing` (solid, pull: the others that come off before Q) runs into it, and it clears
     the cast as Q comes off (`leaves`: the cast's solid and Q's pull), else why not; `far`
-    bounds any path through P (its box's diagonal and more)."""
+    bounds any path through P (its box's diagonal and more). Its hole runs through P where its
+    wall holds all the way and it leaves P squarely; else, blind, `allowance_mm` past the pin's
+    tip with `pin_wall_mm` beyond (the paper prefers through holes, as their support comes out
+    easily; a blind one still registers the pair where a through one would break out of P)."""
     r, rh, reach = params.radius_mm, params.hole_radius_mm, params.reach_mm
     tan = math.sqrt(max(1.0 - site.cos_tilt**2, 0.0)) / site.cos_tilt
     inside = 1e-3  # the ray starts just inside P: its first crossing is where it leaves P
@@ -366,15 +373,15 @@ def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, f
         return "exit"
     t_exit = inside + out.distance * (far - inside)
     cos_exit = float(np.asarray(out.normal) @ d)
-    if cos_exit < math.cos(math.radians(params.pin_max_tilt_deg)):
-        return "exit"
-    tan_exit = math.sqrt(max(1.0 - cos_exit**2, 0.0)) / cos_exit
     tip = r * tan + params.pin_length_mm  # L into P all round the tilted face
+    blind_to = tip + params.allowance_mm  # a blind hole's bottom
+    squarely = cos_exit >= math.cos(math.radians(params.pin_max_tilt_deg))
+    tan_exit = math.sqrt(max(1.0 - cos_exit**2, 0.0)) / cos_exit if squarely else math.inf
     wall_to = t_exit - reach * tan_exit  # the wall's whole circle is still in P there
-    if wall_to < tip + params.allowance_mm:
-        return "thin"
-    pin = Pin(site.point, d, -(r * tan + _PROUD_MM), tip, -(rh * tan + _PROUD_MM), t_exit + rh * tan_exit + _PROUD_MM,
-              r, rh)
+    if (wall_to if squarely else -math.inf) < blind_to and t_exit < blind_to + params.pin_wall_mm:
+        return _ByRay("thin")  # too thin along the pull for the pin with a wall past its tip
+    pin = Pin(site.point, d, -(r * tan + _PROUD_MM), tip, -(rh * tan + _PROUD_MM),
+              t_exit + rh * tan_exit + _PROUD_MM if squarely else blind_to, r, rh, blind=not squarely)
     # once P is off, the pin stands where P was: a part that comes off later through that
     # place would run into it (the pins' moves check each part removed before Q); and Q
     # carries the pin off along its own pull, through where P was: not into the cast (the
@@ -388,12 +395,18 @@ def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, f
         if _rays_meet(pin, along, solid):
             return _ByRay(why)
     sunk = reach * tan + _PROUD_MM
-    fat = cylinder(site.point - sunk * d, d, wall_to + sunk, reach)
-    if interference(fat - both, assembly):
-        return "wall"
     shaft_from = reach * tan  # past the face all round: the wall is P's own
-    if interference(cylinder(site.point + shaft_from * d, d, wall_to - shaft_from, reach) - p_solid, assembly):
-        return "wall"
+
+    def walled(to: float) -> bool:
+        """Whether the hole's wall up to `to` lies in P and Q, and past the face in P alone."""
+        fat = cylinder(site.point - sunk * d, d, to + sunk, reach)
+        return not (interference(fat - both, assembly)
+                    or interference(cylinder(site.point + shaft_from * d, d, to - shaft_from, reach) - p_solid,
+                                    assembly))
+    if not (squarely and wall_to >= blind_to and walled(wall_to)):
+        if t_exit < blind_to + params.pin_wall_mm or not walled(blind_to + params.pin_wall_mm):
+            return "wall"  # booleans were run: a try (a grazing exit alone is one no more)
+        pin = replace(pin, hole_to_mm=blind_to, blind=True)
     # P slides off it: where the face is not flat under the pin (a ridge of Q), P's own
     # material beside the pin's base would run into it
     if sweep_past(pin.solid(), d, p_solid - pin.hole(), assembly)[1] > _SLIDE_MM3:
