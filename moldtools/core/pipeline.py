@@ -315,19 +315,23 @@ class VentsStep:
     core: CoreResult
     body: BodyResult
     report: VentReport
+    changed: frozenset[str] = frozenset()  # the parts a vent crosses
 
 
 def _vents(pulls: PullsStep, core: CoreResult, body, frame, params: DesignParams) -> VentsStep:
-    """Vents from every pocket of trapped air, cut from the parts and the core plate; a part
-    no vent crosses keeps its demolding assessment."""
+    """Vents from every pocket of trapped air, cut from the parts and the core plate. Each part
+    keeps its lumen move: a vent only takes material away, so a move that cleared the lumen
+    still clears it, by as much or more: a bound the assembly's plan starts from (the checks
+    move the final parts again, `changed`). Dropping it made the assembly look for a new pull
+    for a vented part among its neighbours, which on sample seed 6 at 100k found none: four
+    parts were locked that had come apart before."""
     vented = vent_mold({p.name: p.mesh for p in pulls.parts}, core.core, pulls.tbt, body, frame, params.vents,
                        params.wall, {p.name: p.pull.direction for p in pulls.parts})
     parts = [replace(p, mesh=vented.parts[p.name]) for p in pulls.parts]
-    demolds = {p.name: d for p in pulls.parts if (d := pulls.demolds.get(p.name)) is not None
-               and vented.parts[p.name] is p.mesh}
     if vented.core is not core.core:
         core = replace(core, core=vented.core, volume_mm3=vented.core.volume(), solid=vented.core.to_manifold())
-    return VentsStep(replace(pulls, parts=parts, demolds=demolds), core, vented.body, vented.report)
+    changed = frozenset(p.name for p in pulls.parts if vented.parts[p.name] is not p.mesh)
+    return VentsStep(replace(pulls, parts=parts), core, vented.body, vented.report, changed)
 
 
 @dataclass
@@ -340,19 +344,21 @@ class BoltsStep:
     core: CoreResult
     body: BodyResult
     bolts: list[Bolt]
+    changed: frozenset[str] = frozenset()  # the parts a vent crosses or a bolt enters
 
 
 def _bolts(vents: VentsStep, core: CoreResult) -> BoltsStep:
-    """A drilled part's lumen move is checked again (its surface changed); the others keep theirs.
-    The holes are those of the core step's plate (`core.features`)."""
+    """Every part keeps its lumen move, as after the vents: a hole only takes material away
+    (the checks move the final parts again). The holes are those of the core step's plate
+    (`core.features`)."""
     pulls = vents.pulls
     meshes = {p.name: p.mesh for p in pulls.parts}
     drilled, bolts = drill_parts(meshes, core.features)
     parts = [p if drilled[p.name] is p.mesh else replace(p, mesh=printable(p.name, drilled[p.name]))
              for p in pulls.parts]
-    demolds = {n: d for n, d in pulls.demolds.items() if drilled[n] is meshes[n]}
-    return BoltsStep(replace(pulls, parts=parts, demolds=demolds), vents.core,
-                     body_without(vents.body, core.features.tap_holes), bolts)
+    changed = vents.changed | {n for n in meshes if drilled[n] is not meshes[n]}
+    return BoltsStep(replace(pulls, parts=parts), vents.core,
+                     body_without(vents.body, core.features.tap_holes), bolts, changed)
 
 
 @dataclass
@@ -390,6 +396,8 @@ def _assembly(bolts: BoltsStep, frame, tree: TreeStep, params: DesignParams, pre
     parts = [MoldPart(p.name, p.mesh, removed[p.name].pull) if p.name in removed else p for p in pulls.parts]
     demolds = {n: d for n, d in pulls.demolds.items() if n not in removed}
     demolds.update({n: r.demold for n, r in removed.items() if r.demold is not None})
+    # a vented or drilled part's move may be its move before (a bound): its own is the checks'
+    demolds = {n: d for n, d in demolds.items() if n not in bolts.changed}
     return AssemblyStep(report, parts, demolds, memo)
 
 
