@@ -75,3 +75,26 @@ def test_every_outer_edge_of_the_mold_is_chamfered(design):
     lengths = [hi[k] - lo[k] for k in (2, 2, 2, 2, 1, 1, 1, 1, 0, 0, 0, 0)]
     for edge, area in covered.items():
         assert area > 0.5 * c * np.sqrt(2) * lengths[edge], (edge, area)
+
+
+@pytest.mark.slow
+def test_vented_and_drilled_parts_keep_their_lumen_moves_for_the_plan_and_are_checked_again(design):
+    """A vent or a bolt hole only takes material away, so a part's move that cleared the lumen
+    before still does: the assembly's plan starts from it (without it, it looked for new pulls
+    among the neighbours, and sample seed 6 at 100k came out with four parts locked); the checks
+    then move the final part itself."""
+    steps = design.steps
+    changed = steps["bolts"].changed
+    assert changed and changed >= steps["vents"].changed  # the sample has vents and bolts
+    before = steps["pulls"].demolds
+    for name in changed:
+        if name in before:
+            assert steps["bolts"].pulls.demolds[name] is before[name]  # kept for the plan
+        assert name not in steps["assembly"].demolds  # not handed on as the final part's
+    final = {p.name: p for p in design.parts}
+    checked = {c.part: c for c in design.checks.demolding}
+    for name in changed:
+        move = checked[name]
+        assert move.passed and move is not before.get(name)
+        assert np.allclose(move.direction, final[name].pull.direction, atol=1e-3)
+    assert design.assembly.locked == []
