@@ -8,9 +8,9 @@ on Q, so the pins never lock the mold. The pin (`pin_diameter_mm`, reaching `pin
 into P all round) is unioned onto Q, its base sunk into Q; the hole (the pin's radius plus
 `allowance_mm`) runs from the face along d through P to P's outside (a through hole: the
 support material comes out of it), or, where that would break out of P or leave it grazing,
-ends blind `allowance_mm` past the pin's tip with `pin_wall_mm` of P beyond. A site on the face (`s15_pin_sites`) is kept when, on the
-solids, the hole with `pin_wall_mm` around it lies in P (past the face's tilt) and in P or Q
-near the face: so the wall holds from the cavity, the other parts, the plate, the bolts'
+ends blind `allowance_mm` past the pin's tip with `pin_wall_mm` of P beyond. A site on the
+face (`s15_pin_sites`) is kept when, on the solids, the hole with `pin_wall_mm` around it
+lies in P (past the face's tilt) and in P or Q near the face: so the wall holds from the cavity, the other parts, the plate, the bolts'
 holes, the vents and the outside. Up to `pins_per_pair` pins a pair, the first where it has
 most room, each next one as far from those placed as the face allows.
 
@@ -608,8 +608,8 @@ def _pin_pair(at: _PairSites, p_solid: m3d.Manifold, q_solid: m3d.Manifold, d: n
     and Q's pull (`_fit`); `far` bounds any path through P and Q."""
     sites, ruled_out = at.pins, at.pins_out
     pins, why, p_after, q_after, clearances = _place(
-        sites, lambda site, p, q, both: _fit(site, p, both, d, far, params, assembly, crossing, leaves), p_solid, q_solid,
-        params, _with_pin)
+        sites, lambda site, p, q, both: _fit(site, p, both, d, far, params, assembly, crossing, leaves),
+        p_solid, q_solid, params, _with_pin)
     keys: list[Pin] = []
     consulted: set[str] = set()
     if not pins:
