@@ -10,8 +10,8 @@ into P all round) is unioned onto Q, its base sunk into Q; the hole (the pin's r
 support material comes out of it), or, where that would break out of P or leave it grazing,
 ends blind `allowance_mm` past the pin's tip with `pin_wall_mm` of P beyond. A site on the
 face (`s15_pin_sites`) is kept when, on the solids, the hole with `pin_wall_mm` around it
-lies in P (past the face's tilt) and in P or Q near the face: so the wall holds from the cavity, the other parts, the plate, the bolts'
-holes, the vents and the outside. Up to `pins_per_pair` pins a pair, the first where it has
+lies in P (past the face's tilt) and in P or Q near the face: so the wall holds from the
+cavity, the other parts, the plate, the bolts' holes, the vents and the outside. Up to `pins_per_pair` pins a pair, the first where it has
 most room, each next one as far from those placed as the face allows.
 
 The check: each pin, moved with its part Q, is swept (its convex hull with itself moved) past
