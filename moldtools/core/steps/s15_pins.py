@@ -2,17 +2,17 @@
 located by pins integrated in one part, standing in through holes in the other, or, where the
 part that comes off first slides along the face, by keys.
 
-For parts P and Q sharing a face, P removed before Q (the assembly's order; locked parts
-after every part in it, by name), the pin's axis is P's pull d: P slides off a pin that stands
-on Q, so the pins never lock the mold. The pin (`pin_diameter_mm`, reaching `pin_length_mm`
-into P all round) is unioned onto Q, its base sunk into Q; the hole (the pin's radius plus
-`allowance_mm`) runs from the face along d through P to P's outside (a through hole: the
-support material comes out of it), or, where that would break out of P or leave it grazing,
-ends blind `allowance_mm` past the pin's tip with `pin_wall_mm` of P beyond. A site on the
-face (`s15_pin_sites`) is kept when, on the solids, the hole with `pin_wall_mm` around it
-lies in P (past the face's tilt) and in P or Q near the face: so the wall holds from the
-cavity, the other parts, the plate, the bolts' holes, the vents and the outside. Up to `pins_per_pair` pins a pair, the first where it has
-most room, each next one as far from those placed as the face allows.
+For parts P and Q sharing a face, P removed before Q (the assembly's order; locked parts after
+every part in it, by name), the pin's axis is P's pull d: P slides off a pin that stands on Q,
+so the pins never lock the mold. The pin (`pin_diameter_mm`, reaching `pin_length_mm` into P all
+round) is unioned onto Q, its base sunk into Q; the hole (the pin's radius plus `allowance_mm`)
+runs from the face along d through P to P's outside (a through hole: the support material comes
+out of it), or, where that would break out of P or leave it grazing, ends blind `allowance_mm`
+past the pin's tip with `pin_wall_mm` of P beyond. A site on the face (`s15_pin_sites`) is kept
+when, on the solids, the hole with `pin_wall_mm` around it lies in P (past the face's tilt) and
+in P or Q near the face: so the wall holds from the cavity, the other parts, the plate, the
+bolts' holes, the vents and the outside. Up to `pins_per_pair` pins a pair, the first where it
+has most room, each next one as far from those placed as the face allows.
 
 The check: each pin, moved with its part Q, is swept (its convex hull with itself moved) past
 every part removed before Q, over that part's full travel along its pull: no shared volume
