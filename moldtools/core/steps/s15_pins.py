@@ -62,15 +62,13 @@ _PROUD_MM = 0.5
 # first, so a face whose best ones fail is one the pin does not fit (measured on the sample:
 # the pins placed were found within the first 3 tries)
 _TRIES = 12
-# reasons `_fit` finds with one ray through P (microseconds): they do not count as tries
-_BY_RAY = ("exit", "thin")
 # rays along a move from this many points round each end of a pin (and its axis' ends): a
 # quick look before the exact sweep, one point every 1.2 mm round the default pin
 _RIM_POINTS = 8
 
 
 class _ByRay(str):
-    """A reason found by rays alone (microseconds): like `_BY_RAY`'s, it does not count as a try."""
+    """A reason found by rays alone (microseconds, no boolean): it does not count as a try."""
 # P slides off its pins cleanly: what its hole's wall shares with a pin's sweep stays below
 # this (mm3; the booleans' rounding is ~1e-9), not only below the assembly's tolerance for
 # folds of the parting face
@@ -370,7 +368,7 @@ def _fit(site: Site, p_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarray, f
     hits = p_solid.ray_cast(tuple(site.point + inside * d), tuple(site.point + far * d))
     out = next((h for h in hits if h.crossing < 0), None)
     if out is None:
-        return "exit"
+        return _ByRay("exit")
     t_exit = inside + out.distance * (far - inside)
     cos_exit = float(np.asarray(out.normal) @ d)
     tip = r * tan + params.pin_length_mm  # L into P all round the tilted face
@@ -449,11 +447,11 @@ def _fit_key(site: Site, q_solid: m3d.Manifold, both: m3d.Manifold, d: np.ndarra
     hits = both.ray_cast(tuple(site.point - inside * site.normal), tuple(site.point + far * d))
     out = next((h for h in hits if h.crossing < 0), None)
     if out is None:
-        return "exit"
+        return _ByRay("exit")
     t_exit = out.distance * far
     cos_exit = float(np.asarray(out.normal) @ d)
     if cos_exit < math.cos(math.radians(params.pin_max_tilt_deg)):
-        return "exit"
+        return _ByRay("exit")
     tan_exit = math.sqrt(max(1.0 - cos_exit**2, 0.0)) / cos_exit
     end = site.point + t_exit * d
     if cavity.closest_points(end[None, :])[0][0] < reach:
@@ -526,7 +524,7 @@ def _place(sites: list[Site], fit, p_solid: m3d.Manifold, q_solid: m3d.Manifold,
                 pin = fitted
                 break
             why[fitted] += 1
-            tries += fitted not in _BY_RAY and not isinstance(fitted, _ByRay)
+            tries += not isinstance(fitted, _ByRay)
             if tries == _TRIES:
                 break
         if pin is None:
