@@ -227,10 +227,11 @@ def test_a_key_that_would_run_into_a_part_in_place_is_not_made():
     assert after.parts["K"].volume() > parts["K"].volume() and after.parts["L"].volume() < parts["L"].volume()
 
 
-def test_no_pin_stands_where_a_part_that_comes_off_before_its_own_part_passes():
+def test_where_a_part_crosses_the_pins_place_once_p_is_off_the_pins_leave_with_p():
     """P lies on Q and comes off first (+z); X, beside P on Q, then slides off along -x over
-    Q's top, through where P was: a pin on Q in P's hole would stand in its way, so none is
-    made there, and the pins' moves (the check) find nothing."""
+    Q's top, through where P was: a pin on Q in P's hole would stand in its way, so the pins
+    stand on P instead, in holes of Q, and leave with it; the pins' moves (the check) find
+    nothing. Without X the pins stand on Q in through holes of P, as the paper prefers."""
     cavity = _box((15, 15, 5), (25, 25, 15))
     solids = {"P": _box((0, 0, 10), (40, 40, 20)) - cavity, "Q": _box((0, 0, 0), (60, 40, 10)) - cavity,
               "X": _box((40, 0, 10), (60, 40, 20))}
@@ -239,13 +240,17 @@ def test_no_pin_stands_where_a_part_that_comes_off_before_its_own_part_passes():
     pinned = pin_mold(parts, pulls, ["P", "X", "Q"], MeshDistance(TriMesh.from_manifold(cavity)), PARAMS,
                       AssemblyParams(), {})
     pq = _pairs(pinned.report)[("P", "Q")]
-    assert not pq.pins and pq.why == "crossed"
-    assert "P-Q (crossed by a part)" in pinned.report.warnings[0]
+    assert pq.on_first and len(pq.pins) == PARAMS.pins_per_pair and not pq.why
+    for pin in pq.pins:  # sunk into P: left standing there, X would run into them; they leave with P
+        assert (pin.point + pin.base_mm * pin.axis)[2] == pytest.approx(10.5)
+        assert sweep_past(pin.solid(), -X, pinned.parts["X"].to_manifold(), AssemblyParams())[1] > 0.0
     assert not pinned.report.failures
-    # without X the same face takes its pins
+    assert {m.past for m in pinned.report.moves if m.part == "P"} == {"Q", "X"}
+    # without X the same face takes its pins on Q
     alone = pin_mold({n: parts[n] for n in ("P", "Q")}, pulls, ["P", "Q"],
                      MeshDistance(TriMesh.from_manifold(cavity)), PARAMS, AssemblyParams(), {})
-    assert len(_pairs(alone.report)[("P", "Q")].pins) == PARAMS.pins_per_pair
+    pair = _pairs(alone.report)[("P", "Q")]
+    assert len(pair.pins) == PARAMS.pins_per_pair and not pair.on_first
 
 
 def test_a_pin_is_not_carried_into_the_cast_by_the_part_it_stands_on():
@@ -281,6 +286,63 @@ def test_where_a_through_hole_would_leave_p_grazing_the_hole_is_blind():
     assert len(pq.pins) == PARAMS.pins_per_pair and all(pin.blind for pin in pq.pins)
     _check_pinned_pair(parts, pinned.parts, pq, pulls, cavity, PARAMS)
     assert all(pin.to_dict()["blind"] for pin in pq.pins)
+
+
+def test_a_face_too_narrow_for_the_pin_takes_the_smaller_pin_and_the_part_is_held():
+    """N on M, off first along +z, share a face 5 mm wide: the 3 mm pin with its 1.5 mm wall needs
+    6.2 mm, so alone it leaves N and M held by nothing; the smaller pin (2 mm, a 1 mm wall: 4.2 mm)
+    registers them, checked on the solids as any pin. W on V beside them keeps the full size."""
+    cavity = _box((35, 15, 5), (45, 25, 15))
+    solids = {"N": _box((0, 0, 10), (5, 40, 20)), "M": _box((0, 0, 0), (5, 40, 10)),
+              "W": _box((20, 0, 10), (60, 40, 20)) - cavity, "V": _box((20, 0, 0), (60, 40, 10)) - cavity}
+    parts = {n: TriMesh.from_manifold(s) for n, s in solids.items()}
+    pulls = {"N": Z, "M": -Z, "W": Z, "V": -Z}
+    order = ["N", "W", "M", "V"]
+    distance = MeshDistance(TriMesh.from_manifold(cavity))
+    pinned = pin_mold(parts, pulls, order, distance, PARAMS, AssemblyParams(), {})
+    nm, wv = _pairs(pinned.report)[("N", "M")], _pairs(pinned.report)[("W", "V")]
+    small = PARAMS.smaller()
+    assert small.pin_diameter_mm == 2.0 and small.pin_wall_mm == 1.0
+    assert small.pin_length_mm == pytest.approx(PARAMS.pin_length_mm * 2 / 3)
+    assert len(nm.pins) == PARAMS.pins_per_pair and not nm.why
+    assert all(pin.radius_mm == 1.0 and pin.hole_radius_mm == pytest.approx(1.1) for pin in nm.pins)
+    _check_pinned_pair(parts, pinned.parts, nm, pulls, cavity, small)
+    assert len(wv.pins) == PARAMS.pins_per_pair and all(pin.radius_mm == 1.5 for pin in wv.pins)
+    assert pinned.report.unheld == [] and not pinned.report.failures
+    assert pinned.report.summary() == ("pins: 2 pairs registered (4 pins: 2 of 3 mm, 2 of 2 mm), every pair "
+                                       "sharing a face; held together in 2 groups")
+    assert [p["diameter"] for p in pinned.report.pins_list()] == [2.0, 3.0]
+    # no smaller pin asked: the narrow face is too small, N and M are held by nothing
+    full_only = replace(PARAMS, min_pin_diameter_mm=PARAMS.pin_diameter_mm, min_pin_wall_mm=PARAMS.pin_wall_mm)
+    assert full_only.smaller() is None
+    bare = pin_mold(parts, pulls, order, distance, full_only, AssemblyParams(), {})
+    assert _pairs(bare.report)[("N", "M")].why == "edge" and bare.report.unheld == ["M", "N"]
+
+
+def test_where_p_is_too_thin_for_the_holes_the_pins_stand_on_p_in_holes_of_q():
+    """P, a plate 2 mm thick lying on Q and off first along +z, is too thin along its pull for a
+    pin's hole with the wall past its tip (5.6 mm at the full size, 3.8 at the smaller): the
+    pins stand on P, reaching down into through holes of Q (10 mm thick), checked on the solids
+    as any pin with the two parts' roles swapped; P slides them out of Q as it comes off."""
+    cavity = _box((15, 15, 2), (25, 25, 8))
+    solids = {"P": _box((0, 0, 10), (40, 40, 12)), "Q": _box((0, 0, 0), (40, 40, 10)) - cavity}
+    parts = {n: TriMesh.from_manifold(s) for n, s in solids.items()}
+    pulls = {"P": Z, "Q": -Z}
+    pinned = pin_mold(parts, pulls, ["P", "Q"], MeshDistance(TriMesh.from_manifold(cavity)), PARAMS,
+                      AssemblyParams(), {})
+    pq = _pairs(pinned.report)[("P", "Q")]
+    assert pq.on_first and len(pq.pins) == PARAMS.pins_per_pair and not pq.why
+    assert (pq.pin_part, pq.hole_part) == ("P", "Q")
+    assert all(pin.radius_mm == PARAMS.radius_mm and not pin.blind for pin in pq.pins)
+    # as a pin on P's place (Q) in a hole of Q's place (P) along -z: the same physics
+    swapped = replace(pq, first="Q", then="P", on_first=False)
+    _check_pinned_pair(parts, pinned.parts, swapped, {"Q": -Z}, cavity, PARAMS)
+    # the check moved P with its pins past Q, out of their holes: nothing shared
+    moves = [m for m in pinned.report.moves if m.past]
+    assert [(m.part, m.past, m.key) for m in moves] == [("P", "Q", False)] * 2
+    assert all(m.passed and m.overlap_mm3 < 1e-6 for m in moves)
+    (entry,) = pinned.report.pins_list()
+    assert (entry["pin_on"], entry["hole_in"]) == ("P", "Q") and entry["axis"] == [0.0, 0.0, -1.0]
 
 
 def test_a_pair_whose_parts_did_not_change_keeps_its_pins(blocks):

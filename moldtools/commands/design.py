@@ -45,6 +45,10 @@ def add_design_options(parser: argparse.ArgumentParser) -> list[argparse.Action]
                             "of the wall, 0.5 for the 2 mm wall)"),
         g.add_argument("--pin-diameter-mm", type=float, default=3.0,
                        help="diameter of the registration pins on the shared parting faces (default 3)"),
+        g.add_argument("--min-pin-diameter-mm", type=float, default=2.0,
+                       help="smaller pin tried, its length in proportion and a 1 mm wall round its hole, where a "
+                            "pin of --pin-diameter-mm does not fit a pair of parts (default 2; give the pin's "
+                            "diameter for no smaller pins)"),
         g.add_argument("--pin-allowance-mm", type=float, default=0.1,
                        help="gap between a pin and its hole: 0.1 for the Fortus 450mc (paper 3.3.2; default 0.1)"),
         g.add_argument("--pins-per-pair", type=int, default=2,
@@ -106,7 +110,7 @@ def params_from_args(args: argparse.Namespace):
         vents=replace(p.vents, diameter_mm=args.vent_diameter_mm,
                       fill=replace(p.vents.fill, voxel_mm=args.fill_voxel_mm)),
         pins=replace(p.pins, pin_diameter_mm=args.pin_diameter_mm, allowance_mm=args.pin_allowance_mm,
-                     pins_per_pair=args.pins_per_pair),
+                     pins_per_pair=args.pins_per_pair, min_pin_diameter_mm=args.min_pin_diameter_mm),
         materials=replace(p.materials, silicone_density_g_cm3=args.silicone_density_g_cm3,
                           mix_excess_percent=args.mix_excess_percent),
     )

@@ -58,6 +58,8 @@ TOOLTIPS: dict[str, str] = {
     "allowance_mm": "Gap between a pin and its hole (Fortus 450mc: 0.1 mm)",
     "pin_wall_mm": "Least mold around a pin's hole (to the cavity, other parts, vents, bolt holes, the outside)",
     "pins_per_pair": "Registration pins per pair of parts sharing a parting face, where it has room (0: none)",
+    "min_pin_diameter_mm": "Smaller pin (its length in proportion) tried where the pin does not fit a pair of parts",
+    "min_pin_wall_mm": "Least mold around the smaller pin's hole",
     "pin_max_tilt_deg": "Largest angle between a pin (along the pull) and the parting face's normal",
     "silicone_density_g_cm3": "Density of the Shore 40A silicone, for the mass to mix",
     "mix_excess_percent": "Silicone mixed beyond the cast's own mass (cup, stirrer, degassing, basin, vents)",

@@ -205,7 +205,8 @@ def _pins(obj, r, project) -> None:
     from moldtools.fc.shapes import cylinders
 
     obj.Written = sync_parts(obj, project, r.parts)
-    obj.Registered = [" ".join(p.parts) + (f": {len(p.pins)} pins" if p.pins else f": {len(p.keys)} keys")
+    obj.Registered = [" ".join(p.parts) + (f": {len(p.pins)} pins on {p.pin_part}" if p.pins
+                                           else f": {len(p.keys)} keys on {p.first}")
                       for p in r.report.registered]
     obj.Unregistered = [f"{' '.join(p.parts)}: {p.reason}" for p in r.report.unregistered]
     obj.Unheld = r.report.unheld
@@ -301,7 +302,7 @@ VIEWS: dict[str, StepView] = {
         "Pulls and a removal order found together: each part slides off what is still in place (paper 3.3.2)"),
     "pins": StepView("Pins", "App::FeaturePython", (
         _out("App::PropertyStringList", "Registered",
-             "Pairs of parts held by pins (hole in the first) or keys (on the first, in a groove of the second)"),
+             "Pairs of parts held by pins (on the part named, in holes of the other) or keys (in grooves of the other)"),
         _out("App::PropertyStringList", "Unregistered", "Pairs sharing a parting face without a pin or key, and why"),
         _out("App::PropertyStringList", "Unheld", "Parts no pin, key or plate bolt holds to any neighbour"),
         _out("App::PropertyStringList", "KnifeEdges",

@@ -34,11 +34,13 @@ _R2 = (0.7548776662466927, 0.5698402909980532)
 
 @dataclass
 class SharedFace:
-    """P's faces on Q, their area, and points along the face's edge."""
+    """P's faces on Q, their area, points along the face's edge, and the points sampled over
+    it (every site of a pin or key of any size is one of them)."""
 
     faces: np.ndarray
     area_mm2: float
     edge: np.ndarray  # (m, 3)
+    points: np.ndarray  # (k, 3)
 
 
 @dataclass
@@ -56,7 +58,8 @@ class Site:
 def shared_face(part: TriMesh, other: MeshDistance) -> SharedFace:
     """The face `part` shares with the part whose distance is `other`."""
     faces = contact_faces(part, other)
-    return SharedFace(faces, float(part.face_areas()[faces].sum()), _edge_points(part, faces))
+    points = _sample(part, faces, SITE_SPACING_MM)[0] if len(faces) else np.zeros((0, 3))
+    return SharedFace(faces, float(part.face_areas()[faces].sum()), _edge_points(part, faces), points)
 
 
 def _edge_points(part: TriMesh, faces: np.ndarray) -> np.ndarray:
@@ -144,12 +147,16 @@ def key_sites(part: TriMesh, face: SharedFace, d: np.ndarray, cavity: MeshDistan
     edge_room = np.full(len(pts), np.inf)
     if len(face.edge) and fits.any():
         near = cKDTree(face.edge).query_ball_point(pts[fits], math.hypot(reach_mm, max(behind_mm, ahead_mm)))
-        for k, idx in zip(np.flatnonzero(fits), near):
-            rel = face.edge[idx] - pts[k]
-            along = rel @ d
-            beside = rel - along[:, None] * d
-            across = np.linalg.norm(beside - (beside @ normals[k])[:, None] * normals[k], axis=1)
-            window = (along >= -behind_mm) & (along <= ahead_mm)
-            if window.any():
-                edge_room[k] = float(across[window].min()) - reach_mm
+        # every (site, edge point) pair near it, flat: the edge point's place along the key's
+        # line and its distance across the line within the face
+        k = np.repeat(np.flatnonzero(fits), [len(idx) for idx in near])
+        e = np.fromiter((i for idx in near for i in idx), dtype=np.int64, count=len(k))
+        rel = face.edge[e] - pts[k]
+        along = rel @ d
+        beside = rel - along[:, None] * d
+        across = np.linalg.norm(beside - np.einsum("ij,ij->i", beside, normals[k])[:, None] * normals[k], axis=1)
+        window = (along >= -behind_mm) & (along <= ahead_mm)
+        closest = np.full(len(pts), np.inf)
+        np.minimum.at(closest, k[window], across[window])
+        edge_room = closest - reach_mm
     return _ranked(pts, normals, cos_tilt, fits, edge_room, cavity, reach_mm)

@@ -12,7 +12,10 @@ past the pin's tip with `pin_wall_mm` of P beyond. A site on the face (`s15_pin_
 when, on the solids, the hole with `pin_wall_mm` around it lies in P (past the face's tilt) and
 in P or Q near the face: so the wall holds from the cavity, the other parts, the plate, the
 bolts' holes, the vents and the outside. Up to `pins_per_pair` pins a pair, the first where it
-has most room, each next one as far from those placed as the face allows.
+has most room, each next one as far from those placed as the face allows. Where no pin on Q
+fits, the pins stand on P, in holes of Q along -d (`_pin_pair`: P too thin along its pull for
+the holes, a part crossing where the pins would stand once P is off). A pair where no pin or
+key of that size fits gets them at the smaller size (`PinParams.smaller`).
 
 The check: each pin, moved with its part Q, is swept (its convex hull with itself moved) past
 every part removed before Q, over that part's full travel along its pull: no shared volume
@@ -105,7 +108,15 @@ class PinParams:
     cannot split; pins_per_pair: two fix a part's place and its turn about either pin (0: no
     pins); pin_max_tilt_deg: the largest angle between the pin and the face's normal, 60 deg:
     the lip of the hole at the face is then a 30 deg wedge at least, and the pin's footprint
-    twice its diameter (steeper, the pair is reported as not registered)."""
+    twice its diameter (steeper, the pair is reported as not registered).
+
+    Where no pin or key of that size fits a pair (a narrow face along a cut, a part thin
+    along its pull), a smaller one is tried (`smaller`): min_pin_diameter_mm 2 mm, four roads
+    across, still printed round and solid, its length in proportion (2.7 mm: still longer than
+    it is wide), with min_pin_wall_mm 1 mm around its hole, two roads: the thinnest wall the
+    printer closes (`min_mold_feature_mm`'s default). It locates the pair as well; it is weaker
+    in shear, which pushing the parts home hardly loads. On sample seeds 7 and 9 a part was
+    held by nothing at the full size (both sides' faces 4-6 mm wide)."""
 
     pin_diameter_mm: float = 3.0
     pin_length_mm: float = 4.0
@@ -113,6 +124,8 @@ class PinParams:
     pin_wall_mm: float = 1.5
     pins_per_pair: int = 2
     pin_max_tilt_deg: float = 60.0
+    min_pin_diameter_mm: float = 2.0
+    min_pin_wall_mm: float = 1.0
 
     @property
     def radius_mm(self) -> float:
@@ -141,8 +154,19 @@ class PinParams:
         default: along the face it can be long, and is as stiff against shear as the pin)."""
         return 0.5 * min(2.0 * self.pin_length_mm, self.radius_mm / max(sin_angle, 1e-12))
 
+    def smaller(self) -> PinParams | None:
+        """The pin tried where this one does not fit: `min_pin_diameter_mm` wide, its length
+        in proportion, `min_pin_wall_mm` around its hole; None if that is no smaller."""
+        scale = min(self.min_pin_diameter_mm / self.pin_diameter_mm, 1.0)
+        wall = min(self.min_pin_wall_mm, self.pin_wall_mm)
+        if scale == 1.0 and wall == self.pin_wall_mm:
+            return None
+        return replace(self, pin_diameter_mm=self.pin_diameter_mm * scale, pin_length_mm=self.pin_length_mm * scale,
+                       pin_wall_mm=wall)
+
     def validate(self) -> None:
-        check_numbers(self, "pins", positive=("pin_diameter_mm", "pin_length_mm", "pin_wall_mm"),
+        check_numbers(self, "pins", positive=("pin_diameter_mm", "pin_length_mm", "pin_wall_mm", "min_pin_diameter_mm",
+                                              "min_pin_wall_mm"),
                       non_negative=("allowance_mm", "pin_max_tilt_deg"))
         if not (isinstance(self.pins_per_pair, int) and self.pins_per_pair >= 0):
             raise InputError(f"pins parameter pins_per_pair = {self.pins_per_pair!r} must be a whole number >= 0",
@@ -208,6 +232,16 @@ class PairPins:
     why: str = ""  # a key of _WHY
     locked: bool = False
     keys: list[Pin] = field(default_factory=list)
+    on_first: bool = False  # the pins stand on P, in holes of Q (P too thin along its pull for the holes)
+
+    @property
+    def pin_part(self) -> str:
+        """The part the pins stand on (the other has their holes)."""
+        return self.first if self.on_first else self.then
+
+    @property
+    def hole_part(self) -> str:
+        return self.then if self.on_first else self.first
 
     @property
     def reason(self) -> str:
@@ -221,13 +255,14 @@ class PairPins:
     def registered(self) -> bool:
         return bool(self.pins or self.keys)
 
-    def to_dict(self, diameter_mm: float) -> dict:
+    def to_dict(self) -> dict:
         located = self.pins or self.keys
         out = {"parts": self.parts,
-               **({"pin_on": self.then, "hole_in": self.first} if self.pins else {"key_on": self.first,
-                                                                                  "groove_in": self.then}),
+               **({"pin_on": self.pin_part, "hole_in": self.hole_part} if self.pins else {"key_on": self.first,
+                                                                                          "groove_in": self.then}),
                "axis": [round(float(c), 6) for c in located[0].axis] if located else None,
-               "points": [p.to_dict()["point_mm"] for p in located], "diameter": diameter_mm,
+               "points": [p.to_dict()["point_mm"] for p in located],
+               "diameter": round(2.0 * located[0].radius_mm, 6) if located else None,
                **({"pins": [p.to_dict() for p in self.pins]} if self.pins else
                   {"keys": [{"point_mm": k["point_mm"], "key_mm": k["pin_mm"], "groove_mm": k["hole_mm"]}
                             for k in (key.to_dict() for key in self.keys)]}),
@@ -243,7 +278,7 @@ class PairPins:
 @dataclass
 class PinMove:
     """A part's move along its pull past a pin of a part still in place (`past` empty), or with
-    its own key past a part still in place (`past`): travel and shared volume."""
+    its own key or pin past a part still in place (`past`): travel and shared volume."""
 
     part: str
     pin_on: str
@@ -252,17 +287,19 @@ class PinMove:
     overlap_mm3: float
     passed: bool
     past: str = ""
+    key: bool = True  # with `past`: the part's key (else a pin it carries)
 
     def failure(self) -> str:
         at = f"({self.overlap_mm3:.3g} mm3 at {self.travel_mm:.1f} mm)"
         if self.past:
-            return f"pins: key {self.pin} of part {self.part}, moved along its pull, runs into part {self.past} {at}"
+            return (f"pins: {'key' if self.key else 'pin'} {self.pin} of part {self.part}, moved along its pull, "
+                    f"runs into part {self.past} {at}")
         return f"pins: part {self.part} moved along its pull runs into pin {self.pin} of part {self.pin_on} {at}"
 
     def to_dict(self) -> dict:
         return {"part": self.part, "pin_on": self.pin_on, "pin": self.pin, "travel_mm": round(self.travel_mm, 3),
                 "overlap_mm3": float(f"{self.overlap_mm3:.3g}"), "passed": self.passed,
-                **({"key_past": self.past} if self.past else {})}
+                **({"key_past" if self.key else "pin_past": self.past} if self.past else {})}
 
 
 @dataclass
@@ -271,7 +308,6 @@ class PinReport:
 
     pairs: list[PairPins]
     moves: list[PinMove]
-    diameter_mm: float
     time_s: float
     warnings: list[str] = field(default_factory=list)
     # the parts the core's bolts enter: each is clamped to the plate, so all of them are held
@@ -316,7 +352,7 @@ class PinReport:
 
     def pins_list(self) -> list[dict]:
         """`report.json["pins"]`: one entry per registered pair."""
-        return [p.to_dict(self.diameter_mm) for p in self.registered]
+        return [p.to_dict() for p in self.registered]
 
     def to_dict(self) -> dict:
         """`report.json["registration"]`: counts, the pairs not registered and why, the moves."""
@@ -332,8 +368,11 @@ class PinReport:
         """One line: how many pairs are registered, how many not and why."""
         why = Counter(_WHY[p.why][0] for p in self.unregistered)
         keys = sum(len(p.keys) for p in self.pairs)
+        sizes = Counter(round(2.0 * pin.radius_mm, 3) for p in self.pairs for pin in p.pins + p.keys)
         text = (f"pins: {len(self.registered)} pairs registered ({sum(len(p.pins) for p in self.pairs)} pins"
-                + (f", {keys} keys)" if keys else ")"))
+                + (f", {keys} keys" if keys else "")
+                + (": " + ", ".join(f"{n} of {size:g} mm" for size, n in sorted(sizes.items(), reverse=True))
+                   if len(sizes) > 1 else "") + ")")
         text += (f", {len(self.unregistered)} not (" + ", ".join(f"{n} {w}" for w, n in why.most_common()) + ")"
                  if why else ", every pair sharing a face")
         if len(self.groups) > 1:
@@ -549,6 +588,12 @@ def _with_pin(pin: Pin, p: m3d.Manifold, q: m3d.Manifold) -> tuple[m3d.Manifold,
     return _made(p - hole), _made(q + peg), (p ^ hole) - peg
 
 
+def _with_pin_on_p(pin: Pin, p: m3d.Manifold, q: m3d.Manifold) -> tuple[m3d.Manifold, m3d.Manifold, m3d.Manifold]:
+    """A pin on P in its hole in Q (its axis -d, into Q): (P, Q, what the hole leaves unfilled)."""
+    q, p, clearance = _with_pin(pin, q, p)
+    return p, q, clearance
+
+
 def _with_key(key: Pin, p: m3d.Manifold, q: m3d.Manifold) -> tuple[m3d.Manifold, m3d.Manifold, m3d.Manifold]:
     """A key on P in its groove of Q: (P, Q, what the groove leaves unfilled)."""
     peg, groove = key.solid(), key.hole()
@@ -576,38 +621,52 @@ class _PairSites:
                                    half + params.allowance_mm + params.pin_wall_mm, half, params.key_max_sin)
         return cls(pins, Counter(pins_out), keys, Counter(keys_out))
 
-    def line_meets(self, d: np.ndarray, reach_mm: float):
-        """Whether a box comes within `reach_mm` of the line along d through any site: all that
-        fitting a pin or key there looks at (rays, walls, pins, keys and their sweeps). Seen
-        along d, the sites against the box's bounds: it may say yes for a box that misses
-        every line, never no for one that meets one."""
-        pts = np.array([s.point for s in self.pins + self.keys]).reshape(-1, 3)
-        u = np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 else [0.0, 1.0, 0.0])
-        u /= np.linalg.norm(u)
-        uv = np.stack([u, np.cross(d, u)], axis=1)  # (3, 2): across d
-        seen = pts @ uv
-        tol = reach_mm + 0.1  # and the booleans' tolerance
-        corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
 
-        def meets(box: tuple) -> bool:
-            b = (box[0] + corners * (np.asarray(box[1]) - box[0])) @ uv
-            return bool(np.any(np.all((seen >= b.min(axis=0) - tol) & (seen <= b.max(axis=0) + tol), axis=1)))
-        return meets
+def _line_meets(points: np.ndarray, d: np.ndarray, reach_mm: float):
+    """Whether a box comes within `reach_mm` of the line along d through any of `points` (a
+    pair's face: its sites of every size among them): all that fitting a pin or key there looks
+    at (rays, walls, pins, keys and their sweeps). Seen along d, the points against the box's
+    bounds: it may say yes for a box that misses every line, never no for one that meets one."""
+    u = np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    uv = np.stack([u, np.cross(d, u)], axis=1)  # (3, 2): across d
+    seen = points.reshape(-1, 3) @ uv
+    tol = reach_mm + 0.1  # and the booleans' tolerance
+    corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
+
+    def meets(box: tuple) -> bool:
+        b = (box[0] + corners * (np.asarray(box[1]) - box[0])) @ uv
+        return bool(np.any(np.all((seen >= b.min(axis=0) - tol) & (seen <= b.max(axis=0) + tol), axis=1)))
+    return meets
 
 
 def _pin_pair(at: _PairSites, p_solid: m3d.Manifold, q_solid: m3d.Manifold, d: np.ndarray,
               cavity: MeshDistance, in_place, far: float, params: PinParams, assembly: AssemblyParams,
               crossing: Sequence[tuple[m3d.Manifold, np.ndarray]] = (), leaves: tuple | None = None
-              ) -> tuple[list[Pin], list[Pin], str, m3d.Manifold, m3d.Manifold, list[m3d.Manifold], set[str]]:
-    """Pins for one pair at its sites, or keys where P slides along the face: (pins, keys, why
-    fewer than asked (a key of `_WHY`), P with them, Q with them, the clearances, the obstacles
-    the keys tried came near); `in_place()` the solids a key must not run into, by name
-    (`_fit_key`); `crossing` the parts a pin must not be run into by and `leaves` the cast
-    and Q's pull (`_fit`); `far` bounds any path through P and Q."""
+              ) -> tuple[list[Pin], list[Pin], bool, str, m3d.Manifold, m3d.Manifold, list[m3d.Manifold], set[str]]:
+    """Pins for one pair at its sites, or keys where P slides along the face: (pins, keys,
+    whether the pins stand on P, why fewer than asked (a key of `_WHY`), P with them, Q with
+    them, the clearances, the obstacles the keys tried came near); `in_place()` the solids a key
+    must not run into, by name (`_fit_key`); `crossing` the parts a pin must not be run into by
+    and `leaves` the cast and Q's pull (`_fit`); `far` bounds any path through P and Q.
+
+    Where no pin on Q fits (P too thin along its pull for the hole, the hole's wall breaks out
+    of P, a part crosses the pin's place once P is off, or Q would carry it into the cast), the
+    pins stand on P, in holes of Q along -d, the same sites and the same tests with the parts'
+    roles swapped (`_fit` of Q along -d). P slides them out of their holes as it comes off:
+    beyond the face, a pin's sweep lies in P's own, so it meets nothing P does not; and it
+    leaves with P, so nothing removed later can run into it, nor can Q carry it."""
     sites, ruled_out = at.pins, at.pins_out
     pins, why, p_after, q_after, clearances = _place(
         sites, lambda site, p, q, both: _fit(site, p, both, d, far, params, assembly, crossing, leaves),
         p_solid, q_solid, params, _with_pin)
+    on_first = False
+    if not pins and sites:
+        back, back_why, bp, bq, bc = _place(
+            sites, lambda site, p, q, both: _fit(site, q, both, -d, far, params, assembly),
+            p_solid, q_solid, params, _with_pin_on_p)
+        if back:
+            pins, why, p_after, q_after, clearances, on_first = back, back_why, bp, bq, bc, True
     keys: list[Pin] = []
     consulted: set[str] = set()
     if not pins:
@@ -629,7 +688,7 @@ def _pin_pair(at: _PairSites, p_solid: m3d.Manifold, q_solid: m3d.Manifold, d: n
             reason = max(ruled_out, key=ruled_out.get) if ruled_out else "edge"
         else:
             reason = "room"
-    return pins, keys, reason, p_after, q_after, clearances, consulted
+    return pins, keys, on_first, reason, p_after, q_after, clearances, consulted
 
 
 class _Solids(dict):
@@ -645,12 +704,13 @@ class _Solids(dict):
         return solid
 
 
-def _mount(pins: list[Pin], keys: list[Pin], p: m3d.Manifold, q: m3d.Manifold
+def _mount(pins: list[Pin], keys: list[Pin], on_first: bool, p: m3d.Manifold, q: m3d.Manifold
            ) -> tuple[m3d.Manifold, m3d.Manifold, list[m3d.Manifold]]:
-    """P and Q with a pair's pins and keys, as `_place` made them, and the clearances."""
+    """P and Q with a pair's pins (on P if `on_first`, else on Q) and keys, as `_place` made
+    them, and the clearances."""
     cut = []
     for pin in pins:
-        p, q, c = _with_pin(pin, p, q)
+        p, q, c = (_with_pin_on_p if on_first else _with_pin)(pin, p, q)
         cut.append(c)
     for key in keys:
         p, q, c = _with_key(key, p, q)
@@ -695,6 +755,7 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
     # the solids of the last run and this one, by the keys of P and Q as their pairs' pins left them
     mounted, mounted_now = memo.get("mounted", {}), {}
     names = sorted(parts, key=rank.get)
+    sizes = [params] + [s for s in [params.smaller()] if s is not None]
     pairs, clearances, warnings = [], [], []
     # each part's key as its pins, holes, keys and grooves are made: its mesh's and theirs, in order
     current = dict(keys)
@@ -720,10 +781,7 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
             near = []
             if d is not None:
                 d = np.asarray(d, float)
-                site_key = (keys[p], keys[q], d.tobytes())
-                at = known_sites.get(site_key) or _PairSites.find(face, parts[p], d, cavity, params)
-                sites_now[site_key] = at
-                line = at.line_meets(d, params.reach_mm)
+                line = _line_meets(face.points, d, params.reach_mm)
                 near = [role + f for n, role in ((p, b"P"), (q, b"Q")) for f, box in features[n] if line(box)]
             # the parts that come off after P and before Q (or before P: the check is
             # conservative) whose move along their pull could reach the pair's place
@@ -749,30 +807,43 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
             if done is None:
                 if d is None or params.pins_per_pair == 0:
                     reason = "none" if params.pins_per_pair == 0 else "pull"
-                    done = ([], [], reason, None)
+                    done = ([], [], False, reason, None)
                 else:
                     # any path through P and Q: their boxes, and what features stand out of them
                     far = float(np.linalg.norm(hi - lo)) + 2.0 * stand_out_mm + 1.0
-                    pins, pair_keys, reason, *made, consulted = _pin_pair(
-                        at, solids[p], solids[q], d, cavity,
-                        lambda: {n: (solids[n], solid_box(solids[n])) for n in others}
-                        | ({PLATE: (plate, solid_box(plate))} if plate is not None else {}),
-                        far, params, assembly, [(solids[n], np.asarray(pulls[n], float)) for n in crossing],
-                        None if pulls.get(q) is None else (cavity.mesh.to_manifold(), np.asarray(pulls[q], float)))
-                    # keys were tried (none of the pins fitted): the answer holds for these parts in place
-                    done = (pins, pair_keys, reason,
-                            None if pins else (others, {n: current[n] for n in consulted if n != PLATE}))
+                    consulted, reason, keyed = set(), "", False
+                    # the full size first; the smaller pin only where that registers nothing
+                    for size in sizes:
+                        site_key = (keys[p], keys[q], d.tobytes(), size.pin_diameter_mm)
+                        at = sites_now[site_key] = (known_sites.get(site_key)
+                                                    or _PairSites.find(face, parts[p], d, cavity, size))
+                        pins, pair_keys, on_first, why, *made, seen = _pin_pair(
+                            at, solids[p], solids[q], d, cavity,
+                            lambda: {n: (solids[n], solid_box(solids[n])) for n in others}
+                            | ({PLATE: (plate, solid_box(plate))} if plate is not None else {}),
+                            far, size, assembly, [(solids[n], np.asarray(pulls[n], float)) for n in crossing],
+                            None if pulls.get(q) is None else (cavity.mesh.to_manifold(), np.asarray(pulls[q], float)))
+                        consulted |= seen
+                        keyed |= not pins
+                        reason = reason or why  # why the full size did not fit, where it did not
+                        if pins or pair_keys:
+                            reason = why
+                            break
+                    # keys were tried (none of the pins of a size fitted): the answer holds for these parts in place
+                    done = (pins, pair_keys, on_first, reason,
+                            (others, {n: current[n] for n in consulted if n != PLATE}) if keyed else None)
                 known_pairs[key] = done
-            pins, pair_keys, reason, _ = done
-            pairs.append(PairPins(p, q, face.area_mm2, list(pins), reason, locked, list(pair_keys)))
+            pins, pair_keys, on_first, reason, _ = done
+            pairs.append(PairPins(p, q, face.area_mm2, list(pins), reason, locked, list(pair_keys), on_first))
             if pins or pair_keys:
-                made_p = [(b"hole" + pin.digest(), pin.box()) for pin in pins] + [
+                roles = (b"pin", b"hole") if on_first else (b"hole", b"pin")
+                made_p = [(roles[0] + pin.digest(), pin.box()) for pin in pins] + [
                     (b"key" + k.digest(), k.box()) for k in pair_keys]
-                made_q = [(b"pin" + pin.digest(), pin.box()) for pin in pins] + [
+                made_q = [(roles[1] + pin.digest(), pin.box()) for pin in pins] + [
                     (b"groove" + k.digest(), k.box()) for k in pair_keys]
                 after = (_key(current[p], *(f for f, _ in made_p)), _key(current[q], *(f for f, _ in made_q)))
                 got = mounted.get(after) or mounted_now.get(after) or (
-                    tuple(made) if made else _mount(pins, pair_keys, solids[p], solids[q]))
+                    tuple(made) if made else _mount(pins, pair_keys, on_first, solids[p], solids[q]))
                 mounted_now[after] = got
                 solids[p], solids[q], cut = got
                 clearances += cut
@@ -797,7 +868,7 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
                         f"(nothing keeps them from shifting sideways there; report.json registration says why): "
                         + ", ".join(bare))
     moves = check_pin_moves(pairs, out, pulls, order, assembly, plate)
-    report = PinReport(pairs, moves, params.pin_diameter_mm, time.perf_counter() - t0, warnings,
+    report = PinReport(pairs, moves, time.perf_counter() - t0, warnings,
                        sorted(set(bolted) & set(parts)))
     return PinnedMold(out, clearances, report)
 
@@ -805,8 +876,9 @@ def pin_mold(parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None], ord
 def check_pin_moves(pairs: list[PairPins], parts: dict[str, TriMesh], pulls: dict[str, np.ndarray | None],
                     order: list[str], assembly: AssemblyParams, plate: m3d.Manifold | None = None) -> list[PinMove]:
     """Each pin swept past every part removed while its part is in place, over that part's travel
-    along its pull (to where its box leaves the pin's), and each key swept along its part's pull
-    past every part still in place then and the core's `plate`: the volume they share. The sweep
+    along its pull (to where its box leaves the pin's), and each key (and each pin that stands on
+    the part removed first) swept along its part's pull past every part still in place then and
+    the core's `plate`: the volume they share. The sweep
     of a cylinder moved along a line is the hull of it and its moved copy: the check is exact,
     not sampled at travels."""
     moves = []
@@ -815,20 +887,23 @@ def check_pin_moves(pairs: list[PairPins], parts: dict[str, TriMesh], pulls: dic
         if pair.then not in order or pair.first not in order:
             continue  # a locked part's pins: no order to check them in
         checkpoint()
-        for x in order[: order.index(pair.then)]:
+        for x in order[: order.index(pair.pin_part)]:
             d = pulls.get(x)
             if d is None:
                 continue
             for k, pin in enumerate(pair.pins):
                 travel, shared, hits = sweep_past(pin.solid(), np.asarray(d, float), solids[x], assembly)
                 if travel > 0.0:
-                    moves.append(PinMove(x, pair.then, k, travel, shared, not hits))
-        if pair.keys:
-            d = -np.asarray(pulls[pair.first], float)  # what stays moves the other way past the key
+                    moves.append(PinMove(x, pair.pin_part, k, travel, shared, not hits))
+        # P's own keys, and its pins where they stand on it, move with it past what stays
+        carried = [(k, key, True) for k, key in enumerate(pair.keys)] + (
+            [(k, pin, False) for k, pin in enumerate(pair.pins)] if pair.on_first else [])
+        if carried:
+            d = -np.asarray(pulls[pair.first], float)  # what stays moves the other way past them
             stay = [(x, solids[x]) for x in order[order.index(pair.first) + 1:]]
-            for k, key in enumerate(pair.keys):
+            for k, peg, is_key in carried:
                 for x, other in stay + ([(PLATE, plate)] if plate is not None else []):
-                    travel, shared, hits = sweep_past(key.solid(), d, other, assembly)
+                    travel, shared, hits = sweep_past(peg.solid(), d, other, assembly)
                     if travel > 0.0:
-                        moves.append(PinMove(pair.first, pair.first, k, travel, shared, not hits, x))
+                        moves.append(PinMove(pair.first, pair.first, k, travel, shared, not hits, x, is_key))
     return moves
