@@ -115,8 +115,8 @@ class PinParams:
     across, still printed round and solid, its length in proportion (2.7 mm: still longer than
     it is wide), with min_pin_wall_mm 1 mm around its hole, two roads: the thinnest wall the
     printer closes (`min_mold_feature_mm`'s default). It locates the pair as well; it is weaker
-    in shear, which pushing the parts home hardly loads. On sample seeds 7 and 9 a part was
-    held by nothing at the full size (both sides' faces 4-6 mm wide)."""
+    in shear, which pushing the parts home hardly loads. On sample seeds 7 and 9 a part that
+    nothing held at the full size (A8, B7: slabs a few mm thick) is held by a 2 mm pin on it."""
 
     pin_diameter_mm: float = 3.0
     pin_length_mm: float = 4.0
