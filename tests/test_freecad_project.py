@@ -99,6 +99,13 @@ def test_the_pins_object_names_the_parts_nothing_holds(run):
     assert unheld["object"] == unheld["headless"] and len(unheld["object"]) < len(unheld["parts"]) // 2
 
 
+def test_the_pins_object_says_which_part_each_pair_s_pins_or_keys_stand_on(run):
+    registered = run["built"]["registered"]
+    assert len(registered["object"]) == len(registered["headless"]) > 0
+    for text, (a, b, on, n, what) in zip(registered["object"], registered["headless"]):
+        assert text == f"{a} {b}: {n} {what}{'' if n == 1 else 's'} on {on}"
+
+
 def test_planes_are_objects_with_faces(run):
     planes = run["built"]["planes"]
     theta = [p for p in planes if p["source"] == "theta"]

@@ -197,6 +197,10 @@ def _assembly(obj, r, project) -> None:
     obj.Order, obj.Locked = list(rep.order), list(rep.locked)
 
 
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}" + ("" if n == 1 else "s")
+
+
 def _pins(obj, r, project) -> None:
     """The final parts (with the bolts' holes and the pins, each with its pull as it comes off)
     are the MoldPart objects, written here, where they are final."""
@@ -205,8 +209,8 @@ def _pins(obj, r, project) -> None:
     from moldtools.fc.shapes import cylinders
 
     obj.Written = sync_parts(obj, project, r.parts)
-    obj.Registered = [" ".join(p.parts) + (f": {len(p.pins)} pins on {p.pin_part}" if p.pins
-                                           else f": {len(p.keys)} keys on {p.first}")
+    obj.Registered = [" ".join(p.parts) + (f": {_count(len(p.pins), 'pin')} on {p.pin_part}" if p.pins
+                                           else f": {_count(len(p.keys), 'key')} on {p.first}")
                       for p in r.report.registered]
     obj.Unregistered = [f"{' '.join(p.parts)}: {p.reason}" for p in r.report.unregistered]
     obj.Unheld = r.report.unheld

@@ -66,6 +66,10 @@ def state(doc, project) -> dict:
         # the parts before their pins (the assembly's), and the pairs the pins join
         "unpinned": {p.name: AssessmentCache.digest(p.mesh).hex() for p in session.result(project, "assembly").parts},
         "pin_pairs": [p.parts for p in session.result(project, "pins").report.registered],
+        "registered": {"object": list(steps["pins"].Registered),
+                       "headless": [[*p.parts, p.pin_part if p.pins else p.first, len(p.pins or p.keys),
+                                     "pin" if p.pins else "key"]
+                                    for p in session.result(project, "pins").report.registered]},
         "unheld": {"object": list(steps["pins"].Unheld), "headless": session.result(project, "pins").report.unheld,
                    "parts": sorted({n for p in session.result(project, "pins").report.pairs for n in p.parts})},
         # the applied planes no two merged parts meet on (headless, from the pulls step's parts)
