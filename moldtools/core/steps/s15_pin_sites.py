@@ -35,12 +35,15 @@ _R2 = (0.7548776662466927, 0.5698402909980532)
 @dataclass
 class SharedFace:
     """P's faces on Q, their area, points along the face's edge, and the points sampled over
-    it (every site of a pin or key of any size is one of them)."""
+    it (every site of a pin or key of any size is one of them) with the face each is on and
+    its distance to the edge."""
 
     faces: np.ndarray
     area_mm2: float
     edge: np.ndarray  # (m, 3)
     points: np.ndarray  # (k, 3)
+    point_faces: np.ndarray  # (k,)
+    edge_mm: np.ndarray  # (k,)
 
 
 @dataclass
@@ -58,8 +61,10 @@ class Site:
 def shared_face(part: TriMesh, other: MeshDistance) -> SharedFace:
     """The face `part` shares with the part whose distance is `other`."""
     faces = contact_faces(part, other)
-    points = _sample(part, faces, SITE_SPACING_MM)[0] if len(faces) else np.zeros((0, 3))
-    return SharedFace(faces, float(part.face_areas()[faces].sum()), _edge_points(part, faces), points)
+    edge = _edge_points(part, faces)
+    points, on = _sample(part, faces, SITE_SPACING_MM)
+    edge_mm = cKDTree(edge).query(points)[0] if len(edge) else np.full(len(points), np.inf)
+    return SharedFace(faces, float(part.face_areas()[faces].sum()), edge, points, on, edge_mm)
 
 
 def _edge_points(part: TriMesh, faces: np.ndarray) -> np.ndarray:
@@ -109,32 +114,29 @@ def _ranked(pts: np.ndarray, normals: np.ndarray, cos_tilt: np.ndarray, fits: np
     return [Site(pts[k], normals[k], float(cos_tilt[k]), float(margin[k])) for k in keep], why
 
 
-def _face_points(part: TriMesh, face: SharedFace, d: np.ndarray, spacing_mm: float
+def _face_points(part: TriMesh, face: SharedFace, d: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Points of the face, P's outward normal at each, the cosine of d's tilt from it, and
     each point's distance to the face's edge."""
-    pts, on = _sample(part, face.faces, spacing_mm)
-    normals = part.face_normals()[on]
-    edge_d = cKDTree(face.edge).query(pts)[0] if len(face.edge) else np.full(len(pts), np.inf)
-    return pts, normals, -(normals @ d), edge_d
+    normals = part.face_normals()[face.point_faces]
+    return face.points, normals, -(normals @ d), face.edge_mm
 
 
 def pin_sites(part: TriMesh, face: SharedFace, d: np.ndarray, cavity: MeshDistance, reach_mm: float,
-              min_cos: float, spacing_mm: float = SITE_SPACING_MM) -> tuple[list[Site], dict[str, int]]:
+              min_cos: float) -> tuple[list[Site], dict[str, int]]:
     """The sites of the shared face for a pin along unit d (into `part`) whose hole with its
     wall has radius `reach_mm`, best margin first; and how many sampled points each test ruled
     out ("tilt", "edge", "cavity"), to say why when none is left."""
     if len(face.faces) == 0:
         return [], {}
-    pts, normals, cos_tilt, edge_d = _face_points(part, face, d, spacing_mm)
+    pts, normals, cos_tilt, edge_d = _face_points(part, face, d)
     # the hole's wall meets the (locally flat) face in an ellipse: reach / cos along the tilt
     edge_room = edge_d * np.maximum(cos_tilt, 1e-9) - reach_mm
     return _ranked(pts, normals, cos_tilt, cos_tilt >= min_cos, edge_room, cavity, reach_mm)
 
 
 def key_sites(part: TriMesh, face: SharedFace, d: np.ndarray, cavity: MeshDistance, reach_mm: float,
-              behind_mm: float, ahead_mm: float, max_sin: float, spacing_mm: float = SITE_SPACING_MM
-              ) -> tuple[list[Site], dict[str, int]]:
+              behind_mm: float, ahead_mm: float, max_sin: float) -> tuple[list[Site], dict[str, int]]:
     """The sites of the shared face for a key along unit d from `behind_mm` before the site to
     `ahead_mm` past it: d within `max_sin` of the face (cos_tilt is then the sine of d's angle
     to it), and no point of the face's edge within `reach_mm` (the groove's wall) of the key's
@@ -142,7 +144,7 @@ def key_sites(part: TriMesh, face: SharedFace, d: np.ndarray, cavity: MeshDistan
     checks that it is the mold's outside). Ranked as `pin_sites`."""
     if len(face.faces) == 0:
         return [], {}
-    pts, normals, cos_tilt, _ = _face_points(part, face, d, spacing_mm)
+    pts, normals, cos_tilt, _ = _face_points(part, face, d)
     fits = np.abs(cos_tilt) <= max_sin
     edge_room = np.full(len(pts), np.inf)
     if len(face.edge) and fits.any():
