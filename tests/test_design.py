@@ -39,12 +39,11 @@ def _cli(*args: str | Path, timeout: int = 1500) -> subprocess.CompletedProcess:
 def designed(tmp_path_factory):
     """The sample (seed 0, 60k-triangle lumen) designed through the CLI, with STEP files, without
     the assembly's cuts (`--max-unlock-cuts 0`: at 60k some parts then hold each other), with
-    the knife edges cut off (`--trim-knife-edges`)."""
+    the knife edges cut off (the default)."""
     root = tmp_path_factory.mktemp("design")
     files = write_sample(root / "sample", SampleParams(seed=0, target_triangles=60_000))
     out = root / "mold"
-    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--step", "--max-unlock-cuts", "0",
-                "--trim-knife-edges")
+    proc = _cli("design", files["lumen.stl"], files["centerline.csv"], "-o", out, "--step", "--max-unlock-cuts", "0")
     return proc, out, files
 
 
@@ -84,6 +83,11 @@ def test_design_writes_watertight_parts_that_fill_the_body(designed):
     edges = report["knife_edges"]
     assert edges and all(e["part"] in names and e["thin_area_mm2"] > 0.0 for e in edges)
     assert sum(e["volume_mm3"] for e in edges) > 10.0 and "knife edges:" in proc.stdout + proc.stderr
+    # and what was thin there mostly is not any more: the checks' thin area of the trimmed parts
+    # is a fraction of theirs before (one ray per 0.25 mm square, away from the cast)
+    thinnest = report["checks"]["thinnest"]
+    left = sum(thinnest[e["part"]]["area_under_1_mm_mm2"] for e in edges if e["part"] in thinnest)
+    assert left < 0.5 * sum(e["thin_area_mm2"] for e in edges), (left, edges)
     # the assembly report names every part once: in the removal order, or as locked
     assembly = report["assembly"]
     assert sorted(assembly["order"] + assembly["locked"]) == sorted(p["name"] for p in report["parts"])

@@ -44,18 +44,20 @@ def test_seed_2_comes_apart_and_the_parts_fill_the_body(tmp_path):
 
 
 @pytest.mark.slow
-def test_seed_9_two_parts_holding_each_other_are_parted_anew_and_the_records_replay(tmp_path):
+def test_seed_9_comes_apart_and_the_records_replay(tmp_path):
     """Sample seed 9 at 100k triangles (a seed no other test uses): two parts on either side of
     the cutting mesh held each other along their shared face, which no cut of either one alone
-    moved (the design ended with A10 and B10 locked and exited 3). Their union is cut through
-    where they are held (a record that joins B10 to the A10 it splits), and the mold comes
-    apart; the design replays from its records to the same parts."""
+    moved (the design ended with A10 and B10 locked and exited 3). The assembly's cuts free them
+    and the mold comes apart; the design replays from its records to the same parts. Which cuts
+    depends on the machine: where this test was written their union was cut (a record that joins
+    B10 to the A10 it splits); on an AMD EPYC, with the same code and lock, cuts of one part
+    each free them."""
     files = write_sample(tmp_path, SampleParams(seed=9, target_triangles=100_000))
     case = load_case(files["lumen.stl"], files["centerline.csv"])
     result = run_design(case, DesignParams())
     assert result.checks.passed and result.assembly.locked == [], result.checks.failures
-    joined = [r for r in result.cutting_planes if r.joins is not None]
-    assert joined and all(r.source == "assembly" and r.into is not None for r in joined)
+    assembly = [r for r in result.cutting_planes if r.source == "assembly"]
+    assert assembly and all(r.into is not None for r in assembly)
     assert sorted(result.assembly.order) == sorted(p.name for p in result.parts)
     again = run_design(case, DesignParams(), planes=result.cutting_planes)
     assert sorted(p.name for p in again.parts) == sorted(p.name for p in result.parts)

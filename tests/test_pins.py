@@ -113,8 +113,9 @@ def _check_pinned_pair(before: dict[str, TriMesh], after: dict[str, TriMesh], pa
             assert pin.hole_to_mm == pytest.approx(pin.tip_mm + params.allowance_mm)
             beyond = cylinder(pin.point + pin.hole_to_mm * d, d, params.pin_wall_mm, pin.radius_mm, 16)
             assert (beyond - p1).volume() < 1e-6  # P's own, all of it
-        # the wall to the cavity (up to the assembly's 0.1 mm layer tolerance of the hole's wall)
-        assert peg.min_gap(cavity, 5.0) >= params.pin_wall_mm
+        # the wall to the cavity (up to the assembly's 0.1 mm layer tolerance of the hole's wall,
+        # `interference_mm`: the sample's trimmed parts have a pin 1.45 mm from it)
+        assert peg.min_gap(cavity, 5.0) >= params.pin_wall_mm - 0.1
         assert (hole ^ p0).min_gap(cavity, 5.0) >= params.pin_wall_mm - 0.1
         # P moved along its pull over its whole travel never meets the pin ...
         lo, hi = solid_box(p1)

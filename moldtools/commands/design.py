@@ -70,10 +70,10 @@ def add_design_options(parser: argparse.ArgumentParser) -> list[argparse.Action]
         g.add_argument("--no-merge", action="store_true",
                        help="keep every part the cuts make; by default neighbouring parts on one side whose union "
                             "still comes off, with the removal order kept, are merged (fewer, sturdier parts)"),
-        g.add_argument("--trim-knife-edges", action="store_true",
-                       help="cut off each part's places thinner than --min-mold-feature-mm away from the cast "
-                            "(wedges where two cuts, or a cut and the box's side, meet at an acute angle), before "
-                            "the pins; off by default: it costs about a quarter more design time"),
+        g.add_argument("--no-trim-knife-edges", action="store_true",
+                       help="keep each part's places thinner than --min-mold-feature-mm away from the cast; by "
+                            "default such wedges (where two cuts, or a cut and the box's side, meet at an acute "
+                            "angle) lose their tip, cut flat, before the pins"),
         g.add_argument("--allow-failed-checks", action="store_true",
                        help="exit 0 even if a self-check fails (the failures are still printed as errors and in "
                             "report.json); without it such a mold is written and the exit status is 3"),
@@ -95,7 +95,7 @@ def params_from_args(args: argparse.Namespace):
 
     p = DesignParams(wall=WallParams(wall_mm=args.wall_mm, squeezed_wall_mm=args.squeezed_wall_mm),
                      simplify_tol_mm=args.simplify_mm, max_unlock_cuts=args.max_unlock_cuts,
-                     merge_parts=not args.no_merge, trim_knife_edges=args.trim_knife_edges)
+                     merge_parts=not args.no_merge, trim_knife_edges=not args.no_trim_knife_edges)
     tbt = replace(p.tbt, disk_thickness_mm=args.disk_thickness_mm, loft_mm=args.loft_mm)
     if args.disk_diameter_mm is not None:
         tbt = replace(tbt, disk_diameter_mm=args.disk_diameter_mm)

@@ -56,12 +56,11 @@ class DesignParams:
     # fewer, sturdier parts: neighbouring parts whose union still comes off, with the removal
     # order kept, are merged (`s13_merge`); off, the parts are those the cuts made
     merge_parts: bool = True
-    # the knife edges away from the cast cut off the parts before the pins (`s15_knife_edges`).
-    # Off by default: on the sample at 50k it added 30.5 s to a 126 s design (each part's
-    # opening on a grid, and the booleans) and cut 437 mm3 from 9 parts, their thin area away
-    # from the cast (rays shorter than 1 mm, one per 0.25 mm square) from 751 to 61 mm2; what
-    # is left are the wedges by the cast and lips of a few 0.1 mm where the cut's grid meets a face
-    trim_knife_edges: bool = False
+    # the knife edges away from the cast cut off the parts before the pins (`s15_knife_edges`):
+    # each wedge's tip cut flat where it is thinner than the printer makes. On the final parts of
+    # sample seeds 3, 4, 10 and 11 at 100k it cut the area the checks count thinner than 1 mm from
+    # 1565 to 431 mm2 (227 mm2 of it one part that is a thin plate as a whole)
+    trim_knife_edges: bool = True
     # an extra cut must not leave a crumb: both halves at least this big (a piece of a few mm3
     # is hard to print, to find and to place)
     min_extra_part_mm3: float = 100.0

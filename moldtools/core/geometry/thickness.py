@@ -34,7 +34,7 @@ _MIN_T_MM = 1e-6
 # faces smaller than this are the slivers of booleans (a 0.03 mm square), their normals noise
 _MIN_FACE_MM2 = 1e-3
 # a road of the printer, as a part of the least feature: the feature is two roads (ChecksParams)
-_ROAD_OF_FEATURE = 0.5
+ROAD_OF_FEATURE = 0.5
 # ray starts about this far apart: a quarter of the printer's least feature (1 mm), so a
 # wedge's thin band (as wide as the feature over the wedge angle's tangent) gets several
 SAMPLE_MM = 0.25
@@ -77,7 +77,7 @@ def beyond_corner(mesh: TriMesh, t: np.ndarray, start_faces: np.ndarray, exit_fa
     n = mesh.face_normals()
     cos_a = -np.einsum("ij,ij->i", n[start_faces[short]], n[exit_faces[short]])
     # t > road tan(a), as t cos(a) > road sin(a) for the corners (cos a > 0)
-    road = _ROAD_OF_FEATURE * feature_mm
+    road = ROAD_OF_FEATURE * feature_mm
     out[short] = (cos_a <= 0.0) | (t[short] * cos_a > road * np.sqrt(np.maximum(1.0 - cos_a**2, 0.0)))
     return out
 

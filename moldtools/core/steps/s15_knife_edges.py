@@ -7,20 +7,27 @@ ragged and breaks off when the part is pulled or bolted; a broken-off tip left i
 flaw in the next cast. A technician files such edges off; here they are cut off before the
 parts are printed.
 
-What is cut is the part less its opening by a ball of the feature's diameter (the part's
-places through which such a ball cannot roll), only near where a ray across the part is
-shorter than the feature farther than a road from a corner (`thickness.beyond_corner`), and
-never within the feature of the cast's space: the cast stays the TBT part, and silicone cannot reach the trimmed place (it
-is a notch in the mold's outside, or a pocket between two parts that the parting faces around
-it seal from the cavity). Where the ball rolls, a ray from the new faces crosses it, at least
-the feature wide. Only material is taken away, so a part that came off still comes off and
-no two parts overlap; the main body loses the same volume, so parts and cast still fill it.
+What is cut is the wedge's tip, flat, as a technician files it: a ray across the part shorter
+than the feature, farther than a road from a corner (`thickness.beyond_corner`), runs from one
+face to another; the planes of the two faces make a wedge, and its tip up to where it is the
+feature thick (a plane across it, square to the wedge's middle) is taken off, within the box of
+the rays between those two faces grown by the tip's reach (and within the faces' own box). Two parallel faces (a slab) lose
+what lies between them there. The cut faces are planes, exact in a B-rep STEP, and the corners
+they make with the wedge's faces are obtuse: nothing thin is left where the cut is whole. Never
+within the feature of the cast's space: the cast stays the TBT part, and silicone cannot reach
+the trimmed place (it is a notch in the mold's outside, or a pocket between two parts that the
+parting faces around it seal from the cavity). Only material is taken away, so a part that came
+off still comes off and no two parts overlap; the main body loses the same volume, so parts
+and cast still fill it.
 
-The opening is computed on a grid (`_GRID_MM`) in blocks around the thin places only, and
-meshed by marching cubes. The grid leaves lips a few 0.1 mm thin where the cut meets a face
-tangentially or ends (measured on the sample: 61 of 751 mm2 stay thin away from the cast). A
-block whose cut would split the part (a thin neck between two thick pieces) or come near the
-cast is cut farther from it, then not at all (`trim_part`).
+A tip whose cut would split the part (a thin neck between two thick pieces) or come near the
+cast is not cut (`trim_part`). Left thin: a fin between faces turned 90 deg or more apart (no wedge), the places
+by the cast, and where the faces are curved (the cut follows one facet's plane): measured on
+the final parts of sample seeds 3, 4, 10 and 11 at 100k, the area the checks count thinner than
+1 mm went from 395, 139, 665 and 366 mm2 to 260, 27, 60 and 84 mm2 (227 mm2 of seed 3's is one
+part that is a thin plate as a whole). The cut this replaced, a ball rolled on a 0.25 mm grid,
+left 287, 26, 54 and 88 mm2 in about the same time, with curved faces and lips of a few 0.1 mm
+where its grid met a face.
 """
 
 from __future__ import annotations
@@ -29,27 +36,34 @@ from dataclasses import dataclass, field
 
 import manifold3d as m3d
 import numpy as np
-from scipy import ndimage
 
 from moldtools.core.cancel import checkpoint
 from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.geometry.mesh import TriMesh
-from moldtools.core.geometry.thickness import sampled_thickness
+from moldtools.core.geometry.thickness import ROAD_OF_FEATURE, SAMPLE_MM, RaySamples, sampled_thickness
 from moldtools.core.steps.s13_assembly import boxes_near, solid_box
 
-# grid of the opening: a quarter of the default feature (1 mm); the rolled ball's surface is
-# found to about half of it, a printed layer on the Fortus 450mc (0.127 mm). 0.2 mm took 1.6x
-# the time on the sample and left about as much thin
-_GRID_MM = 0.25
-# thin places are grouped into cubes this wide, each opened on a grid of its own: a wedge
-# along a long diagonal edge then costs its length, not the volume of its bounding box
-_BLOCK_MM = 8.0
+# the rays of a pair of faces are cut in cubes this wide (`_tips`): a tip that would come near the
+# cast is left without the rest of that edge. Sample seeds 10 and 3 at 100k kept 52 and 320 mm2
+# thin with 2 mm, 63 and 254 with 4 mm, 80 and 253 with 8 mm (smaller tips are smaller pieces
+# left by the cast, but also smaller gaps where a piece of a thin plate stays)
+_BLOCK_MM = 4.0
+# two faces whose outward normals add up to less than this are parallel (a slab), not a wedge:
+# the wedge's edge would lie a feature over this (~1 m) away, far outside any part
+_SLAB = 1e-3
 # pieces the cut leaves apart from the part up to this (mm3) are crumbs of the wedge, taken
 # away with it; a larger one means the cut would split the part
 _CRUMB_MM3 = 1.0
-# cuts tried on one part, each keeping farther from the cast (`trim_part`): a wedge of 15 deg
-# or more whose edge runs into the cast is 1.5 mm thick (the ball) within 4 mm of it
+# cuts tried on one part, each without the tips that went wrong in the last (`trim_part`)
 _TRIES = 4
+# a piece cut off with less volume than this (mm3) is the booleans' rounding, not material
+_NO_VOLUME_MM3 = 1e-6
+# the tip is cut where the wedge is this much thicker than the feature: the ray thickness past
+# the cut is then the feature or more after the float32 rounding of a part's faces
+_MARGIN = 0.05
+# the cut reaches this far outside the wedge's faces (mm): no face of the cut lies on one of the
+# part's (a boolean leaves slivers there); far below a printed road, and outside nothing is cut
+_OUTSIDE_MM = 0.02
 
 
 @dataclass
@@ -76,78 +90,71 @@ class Trimmed:
 
 
 def _thin_places(mesh: TriMesh, distance: MeshDistance, cavity: MeshDistance, feature_mm: float
-                 ) -> tuple[np.ndarray, float, np.ndarray]:
-    """(ray starts thinner than the feature past a corner's road, the area they stand for, the
-    thinnest one's point) farther than the feature from the cast, at both ends."""
+                 ) -> tuple[RaySamples, np.ndarray, float, np.ndarray]:
+    """(ray starts thinner than the feature past a corner's road, where their rays leave the part,
+    the area they stand for, the thinnest one's point), farther than the feature from the cast at
+    both ends."""
     thin = sampled_thickness(mesh, distance, t_max=feature_mm).thin(mesh, feature_mm)
-    exits = thin.points - thin.normals(mesh) * thin.thickness[:, None]
-    far = np.ones(len(thin.points), dtype=bool)
-    for ends in (thin.points, exits):
-        far &= ~np.isfinite(cavity.query(ends, upper_bound=feature_mm)[0])
-    thin = thin.take(far)
+    ends = thin.points - thin.normals(mesh) * thin.thickness[:, None]
+    far = _far_from(cavity, thin.points, ends, feature_mm)
+    thin, ends = thin.take(far), ends[far]
     where = thin.points[np.argmin(thin.thickness)] if len(thin.points) else np.zeros(3)
-    return thin.points, float(thin.weights.sum()), where
+    return thin, ends, float(thin.weights.sum()), where
 
 
-def _far_sides(distance: MeshDistance, grid: np.ndarray, shape: tuple[int, int, int], known: np.ndarray,
-               r: float) -> tuple[np.ndarray, np.ndarray]:
-    """Of the `known` grid points, (those inside the part, those outside it) farther than `r`
-    from its surface: the far points form regions the band within `r` of the surface
-    separates, each wholly inside or outside; one signed query per region says which."""
-    far = np.zeros(len(grid), dtype=bool)
-    far[known] = ~np.isfinite(distance.query(grid[known], upper_bound=r)[0])
-    labels, n = ndimage.label(far.reshape(shape))
-    if n == 0:
-        return far.reshape(shape), far.reshape(shape)
-    first = ndimage.minimum_position(np.arange(labels.size).reshape(shape), labels, np.arange(1, n + 1))
-    reps = grid[np.ravel_multi_index(np.array(first).T, shape)]
-    side = np.concatenate([[0], np.where(distance.signed_distance(reps) < 0.0, 1, 2)])[labels]
-    return side == 1, side == 2
+def _far_from(cavity: MeshDistance, starts: np.ndarray, ends: np.ndarray, mm: float) -> np.ndarray:
+    """Which rays (from `starts` to `ends`) are farther than `mm` from the cast at both ends."""
+    far = np.ones(len(starts), dtype=bool)
+    for points in (starts, ends):
+        far &= ~np.isfinite(cavity.query(points, upper_bound=mm)[0])
+    return far
 
 
-def _cutter(points: np.ndarray, distance: MeshDistance, cavity: MeshDistance, feature_mm: float,
-            clear_mm: float) -> m3d.Manifold | None:
-    """The solid to take off near the thin ray starts `points` (one block): where a ball of the
-    feature's diameter (plus a grid step, the grid's error) rolled inside the part does not
-    reach, within the feature of a thin start, farther than `clear_mm` from the cast."""
-    g = _GRID_MM
-    r = 0.5 * feature_mm + g
-    reach = feature_mm
-    lo = points.min(axis=0) - reach - r - 3 * g
-    hi = points.max(axis=0) + reach + r + 3 * g
-    shape = tuple(int(k) for k in np.ceil((hi - lo) / g).astype(np.int64) + 1)
-    axes = [lo[k] + g * np.arange(shape[k]) for k in range(3)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    # the distance to the thin starts, to the grid's step (it only bounds where the cut may go)
-    marked = np.zeros(shape, dtype=bool)
-    marked[tuple(np.round((points - lo) / g).astype(np.int64).T)] = True
-    to_thin = ndimage.distance_transform_edt(~marked, sampling=g).ravel()
-    near = to_thin < reach
-    # the part is looked at only where the rolled ball can reach the points to cut; elsewhere
-    # the grid counts as the ball's (its reach there ends outside `near`)
-    known = to_thin < reach + r + g
-    inside, outside = _far_sides(distance, grid, shape, known, r)
-    eroded = inside | ~known.reshape(shape)
-    # the rolled ball's reach (EDT to the eroded set's grid points), as a field: > 0 outside it
-    opening = ndimage.distance_transform_edt(~eroded, sampling=g) - r
-    to_cast = np.zeros(len(grid))
-    to_cast[near] = cavity.query(grid[near], upper_bound=2.0 * clear_mm)[0]
-    cast = clear_mm - np.minimum(to_cast, 2.0 * clear_mm)  # < 0 farther than clear_mm
-    field = np.maximum(np.maximum(-opening, (np.minimum(to_thin, 2.0 * reach) - reach).reshape(shape)),
-                       cast.reshape(shape))  # < 0: cut
-    # not far outside the part: the cutter's faces there would be booleans' work for nothing
-    field[outside] = np.maximum(field[outside], g)
-    if field.min() >= 0.0:
-        return None
-    field[np.abs(field) < 1e-6 * g] = 1e-6 * g  # no sample on the level: no degenerate facets
-    field[[0, -1], :, :] = field[:, [0, -1], :] = field[:, :, [0, -1]] = g  # closed at the grid's border
-    from skimage.measure import marching_cubes
-
-    verts, faces, _, _ = marching_cubes(field, 0.0, spacing=(g, g, g))
-    mesh = TriMesh(verts + lo, faces)
-    if mesh.volume() < 0.0:  # marching cubes winds by the field's gradient: make it outward
-        mesh = TriMesh(mesh.vertices, faces[:, ::-1])
-    return mesh.to_manifold()
+def _tips(mesh: TriMesh, thin: RaySamples, ends: np.ndarray, feature_mm: float) -> list[m3d.Manifold]:
+    """The solids to take off at the thin ray starts `thin` (their rays leave at `ends`): for
+    each pair of faces a ray runs between and each block (`_BLOCK_MM`), the tip of the wedge the
+    faces' planes make where it is thinner than the feature (module docstring), in the box of
+    those rays grown by the tip's reach.
+    With outward normals n1, n2 and a point's depths below the two planes h1, h2, the wedge is
+    h1, h2 >= 0; a ray from face 1 at h2 crosses it in h2 / cos(a) (cos a = -n1 . n2), so the
+    tip to cut is h1 + h2 < the feature times cos(a): a plane square to n1 + n2, the wedge's
+    middle. For parallel faces (n1 = -n2) h1 + h2 is the slab's thickness, and the piece cut
+    lies within the two faces' box too."""
+    normals = mesh.face_normals()
+    offsets = np.einsum("ij,ij->i", normals, mesh.vertices[mesh.faces[:, 0]])
+    block = np.floor(thin.points / _BLOCK_MM).astype(np.int64)
+    keys, of_tip = np.unique(np.column_stack([thin.faces, thin.exits, block]), axis=0, return_inverse=True)
+    of_tip = of_tip.ravel()
+    # the rays are a sample apart, and start a road from a wedge's edge (`beyond_corner`): its
+    # tip reaches that far past them; a slab's no farther than its faces: past them, where it
+    # joins a thicker piece, the cut would be a notch in that piece
+    reach = ROAD_OF_FEATURE * feature_mm + SAMPLE_MM
+    tips = []
+    for k, (a, b) in enumerate(keys[:, :2]):
+        n1, n2 = normals[a], normals[b]
+        cos_a = -float(n1 @ n2)
+        if cos_a <= 0.0:
+            continue  # faces turned 90 deg or more apart make no wedge: a fin, left as it is
+        width = feature_mm * cos_a * (1.0 + _MARGIN)
+        middle = n1 + n2
+        along = float(np.linalg.norm(middle))
+        rays = np.vstack([thin.points[of_tip == k], ends[of_tip == k]])
+        lo, hi = rays.min(axis=0) - reach, rays.max(axis=0) + reach
+        if along < _SLAB:
+            if offsets[a] + offsets[b] >= width:
+                continue  # a slab as thick as the feature
+            faces = mesh.triangles[[a, b]].reshape(-1, 3)
+            lo, hi = np.maximum(lo, faces.min(axis=0)), np.minimum(hi, faces.max(axis=0))
+            if np.any(hi <= lo):
+                continue
+        tip = (m3d.Manifold.cube(tuple(float(x) for x in hi - lo)).translate(tuple(float(x) for x in lo))
+               .trim_by_plane(tuple(-n1), -float(offsets[a] + _OUTSIDE_MM))
+               .trim_by_plane(tuple(-n2), -float(offsets[b] + _OUTSIDE_MM)))
+        if along >= _SLAB:
+            tip = tip.trim_by_plane(tuple(middle / along), float(offsets[a] + offsets[b] - width) / along)
+        if not tip.is_empty():
+            tips.append(tip)
+    return tips
 
 
 def trim_part(name: str, mesh: TriMesh, cavity: MeshDistance, feature_mm: float
@@ -155,53 +162,41 @@ def trim_part(name: str, mesh: TriMesh, cavity: MeshDistance, feature_mm: float
     """`mesh` less its knife edges away from the cast (module docstring): (the part, what was
     cut off or None, the record or None if it has no thin place there).
 
-    Nothing cut off may come within the feature (less the grid's step) of the cast, so the
-    pocket it leaves is sealed from the cavity by the parts around it; and the part must stay
-    one piece. A wedge whose edge runs into the cast breaks the first (its tip kept by the cast
-    is left standing apart, a crumb): the blocks whose cut made such a piece keep farther from
-    the cast, by the ball's diameter each time, `_TRIES` times, and are then not cut at all."""
+    Nothing cut off may come within the feature (less the rays' spacing, `SAMPLE_MM`) of the
+    cast, so the pocket it leaves is sealed from the cavity by the parts around it; and the part
+    must stay one piece. A wedge whose edge runs into the cast breaks the first (its tip kept by
+    the cast is left standing apart, a crumb): the tips that reach where a cut came near the
+    cast, or next to a piece left apart, are not cut, and the rest is cut again, `_TRIES` times
+    at most; then the part is left as it is."""
     checkpoint()
     distance = MeshDistance(mesh)
-    points, area, where = _thin_places(mesh, distance, cavity, feature_mm)
-    if not len(points):
+    thin, ends, area, where = _thin_places(mesh, distance, cavity, feature_mm)
+    if not len(thin.points):
         return mesh, None, None
     location = np.round(where, 2).tolist()
     solid = mesh.to_manifold()
-    _, block = np.unique(np.floor(points / _BLOCK_MM).astype(np.int64), axis=0, return_inverse=True)
-    block = block.ravel()
-    clear = {k: feature_mm for k in range(block.max() + 1)}  # by block: how far from the cast it cuts
-    tries = {k: 0 for k in clear}
-    made: dict[tuple[int, float], m3d.Manifold | None] = {}
-    while True:
+    tips = _tips(mesh, thin, ends, feature_mm)
+    for _ in range(_TRIES):
         checkpoint()
-        cutters = {}
-        for k, c in clear.items():
-            if (k, c) not in made:
-                far = points[block == k]
-                far = far[~np.isfinite(cavity.query(far, upper_bound=c)[0])]
-                made[(k, c)] = _cutter(far, distance, cavity, feature_mm, c) if len(far) else None
-            if made[(k, c)] is not None:
-                cutters[k] = made[(k, c)]
-        if not cutters:
-            return mesh, None, Trim(name, 0.0, area, location, "left as it is: its thin places lie by the cast")
-        pieces = sorted((solid - m3d.Manifold.batch_boolean(list(cutters.values()), m3d.OpType.Add)).decompose(),
-                        key=lambda x: -x.volume())
+        if not tips:
+            break
+        pieces = sorted((solid - m3d.Manifold.batch_boolean(tips, m3d.OpType.Add)).decompose(), key=lambda x: -x.volume())
         kept = pieces[0]
         removed = solid - kept
-        # what was cut off, piece by piece: a piece by the cast, or a part's piece left apart
-        bad = [solid_box(r) for r in removed.decompose()
-               if np.isfinite(cavity.query(TriMesh.from_manifold(r).vertices,
-                                           upper_bound=feature_mm - _GRID_MM)[0]).any()]
-        bad += [solid_box(x) for x in pieces[1:] if x.volume() > _CRUMB_MM3]
-        guilty = [k for k, c in cutters.items() if any(boxes_near(solid_box(c), b, _GRID_MM) for b in bad)]
+        # where what is cut off comes near the cast (a piece of no volume is the booleans'
+        # rounding where a cut face meets one of the part's), and the part's pieces left apart
+        near = [v[np.isfinite(cavity.query(v, upper_bound=feature_mm - SAMPLE_MM)[0])]
+                for v in (TriMesh.from_manifold(r).vertices for r in removed.decompose() if r.volume() > _NO_VOLUME_MM3)]
+        near = np.vstack(near) if near else np.zeros((0, 3))
+        apart = [solid_box(x) for x in pieces[1:] if x.volume() > _CRUMB_MM3]
+        boxes = [solid_box(t) for t in tips]
+        guilty = {i for i, (lo, hi) in enumerate(boxes)
+                  if np.any(np.all((near >= lo - SAMPLE_MM) & (near <= hi + SAMPLE_MM), axis=1))
+                  or any(boxes_near((lo, hi), b, SAMPLE_MM) for b in apart)}
         if not guilty:
             return TriMesh.from_manifold(kept), removed, Trim(name, solid.volume() - kept.volume(), area, location)
-        for k in guilty:
-            tries[k] += 1
-            if tries[k] >= _TRIES:
-                del clear[k]  # this block is not cut: its thin place stays (reported)
-            else:
-                clear[k] += feature_mm + 2.0 * _GRID_MM  # the rolled ball's diameter farther
+        tips = [t for i, t in enumerate(tips) if i not in guilty]
+    return mesh, None, Trim(name, 0.0, area, location, "left as it is: its thin places lie by the cast")
 
 
 def trim_parts(parts: dict[str, TriMesh], cavity: MeshDistance, feature_mm: float, memo: dict | None = None
