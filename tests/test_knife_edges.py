@@ -12,7 +12,7 @@ import pytest
 
 from moldtools.core.geometry.distance import MeshDistance
 from moldtools.core.geometry.mesh import TriMesh
-from moldtools.core.steps.s15_knife_edges import _thin_places, trim_part, trim_parts
+from moldtools.core.steps.s15_knife_edges import _thin_places, _without_walls, trim_part, trim_parts
 
 ANGLE = math.radians(20.0)
 LENGTH = 20.0  # along the edge (z)
@@ -82,6 +82,21 @@ def test_a_thin_fin_is_cut_off_and_the_block_it_stands_on_is_not():
     # the fin (19.2 mm3) goes; of the block at most its root's notch, 0.4 x 8 x 0.25 mm
     assert 19.2 - 1e-6 < record.volume_mm3 < 19.2 + 0.4 * 8.0 * 0.25 + 1e-6
     assert (block - trimmed.to_manifold()).volume() < 0.4 * 8.0 * 0.25 + 1e-6
+
+
+def test_a_wall_left_between_two_cuts_goes_and_the_part_s_own_faces_stay():
+    """Two cuts whose boxes nearly meet leave the part between them as a wall (0.05 mm here, as
+    two tips' boxes did on sample seed 3): it goes; a slot of the part's own (its faces on the
+    part as it was) is not a wall and stays."""
+    block = m3d.Manifold.cube((10.0, 10.0, 10.0))
+    cut = (block - m3d.Manifold.cube((2.9, 6.0, 4.0)).translate((2.0, 2.0, 6.0))
+           - m3d.Manifold.cube((3.05, 6.0, 4.0)).translate((4.95, 2.0, 6.0)))
+    before = MeshDistance(TriMesh.from_manifold(block))
+    kept = _without_walls(cut, before, FEATURE)
+    assert cut.volume() - kept.volume() == pytest.approx(0.05 * 6.0 * 4.0, rel=1e-3)  # the wall, no more
+    assert len(kept.decompose()) == 1 and TriMesh.from_manifold(kept).is_watertight()
+    # the same cuts in a part that had the wall: its faces are the part's own, not the cut's
+    assert _without_walls(cut, MeshDistance(TriMesh.from_manifold(cut)), FEATURE).volume() == pytest.approx(cut.volume())
 
 
 def test_a_part_without_thin_places_is_the_same_object_and_a_repeat_is_recalled():

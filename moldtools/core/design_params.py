@@ -59,7 +59,7 @@ class DesignParams:
     # the knife edges away from the cast cut off the parts before the pins (`s15_knife_edges`):
     # each wedge's tip cut flat where it is thinner than the printer makes. On the final parts of
     # sample seeds 3, 4, 10 and 11 at 100k it cut the area the checks count thinner than 1 mm from
-    # 1565 to 431 mm2 (227 mm2 of it one part that is a thin plate as a whole)
+    # 1565 to 425 mm2 (227 mm2 of it one part that is a thin plate as a whole)
     trim_knife_edges: bool = True
     # an extra cut must not leave a crumb: both halves at least this big (a piece of a few mm3
     # is hard to print, to find and to place)

@@ -11,9 +11,10 @@ What is cut is the wedge's tip, flat, as a technician files it: a ray across the
 than the feature, farther than a road from a corner (`thickness.beyond_corner`), runs from one
 face to another; the planes of the two faces make a wedge, and its tip up to where it is the
 feature thick (a plane across it, square to the wedge's middle) is taken off, within the box of
-the rays between those two faces grown by the tip's reach (and within the faces' own box). Two parallel faces (a slab) lose
-what lies between them there. The cut faces are planes, exact in a B-rep STEP, and the corners
-they make with the wedge's faces are obtuse: nothing thin is left where the cut is whole. Never
+the rays between those two faces grown by the tip's reach. Two parallel faces (a slab) lose what
+lies between them there, within the faces' own box. The cut faces are planes, exact in a B-rep
+STEP, and the corners they make with the wedge's faces are obtuse: nothing thin is left where
+the cut is whole; a wall left between two cuts whose boxes nearly meet goes too. Never
 within the feature of the cast's space: the cast stays the TBT part, and silicone cannot reach
 the trimmed place (it is a notch in the mold's outside, or a pocket between two parts that the
 parting faces around it seal from the cavity). Only material is taken away, so a part that came
@@ -21,10 +22,11 @@ off still comes off and no two parts overlap; the main body loses the same volum
 and cast still fill it.
 
 A tip whose cut would split the part (a thin neck between two thick pieces) or come near the
-cast is not cut (`trim_part`). Left thin: a fin between faces turned 90 deg or more apart (no wedge), the places
-by the cast, and where the faces are curved (the cut follows one facet's plane): measured on
+cast is not cut (`trim_part`). Left thin: a fin between faces turned 90 deg or more apart (no
+wedge), the places by the cast, and where the faces are curved (the cut follows one facet's
+plane): measured on
 the final parts of sample seeds 3, 4, 10 and 11 at 100k, the area the checks count thinner than
-1 mm went from 395, 139, 665 and 366 mm2 to 260, 27, 60 and 84 mm2 (227 mm2 of seed 3's is one
+1 mm went from 395, 139, 665 and 366 mm2 to 259, 26, 56 and 84 mm2 (227 mm2 of seed 3's is one
 part that is a thin plate as a whole). The cut this replaced, a ball rolled on a 0.25 mm grid,
 left 287, 26, 54 and 88 mm2 in about the same time, with curved faces and lips of a few 0.1 mm
 where its grid met a face.
@@ -157,6 +159,54 @@ def _tips(mesh: TriMesh, thin: RaySamples, ends: np.ndarray, feature_mm: float) 
     return tips
 
 
+def _walls_between(boxes: list[tuple[np.ndarray, np.ndarray]], feature_mm: float) -> bool:
+    """Whether two of the tips' boxes (lo, hi) face each other across a gap thinner than the
+    feature (and overlap across it): where the part between them may stay as a wall."""
+    if len(boxes) < 2:
+        return False
+    lo, hi = np.array([b[0] for b in boxes]), np.array([b[1] for b in boxes])
+    i, j = np.triu_indices(len(boxes), 1)
+    gap = np.maximum(lo[j] - hi[i], lo[i] - hi[j])  # per axis: > 0 apart, < 0 overlapping
+    apart = (gap > 0.0) & (gap < feature_mm)
+    overlap = gap <= 0.0
+    return bool(np.any(apart & (overlap.sum(axis=1, keepdims=True) == 2)))
+
+
+def _without_walls(kept: m3d.Manifold, before: MeshDistance, feature_mm: float) -> m3d.Manifold:
+    """`kept` (the part less its tips) less the walls thinner than the feature left between two
+    tips: where the boxes of two tips nearly meet, the part between their faces stays as a wall
+    (on sample seed 3 at 100k, 0.002 mm thick). A wall is a slab both of whose faces are the cut's
+    (farther than `_OUTSIDE_MM` from the part as it was, `before`); it goes, between its two
+    faces' planes within their box."""
+    mesh = TriMesh.from_manifold(kept)
+    normals = mesh.face_normals()
+    centroids = mesh.triangles.mean(axis=1)
+    new = np.flatnonzero(~np.isfinite(before.query(centroids, upper_bound=_OUTSIDE_MM)[0]))
+    if not len(new):
+        return kept
+    # one ray from each of the cut's faces: a wall's faces are whole faces of the tips' boxes
+    t, exits = MeshDistance(mesh).first_hits(centroids[new], -normals[new], t_max=feature_mm, t_min=1e-6, skip=new)
+    fresh = np.zeros(mesh.n_faces, dtype=bool)
+    fresh[new] = True
+    hit = (exits >= 0) & np.isfinite(t)
+    starts, exits = new[hit], exits[hit]
+    wall = fresh[exits] & (np.linalg.norm(normals[starts] + normals[exits], axis=1) < _SLAB)
+    starts, exits = starts[wall], exits[wall]
+    if not len(starts):
+        return kept
+    offsets = np.einsum("ij,ij->i", normals, mesh.vertices[mesh.faces[:, 0]])
+    walls = []
+    for a, b in sorted({(int(a), int(b)) for a, b in zip(starts, exits)}):
+        faces = mesh.triangles[[a, b]].reshape(-1, 3)
+        lo, hi = faces.min(axis=0), faces.max(axis=0)  # no farther: the wall's ends are the part's
+        walls.append(m3d.Manifold.cube(tuple(float(x) for x in hi - lo)).translate(tuple(float(x) for x in lo))
+                     .trim_by_plane(tuple(-normals[a]), -float(offsets[a] + _OUTSIDE_MM))
+                     .trim_by_plane(tuple(-normals[b]), -float(offsets[b] + _OUTSIDE_MM)))
+    if not walls:
+        return kept
+    return max((kept - m3d.Manifold.batch_boolean(walls, m3d.OpType.Add)).decompose(), key=lambda x: x.volume())
+
+
 def trim_part(name: str, mesh: TriMesh, cavity: MeshDistance, feature_mm: float
               ) -> tuple[TriMesh, m3d.Manifold | None, Trim | None]:
     """`mesh` less its knife edges away from the cast (module docstring): (the part, what was
@@ -194,6 +244,9 @@ def trim_part(name: str, mesh: TriMesh, cavity: MeshDistance, feature_mm: float
                   if np.any(np.all((near >= lo - SAMPLE_MM) & (near <= hi + SAMPLE_MM), axis=1))
                   or any(boxes_near((lo, hi), b, SAMPLE_MM) for b in apart)}
         if not guilty:
+            if _walls_between(boxes, feature_mm):
+                kept = _without_walls(kept, distance, feature_mm)
+                removed = solid - kept
             return TriMesh.from_manifold(kept), removed, Trim(name, solid.volume() - kept.volume(), area, location)
         tips = [t for i, t in enumerate(tips) if i not in guilty]
     return mesh, None, Trim(name, 0.0, area, location, "left as it is: its thin places lie by the cast")
