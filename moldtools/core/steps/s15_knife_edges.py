@@ -112,6 +112,21 @@ def _far_from(cavity: MeshDistance, starts: np.ndarray, ends: np.ndarray, mm: fl
     return far
 
 
+def _face_planes(mesh: TriMesh) -> tuple[np.ndarray, np.ndarray]:
+    """Each face's plane: unit outward normal n and offset d (n . x = d on it)."""
+    normals = mesh.face_normals()
+    return normals, np.einsum("ij,ij->i", normals, mesh.vertices[mesh.faces[:, 0]])
+
+
+def _below(lo: np.ndarray, hi: np.ndarray, planes: list[tuple[np.ndarray, float]]) -> m3d.Manifold:
+    """The box [lo, hi] on the inner side of each plane (outward normal n, offset d), reaching
+    `_OUTSIDE_MM` past it."""
+    solid = m3d.Manifold.cube(tuple(float(x) for x in hi - lo)).translate(tuple(float(x) for x in lo))
+    for n, d in planes:
+        solid = solid.trim_by_plane(tuple(-n), -float(d + _OUTSIDE_MM))
+    return solid
+
+
 def _tips(mesh: TriMesh, thin: RaySamples, ends: np.ndarray, feature_mm: float) -> list[m3d.Manifold]:
     """The solids to take off at the thin ray starts `thin` (their rays leave at `ends`): for
     each pair of faces a ray runs between and each block (`_BLOCK_MM`), the tip of the wedge the
@@ -122,8 +137,7 @@ def _tips(mesh: TriMesh, thin: RaySamples, ends: np.ndarray, feature_mm: float) 
     tip to cut is h1 + h2 < the feature times cos(a): a plane square to n1 + n2, the wedge's
     middle. For parallel faces (n1 = -n2) h1 + h2 is the slab's thickness, and the piece cut
     lies within the two faces' box too."""
-    normals = mesh.face_normals()
-    offsets = np.einsum("ij,ij->i", normals, mesh.vertices[mesh.faces[:, 0]])
+    normals, offsets = _face_planes(mesh)
     block = np.floor(thin.points / _BLOCK_MM).astype(np.int64)
     keys, of_tip = np.unique(np.column_stack([thin.faces, thin.exits, block]), axis=0, return_inverse=True)
     of_tip = of_tip.ravel()
@@ -149,9 +163,7 @@ def _tips(mesh: TriMesh, thin: RaySamples, ends: np.ndarray, feature_mm: float) 
             lo, hi = np.maximum(lo, faces.min(axis=0)), np.minimum(hi, faces.max(axis=0))
             if np.any(hi <= lo):
                 continue
-        tip = (m3d.Manifold.cube(tuple(float(x) for x in hi - lo)).translate(tuple(float(x) for x in lo))
-               .trim_by_plane(tuple(-n1), -float(offsets[a] + _OUTSIDE_MM))
-               .trim_by_plane(tuple(-n2), -float(offsets[b] + _OUTSIDE_MM)))
+        tip = _below(lo, hi, [(n1, offsets[a]), (n2, offsets[b])])
         if along >= _SLAB:
             tip = tip.trim_by_plane(tuple(middle / along), float(offsets[a] + offsets[b] - width) / along)
         if not tip.is_empty():
@@ -179,7 +191,7 @@ def _without_walls(kept: m3d.Manifold, before: MeshDistance, feature_mm: float) 
     (farther than `_OUTSIDE_MM` from the part as it was, `before`); it goes, between its two
     faces' planes within their box."""
     mesh = TriMesh.from_manifold(kept)
-    normals = mesh.face_normals()
+    normals, offsets = _face_planes(mesh)
     centroids = mesh.triangles.mean(axis=1)
     new = np.flatnonzero(~np.isfinite(before.query(centroids, upper_bound=_OUTSIDE_MM)[0]))
     if not len(new):
@@ -194,16 +206,11 @@ def _without_walls(kept: m3d.Manifold, before: MeshDistance, feature_mm: float) 
     starts, exits = starts[wall], exits[wall]
     if not len(starts):
         return kept
-    offsets = np.einsum("ij,ij->i", normals, mesh.vertices[mesh.faces[:, 0]])
     walls = []
     for a, b in sorted({(int(a), int(b)) for a, b in zip(starts, exits)}):
         faces = mesh.triangles[[a, b]].reshape(-1, 3)
-        lo, hi = faces.min(axis=0), faces.max(axis=0)  # no farther: the wall's ends are the part's
-        walls.append(m3d.Manifold.cube(tuple(float(x) for x in hi - lo)).translate(tuple(float(x) for x in lo))
-                     .trim_by_plane(tuple(-normals[a]), -float(offsets[a] + _OUTSIDE_MM))
-                     .trim_by_plane(tuple(-normals[b]), -float(offsets[b] + _OUTSIDE_MM)))
-    if not walls:
-        return kept
+        # no farther than the two faces: the wall's ends are the part's
+        walls.append(_below(faces.min(axis=0), faces.max(axis=0), [(normals[a], offsets[a]), (normals[b], offsets[b])]))
     return max((kept - m3d.Manifold.batch_boolean(walls, m3d.OpType.Add)).decompose(), key=lambda x: x.volume())
 
 
@@ -249,7 +256,8 @@ def trim_part(name: str, mesh: TriMesh, cavity: MeshDistance, feature_mm: float
                 removed = solid - kept
             return TriMesh.from_manifold(kept), removed, Trim(name, solid.volume() - kept.volume(), area, location)
         tips = [t for i, t in enumerate(tips) if i not in guilty]
-    return mesh, None, Trim(name, 0.0, area, location, "left as it is: its thin places lie by the cast")
+    return mesh, None, Trim(name, 0.0, area, location,
+                            "left as it is: cutting its thin places would come by the cast or split it")
 
 
 def trim_parts(parts: dict[str, TriMesh], cavity: MeshDistance, feature_mm: float, memo: dict | None = None
